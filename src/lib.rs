@@ -1,0 +1,30 @@
+//! # granfluid
+//!
+//! Event-driven molecular dynamics (EDMD) of driven inelastic hard spheres and the hydrodynamic
+//! correlation functions of their steady state, after Vollmayr-Lee, Aspelmeier & Zippelius,
+//! *Hydrodynamic correlation functions of a driven granular fluid in steady state* ("the paper").
+//!
+//! ## Units
+//! Mass m = 1, diameter a = 1, and the target temperature T = 1 (k_B = 1), so time is measured in
+//! a·√(m/T). Every quantity in the library is in these units.
+//!
+//! ## Glossary (names used in the code, as in the paper)
+//! | name | symbol | meaning |
+//! |---|---|---|
+//! | `eta` | η | volume fraction, η = Nπa³/(6V) |
+//! | `eps` | ε | coefficient of normal restitution, (g·n)' = −ε (g·n) |
+//! | `delta` | δ | relative width of the virtual hull: dissipation at (1+δ)a |
+//! | `xi0_sq` | ξ0² | driving strength: ⟨ξ_i^α(t) ξ_j^β(t')⟩ = ξ0²(δ_ij − δ_j,p(i)) δ_αβ δ(t−t') |
+//! | `f_dr` | f_Dr | kick rate per particle |
+//! | `v_dr` | v_Dr | per-component standard deviation of one kick, v_Dr² f_Dr = ξ0² |
+//! | `omega_e` | ω_E | Enskog collision frequency per particle, 4πχna²√(T/(πm)) |
+//! | `chi` | χ | Carnahan–Starling pair correlation at contact, (1−η/2)/(1−η)³ |
+//! | `z_pressure` | Z | compressibility factor p/(nT) from the collisional virial |
+//! | `a2` | a2 | Sonine coefficient, (3/5)⟨v⁴⟩/⟨v²⟩² − 1 |
+//! | `t_eq`, `t_relax`, `t_run` | | durations of elastic equilibration, relaxation, production |
+//!
+//! ## Layers
+//! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
+//! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
+
+pub mod theory;

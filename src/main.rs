@@ -1,0 +1,3 @@
+fn main() {
+    println!("granfluid {}", env!("CARGO_PKG_VERSION"));
+}
