@@ -27,4 +27,5 @@
 //! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
 //! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
 
+pub mod sim;
 pub mod theory;

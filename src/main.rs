@@ -1,3 +1,7 @@
-fn main() {
-    println!("granfluid {}", env!("CARGO_PKG_VERSION"));
+//! The `granfluid` binary: command-line front end of the library.
+
+mod cli;
+
+fn main() -> anyhow::Result<()> {
+    cli::main_entry()
 }

@@ -1,0 +1,30 @@
+//! Command-line interface (clap); `main.rs` only calls `main_entry`.
+
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+/// granfluid: driven granular hard-sphere fluids by event-driven MD.
+#[derive(Debug, Parser)]
+#[command(name = "granfluid", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one simulation (equilibration → relaxation → production) and report its scalars.
+    Simulate(simulate::SimulateArgs),
+    /// Measure engine throughput (collisions per second) on a grid of densities.
+    Bench(simulate::BenchArgs),
+}
+
+/// Parse the command line and run the command.
+pub fn main_entry() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Bench(a) => simulate::bench(&a),
+    }
+}

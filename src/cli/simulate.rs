@@ -1,0 +1,256 @@
+//! `granfluid simulate` and `granfluid bench`.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use granfluid::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
+use granfluid::sim::{Dissipation, Phases, QueueKind, RunSummary, SimParams, run_phases};
+use granfluid::theory;
+
+/// Options of `granfluid simulate`. Units: m = a = T = 1, times in a√(m/T).
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Number of spheres N (≥ 2; even when driven).
+    #[arg(long)]
+    pub n: usize,
+    /// Volume fraction η, 0 < η < 0.74.
+    #[arg(long)]
+    pub eta: f64,
+    /// Coefficient of normal restitution ε ∈ [0, 1] for relaxation and production.
+    #[arg(long)]
+    pub eps: f64,
+    /// Seed of all random streams (placement, velocities, pairing, kicks).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Duration of the elastic equilibration (ε = 1, no driving) [time units].
+    #[arg(long = "t-eq", default_value_t = 10.0)]
+    pub t_eq: f64,
+    /// Duration of the relaxation at ε with driving [time units].
+    #[arg(long = "t-relax", default_value_t = 100.0)]
+    pub t_relax: f64,
+    /// Duration of production, the measured phase [time units].
+    #[arg(long = "t-run", default_value_t = 100.0)]
+    pub t_run: f64,
+    /// Relative hull width δ: dissipation happens at (1+δ)a.
+    #[arg(long, default_value_t = DEFAULT_DELTA)]
+    pub delta: f64,
+    /// Kick rate per particle f_Dr [1/time]; default: the Enskog collision frequency ω_E(η, T=1).
+    #[arg(long = "f-dr")]
+    pub f_dr: Option<f64>,
+    /// Driving strength ξ0² [velocity²/time]; default: Enskog (1−ε²) ω_E/3.
+    #[arg(long = "xi0-sq")]
+    pub xi0_sq: Option<f64>,
+    /// Calibrate ξ0² during relaxation so that the stationary T is 1 (then frozen for production).
+    #[arg(long)]
+    pub calibrate: bool,
+    /// Switch driving off (free cooling after the equilibration).
+    #[arg(long = "no-drive")]
+    pub no_drive: bool,
+    /// Dissipation rule: `hull` (virtual hulls) or `tc` (Luding–McNamara TC model).
+    #[arg(long, default_value = "hull")]
+    pub dissipation: Dissipation,
+    /// TC time t_c of the TC model [time units].
+    #[arg(long = "tc-time", default_value_t = DEFAULT_TC_TIME)]
+    pub tc_time: f64,
+    /// Interval between synchronisation points (time rebasing, scalar samples) [time units].
+    #[arg(long = "sync-dt", default_value_t = DEFAULT_SYNC_DT)]
+    pub sync_dt: f64,
+    /// Event queue: `calendar` (default) or `tree` (reference); trajectories are identical.
+    #[arg(long, default_value = "calendar", value_parser = parse_queue)]
+    pub queue: QueueKind,
+    /// Print one JSON object instead of a readable summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_queue(s: &str) -> Result<QueueKind, String> {
+    match s {
+        "calendar" => Ok(QueueKind::Calendar),
+        "tree" => Ok(QueueKind::Tree),
+        _ => Err(format!(
+            "invalid queue = {s}: allowed values are calendar, tree"
+        )),
+    }
+}
+
+impl SimulateArgs {
+    fn params(&self) -> SimParams {
+        let mut p = SimParams::new(self.n, self.eta, self.eps, self.seed);
+        p.delta = self.delta;
+        p.f_dr = self.f_dr;
+        p.xi0_sq = self.xi0_sq;
+        p.drive = !self.no_drive;
+        p.dissipation = self.dissipation;
+        p.tc_time = self.tc_time;
+        p.sync_dt = self.sync_dt;
+        p.queue = self.queue;
+        p
+    }
+}
+
+/// Run one simulation and print its summary.
+pub fn run(a: &SimulateArgs) -> Result<()> {
+    let params = a.params();
+    let phases = Phases {
+        t_eq: a.t_eq,
+        t_relax: a.t_relax,
+        t_run: a.t_run,
+        calibrate: a.calibrate,
+    };
+    let out = run_phases(&params, &phases, &mut []).context("simulation failed")?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out.summary)?);
+    } else {
+        print_summary(&out.summary);
+    }
+    Ok(())
+}
+
+fn print_summary(s: &RunSummary) {
+    println!(
+        "granfluid {} — N = {}, eta = {}, eps = {}, seed = {}, L = {:.4}",
+        s.version, s.n, s.eta, s.eps, s.seed, s.box_l
+    );
+    println!(
+        "phases: t_eq = {}, t_relax = {}, t_run = {}   dissipation = {:?} (delta = {:e})",
+        s.t_eq, s.t_relax, s.t_run, s.dissipation, s.delta
+    );
+    if s.drive {
+        println!(
+            "driving: f_Dr = {:.5}, xi0^2 = {:.6} (Enskog {:.6}){}",
+            s.f_dr,
+            s.xi0_sq,
+            s.xi0_sq_enskog,
+            if s.calibrated { ", calibrated" } else { "" }
+        );
+    } else {
+        println!("driving: off");
+    }
+    println!("temperature (production mean)   T  = {:.6}", s.temperature);
+    println!(
+        "temperature after equilibration    = {:.6}",
+        s.temperature_eq
+    );
+    println!("compressibility factor          Z  = {:.6}", s.z_pressure);
+    println!(
+        "collision rate per particle     ω  = {:.6}   (Enskog ω_E(T) = {:.6})",
+        s.collision_rate, s.omega_e
+    );
+    println!("Sonine coefficient              a2 = {:.5}", s.a2);
+    println!(
+        "events: {} collisions, {} hull exits, {} crossings, {} kicks, {} stale, {} syncs",
+        s.collisions, s.hull_exits, s.crossings, s.kicks, s.invalid, s.syncs
+    );
+    println!(
+        "speed: {:.4e} collisions/s, {:.4e} events/s (production wall {:.3} s, total {:.3} s)",
+        s.collisions_per_s, s.events_per_s, s.wall_s, s.wall_total_s
+    );
+    println!(
+        "checks: |P|max = {:.3e}, max overlap = {:.3e}, energy books error = {:.3e}, pending core hits = {}, overflow = {}",
+        s.momentum_max_abs,
+        s.max_overlap,
+        s.energy_books_error,
+        s.pending_core_hits,
+        s.pending_overflow
+    );
+}
+
+/// Options of `granfluid bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Number of spheres.
+    #[arg(long, default_value_t = 10976)]
+    pub n: usize,
+    /// Volume fractions.
+    #[arg(long, value_delimiter = ',', default_value = "0.05,0.1,0.2,0.3,0.4")]
+    pub eta: Vec<f64>,
+    /// Restitution of the driven runs (besides the elastic ones); 1 = elastic only.
+    #[arg(long = "driven-eps", default_value_t = 0.8)]
+    pub driven_eps: f64,
+    /// Repeats per point (different seeds); the median is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Collisions per measured window.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub collisions: u64,
+    /// Also measure N = 10⁵ and 10⁶ at η = 0.2 (elastic).
+    #[arg(long)]
+    pub large: bool,
+    /// Event queue.
+    #[arg(long, default_value = "calendar", value_parser = parse_queue)]
+    pub queue: QueueKind,
+    /// Print JSON lines instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+/// Benchmark: one thread, median of `repeats` production windows of about `collisions`
+/// collisions each, set-up and equilibration excluded.
+pub fn bench(a: &BenchArgs) -> Result<()> {
+    let mut points: Vec<(usize, f64, f64)> = Vec::new();
+    for &eta in &a.eta {
+        points.push((a.n, eta, 1.0));
+        if a.driven_eps < 1.0 {
+            points.push((a.n, eta, a.driven_eps));
+        }
+    }
+    if a.large {
+        points.push((100_000, 0.2, 1.0));
+        points.push((1_000_000, 0.2, 1.0));
+    }
+    if !a.json {
+        println!(
+            "| N | eta | eps | collisions/s (median of {}) | min | max | events/s | crossings/coll | hull/coll | kicks/coll | stale/coll |",
+            a.repeats
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    }
+    for (n, eta, eps) in points {
+        let mut rates = Vec::new();
+        let mut last = None;
+        for r in 0..a.repeats {
+            let mut p = SimParams::new(n, eta, eps, 1000 + r as u64);
+            p.queue = a.queue;
+            p.drive = eps < 1.0;
+            let omega = theory::omega_e(eta, 1.0);
+            let t_run = a.collisions as f64 / (0.5 * n as f64 * omega);
+            let phases = Phases {
+                t_eq: 5.0,
+                t_relax: if eps < 1.0 { 5.0 } else { 0.0 },
+                t_run,
+                calibrate: false,
+            };
+            let out = run_phases(&p, &phases, &mut [])?;
+            rates.push(out.summary.collisions_per_s);
+            last = Some(out.summary);
+        }
+        let s = last.expect("at least one repeat");
+        let c = s.collisions as f64;
+        let med = median(rates.clone());
+        let mn = rates.iter().copied().fold(f64::INFINITY, f64::min);
+        let mx = rates.iter().copied().fold(0.0, f64::max);
+        if a.json {
+            println!(
+                "{}",
+                serde_json::json!({"n": n, "eta": eta, "eps": eps, "collisions_per_s_median": med, "min": mn, "max": mx,
+                "events_per_s": s.events_per_s, "crossings_per_collision": s.crossings as f64 / c,
+                "hull_per_collision": s.hull_exits as f64 / c, "kicks_per_collision": s.kicks as f64 / c,
+                "stale_per_collision": s.invalid as f64 / c})
+            );
+        } else {
+            println!(
+                "| {n} | {eta} | {eps} | {med:.3e} | {mn:.3e} | {mx:.3e} | {:.3e} | {:.2} | {:.2} | {:.2} | {:.2} |",
+                s.events_per_s,
+                s.crossings as f64 / c,
+                s.hull_exits as f64 / c,
+                s.kicks as f64 / c,
+                s.invalid as f64 / c
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,250 @@
+//! Cell list with fixed-capacity cells.
+//!
+//! The box of side L is cut into M³ cubic cells of side s = L/M ≥ (1+δ)a, so that every pair
+//! closer than the hull diameter sits in neighbouring cells. Each cell stores its particles in
+//! `cap` slots (a multiple of 8, fixed for the run), so gathering candidates is a fixed-size copy
+//! per cell with no branch. The capacity is 8 whenever s < 2a/√3, because such a cube cannot hold
+//! more than 8 centres at mutual distance ≥ a; larger cells (only in tiny boxes) get a packing
+//! bound instead.
+//!
+//! Cell coordinates are packed into one `u32` (10 bits per axis), so M ≤ 1023.
+
+/// Number of slots copied per gather step.
+pub const CHUNK: usize = 8;
+
+/// Pack cell coordinates into one word.
+#[inline(always)]
+pub fn pack(x: u32, y: u32, z: u32) -> u32 {
+    x | (y << 10) | (z << 20)
+}
+
+/// Unpack cell coordinates.
+#[inline(always)]
+pub fn unpack(c: u32) -> (u32, u32, u32) {
+    (c & 1023, (c >> 10) & 1023, c >> 20)
+}
+
+/// The cell list.
+#[derive(Debug, Clone)]
+pub struct CellList {
+    /// Cells per axis, M ≥ 3.
+    pub m: u32,
+    /// Cell side s = L/M.
+    pub side: f64,
+    /// Slots per cell (multiple of [`CHUNK`]).
+    pub cap: usize,
+    slots: Vec<u32>,
+    count: Vec<u8>,
+    /// `wrap[k + 1] = k mod M` for k ∈ [−1, M].
+    wrap: Vec<u32>,
+}
+
+impl CellList {
+    /// A list for a box of side `l` with minimum cell side `min_side`; `None` if fewer than three
+    /// cells fit per axis or more than 1023 would.
+    pub fn new(l: f64, min_side: f64) -> Option<CellList> {
+        let m = (l / min_side).floor();
+        if !(3.0..=1023.0).contains(&m) {
+            return None;
+        }
+        let m = m as u32;
+        let side = l / m as f64;
+        // Spheres of unit diameter centred in a cube of side s fit in a cube of side s + 1, so at
+        // most 0.7405 (s+1)³/(π/6) of them; 8 suffice below s = 2/√3.
+        let cap_needed = if side < 2.0 / 3f64.sqrt() {
+            8
+        } else {
+            (0.7405 * (side + 1.0).powi(3) / (std::f64::consts::PI / 6.0)).floor() as usize + 1
+        };
+        let cap = cap_needed.div_ceil(CHUNK) * CHUNK;
+        let ncell = (m as usize).pow(3);
+        let wrap = (0..m + 2).map(|k| (k + m - 1) % m).collect();
+        Some(CellList {
+            m,
+            side,
+            cap,
+            slots: vec![u32::MAX; ncell * cap],
+            count: vec![0; ncell],
+            wrap,
+        })
+    }
+
+    /// Linear index of packed coordinates.
+    #[inline(always)]
+    pub fn index(&self, c: u32) -> usize {
+        let (x, y, z) = unpack(c);
+        ((z * self.m + y) * self.m + x) as usize
+    }
+
+    /// Cell (packed) containing position `r` (coordinates in [0, L), clamped at the edges).
+    pub fn cell_of(&self, r: &[f64; 3]) -> u32 {
+        let k = |x: f64| ((x / self.side).floor() as i64).clamp(0, self.m as i64 - 1) as u32;
+        pack(k(r[0]), k(r[1]), k(r[2]))
+    }
+
+    /// Put particle `i` into cell `c`. Panics if the cell is full (impossible for hard spheres
+    /// without overlap, by the capacity bound).
+    #[inline]
+    pub fn insert(&mut self, c: u32, i: u32) {
+        let ci = self.index(c);
+        let k = self.count[ci] as usize;
+        assert!(
+            k < self.cap,
+            "cell overflow: more than {} spheres in one cell",
+            self.cap
+        );
+        self.slots[ci * self.cap + k] = i;
+        self.count[ci] += 1;
+    }
+
+    /// Remove particle `i` from cell `c` (the last slot moves into the gap).
+    #[inline]
+    pub fn remove(&mut self, c: u32, i: u32) {
+        let ci = self.index(c);
+        let base = ci * self.cap;
+        let k = self.count[ci] as usize;
+        let pos = self.slots[base..base + k]
+            .iter()
+            .position(|&s| s == i)
+            .expect("particle not in its cell");
+        self.slots[base + pos] = self.slots[base + k - 1];
+        self.slots[base + k - 1] = u32::MAX;
+        self.count[ci] -= 1;
+    }
+
+    /// Neighbour coordinate `k + d` (d ∈ {−1, 0, 1, 2}) with periodic wrap.
+    #[inline(always)]
+    fn nb(&self, k: u32, d: i32) -> u32 {
+        // wrap has entries for k+d ∈ [−1, M]; d = 2 only occurs from k + 1 ≤ M − 1 + 1.
+        self.wrap[(k as i32 + d + 1) as usize]
+    }
+
+    /// Append the occupants of one cell (linear index) to `buf` at `cur`; returns the new cursor.
+    /// `buf` must have `cap` free entries after `cur`.
+    #[inline(always)]
+    fn gather_cell(&self, ci: usize, buf: &mut [u32], cur: usize) -> usize {
+        let base = ci * self.cap;
+        let mut off = 0;
+        while off < self.cap {
+            buf[cur + off..cur + off + CHUNK]
+                .copy_from_slice(&self.slots[base + off..base + off + CHUNK]);
+            off += CHUNK;
+        }
+        cur + self.count[ci] as usize
+    }
+
+    /// Gather the occupants of the 27 cells around `c` (itself included) into `buf`; returns
+    /// the number gathered. `buf` needs 27·cap + cap entries.
+    #[inline]
+    pub fn gather27(&self, c: u32, buf: &mut [u32]) -> usize {
+        let (x, y, z) = unpack(c);
+        let m = self.m as usize;
+        let xs = [self.nb(x, -1) as usize, x as usize, self.nb(x, 1) as usize];
+        let mut cur = 0;
+        for dz in -1..=1 {
+            let zz = self.nb(z, dz) as usize;
+            for dy in -1..=1 {
+                let row = (zz * m + self.nb(y, dy) as usize) * m;
+                for &xx in &xs {
+                    cur = self.gather_cell(row + xx, buf, cur);
+                }
+            }
+        }
+        cur
+    }
+
+    /// Gather the occupants of the 9 cells that became adjacent when a particle moved into cell
+    /// `c` along `axis` in direction `sign` (±1): the layer at offset `sign` beyond `c`.
+    #[inline]
+    pub fn gather9(&self, c: u32, axis: usize, sign: i32, buf: &mut [u32]) -> usize {
+        let (x, y, z) = unpack(c);
+        let mut cc = [x, y, z];
+        cc[axis] = self.nb(cc[axis], sign);
+        let (a1, a2) = match axis {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        let m = self.m as usize;
+        let mut cur = 0;
+        for d2 in -1..=1 {
+            for d1 in -1..=1 {
+                let mut k = cc;
+                k[a1] = self.nb(cc[a1], d1);
+                k[a2] = self.nb(cc[a2], d2);
+                let ci = (k[2] as usize * m + k[1] as usize) * m + k[0] as usize;
+                cur = self.gather_cell(ci, buf, cur);
+            }
+        }
+        cur
+    }
+
+    /// Neighbour cell of `c` one step along `axis` in direction `sign`, with periodic wrap.
+    #[inline]
+    pub fn step(&self, c: u32, axis: usize, sign: i32) -> u32 {
+        let (x, y, z) = unpack(c);
+        let mut k = [x, y, z];
+        k[axis] = self.nb(k[axis], sign);
+        pack(k[0], k[1], k[2])
+    }
+
+    /// All occupants of cell `c` (for diagnostics).
+    pub fn occupants(&self, c: u32) -> &[u32] {
+        let ci = self.index(c);
+        &self.slots[ci * self.cap..ci * self.cap + self.count[ci] as usize]
+    }
+
+    /// Size of the candidate buffer needed by [`CellList::gather27`].
+    pub fn buffer_len(&self) -> usize {
+        28 * self.cap
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gather_finds_all_neighbours_with_wrap() {
+        let mut cl = CellList::new(5.0, 1.0).unwrap();
+        assert_eq!(cl.m, 5);
+        // One particle per cell, index = linear cell index.
+        for z in 0..5 {
+            for y in 0..5 {
+                for x in 0..5 {
+                    let c = pack(x, y, z);
+                    let i = cl.index(c) as u32;
+                    cl.insert(c, i);
+                }
+            }
+        }
+        let mut buf = vec![0; cl.buffer_len()];
+        let n = cl.gather27(pack(0, 0, 4), &mut buf);
+        assert_eq!(n, 27);
+        let mut got: Vec<u32> = buf[..n].to_vec();
+        got.sort();
+        got.dedup();
+        assert_eq!(got.len(), 27);
+        // The layer beyond cell (4,0,0) along +x wraps to x = 0.
+        let n9 = cl.gather9(pack(4, 0, 0), 0, 1, &mut buf);
+        assert_eq!(n9, 9);
+        for &i in &buf[..9] {
+            assert_eq!(unpack_linear(i, 5).0, 0);
+        }
+        cl.remove(pack(0, 0, 0), 0);
+        assert!(cl.occupants(pack(0, 0, 0)).is_empty());
+    }
+
+    fn unpack_linear(i: u32, m: u32) -> (u32, u32, u32) {
+        (i % m, (i / m) % m, i / (m * m))
+    }
+
+    #[test]
+    fn tiny_boxes_are_refused_and_small_boxes_get_room() {
+        assert!(CellList::new(2.5, 1.0001).is_none());
+        let cl = CellList::new(3.6, 1.0001).unwrap();
+        assert!(cl.cap > 8);
+        let cl = CellList::new(20.0, 1.0001).unwrap();
+        assert_eq!(cl.cap, 8);
+    }
+}

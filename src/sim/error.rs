@@ -1,0 +1,31 @@
+//! Typed errors of the engine: every message names the parameter, its value and the allowed range.
+
+use thiserror::Error;
+
+/// Invalid simulation input.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SimError {
+    /// A parameter lies outside its physically allowed range.
+    #[error("invalid {name} = {value}: allowed range is {range}")]
+    OutOfRange {
+        /// Parameter name as the user gives it (e.g. `eta`).
+        name: &'static str,
+        /// The offending value, formatted.
+        value: String,
+        /// The allowed range in words.
+        range: &'static str,
+    },
+    /// The parameters are individually valid but cannot be realised together.
+    #[error("{0}")]
+    Infeasible(String),
+}
+
+impl SimError {
+    pub(crate) fn range(name: &'static str, value: impl ToString, range: &'static str) -> Self {
+        SimError::OutOfRange {
+            name,
+            value: value.to_string(),
+            range,
+        }
+    }
+}

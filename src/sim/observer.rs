@@ -1,0 +1,73 @@
+//! The sampling hook: observers are called at exact times with the full state.
+//!
+//! Sampling in EDMD is an event (DynamO's `SysTicker`): at a sample time the engine computes every
+//! particle's position by free flight from its last event, r_i(t) = r_i(t_i) + v_i (t − t_i),
+//! without disturbing the dynamics, and hands the observers a [`Snapshot`]. Each observer says
+//! when it next wants a sample, so different correlators can sample on their own grids
+//! (linear, logarithmic, per-q intervals); an observer that is not attached costs nothing.
+
+/// The state of all particles at one instant.
+#[derive(Debug, Clone, Copy)]
+pub struct Snapshot<'a> {
+    /// Time since the start of the phase being observed.
+    pub t: f64,
+    /// Box side L.
+    pub box_l: f64,
+    /// Positions folded into [0, L)³.
+    pub pos: &'a [[f64; 3]],
+    /// Unwrapped positions r + L·(image counters): continuous in time, for displacements.
+    pub unwrapped: &'a [[f64; 3]],
+    /// Velocities.
+    pub vel: &'a [[f64; 3]],
+}
+
+/// A measurement fed at exact sample times.
+pub trait Observer {
+    /// Phase time of the next sample this observer wants, `None` when it wants no more.
+    /// Must not decrease between calls, and must not be earlier than the last sample time.
+    fn next_sample_time(&self) -> Option<f64>;
+    /// Take the sample at `snap.t` (equal to the time last returned by `next_sample_time`).
+    fn observe(&mut self, snap: &Snapshot<'_>);
+}
+
+/// An observer that records the times it was called at, and the state of a few particles
+/// (for tests of the hook).
+#[derive(Debug, Clone, Default)]
+pub struct Recorder {
+    /// Sample interval.
+    pub dt: f64,
+    /// Number of samples wanted.
+    pub count: usize,
+    /// Recorded (t, unwrapped position of particle 0, velocity of particle 0).
+    pub samples: Vec<(f64, [f64; 3], [f64; 3])>,
+    /// Total momentum at each sample.
+    pub momentum: Vec<[f64; 3]>,
+}
+
+impl Recorder {
+    /// Sample every `dt`, `count` times, starting at t = 0.
+    pub fn new(dt: f64, count: usize) -> Self {
+        Recorder {
+            dt,
+            count,
+            samples: Vec::new(),
+            momentum: Vec::new(),
+        }
+    }
+}
+
+impl Observer for Recorder {
+    fn next_sample_time(&self) -> Option<f64> {
+        (self.samples.len() < self.count).then(|| self.samples.len() as f64 * self.dt)
+    }
+    fn observe(&mut self, snap: &Snapshot<'_>) {
+        self.samples.push((snap.t, snap.unwrapped[0], snap.vel[0]));
+        let mut p = [0.0; 3];
+        for v in snap.vel {
+            for k in 0..3 {
+                p[k] += v[k];
+            }
+        }
+        self.momentum.push(p);
+    }
+}

@@ -1,0 +1,317 @@
+//! Event queues over particles: each particle has exactly one key (the time of its next event),
+//! and the queue yields the particle with the smallest key, ties broken by the smaller index, so
+//! every implementation pops the same sequence and trajectories are bit-identical.
+
+const NIL: u32 = u32::MAX;
+
+/// Complete binary tournament tree (Marín, Risso & Cordero 1993): leaf i holds particle i, each
+/// internal node the winner (earliest key) of its children. O(log N) per update, no allocation.
+#[derive(Debug, Clone)]
+pub struct TreeQueue {
+    leaves: usize,
+    keys: Vec<f64>,
+    tree: Vec<u32>,
+}
+
+impl TreeQueue {
+    /// A queue for `n` particles, all keys +∞.
+    pub fn new(n: usize) -> Self {
+        let leaves = n.next_power_of_two().max(2);
+        let mut q = TreeQueue {
+            leaves,
+            keys: vec![f64::INFINITY; leaves],
+            tree: vec![0; 2 * leaves],
+        };
+        for i in 0..leaves {
+            q.tree[leaves + i] = i as u32;
+        }
+        q.rebuild_all();
+        q
+    }
+
+    #[inline(always)]
+    fn winner(&self, a: u32, b: u32) -> u32 {
+        let (ka, kb) = (self.keys[a as usize], self.keys[b as usize]);
+        if kb < ka || (kb == ka && b < a) { b } else { a }
+    }
+
+    fn rebuild_all(&mut self) {
+        for node in (1..self.leaves).rev() {
+            self.tree[node] = self.winner(self.tree[2 * node], self.tree[2 * node + 1]);
+        }
+    }
+
+    /// Set the key of particle `i`.
+    #[inline]
+    pub fn update(&mut self, i: usize, key: f64) {
+        self.keys[i] = key;
+        let mut node = (self.leaves + i) >> 1;
+        while node >= 1 {
+            self.tree[node] = self.winner(self.tree[2 * node], self.tree[2 * node + 1]);
+            node >>= 1;
+        }
+    }
+
+    /// Replace all keys at once (O(N)).
+    pub fn rebuild(&mut self, keys: impl Iterator<Item = f64>) {
+        for (k, v) in self.keys.iter_mut().zip(keys) {
+            *k = v;
+        }
+        self.rebuild_all();
+    }
+
+    /// The earliest (key, particle).
+    #[inline]
+    pub fn min(&mut self) -> (f64, usize) {
+        let i = self.tree[1] as usize;
+        (self.keys[i], i)
+    }
+}
+
+/// Calendar queue after Paul (J. Comput. Phys. 221, 615 (2007)): time is cut into buckets
+/// ("days") of width w; the buckets of the current "year" hold intrusive doubly linked lists,
+/// later events wait in an overflow list that is re-bucketed once per year. The current day's
+/// bucket is scanned linearly for its earliest entry. O(1) amortised per update.
+#[derive(Debug, Clone)]
+pub struct CalendarQueue {
+    keys: Vec<f64>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    /// Bucket of each particle, or `nbuckets` for the overflow list.
+    loc: Vec<u32>,
+    head: Vec<u32>,
+    nbuckets: usize,
+    mask: u64,
+    inv_width: f64,
+    /// Current day (absolute bucket number).
+    cur: u64,
+    /// First day after the current year.
+    year_end: u64,
+}
+
+impl CalendarQueue {
+    /// A queue for `n` particles, all keys +∞, with bucket width `width`.
+    pub fn new(n: usize, width: f64) -> Self {
+        let nbuckets = n.next_power_of_two().max(2);
+        let mut q = CalendarQueue {
+            keys: vec![f64::INFINITY; n],
+            next: vec![NIL; n],
+            prev: vec![NIL; n],
+            loc: vec![0; n],
+            head: vec![NIL; nbuckets + 1],
+            nbuckets,
+            mask: nbuckets as u64 - 1,
+            inv_width: 1.0 / width,
+            cur: 0,
+            year_end: nbuckets as u64,
+        };
+        q.rebuild_with_width(std::iter::repeat_n(f64::INFINITY, n), width);
+        q
+    }
+
+    #[inline(always)]
+    fn day(&self, t: f64) -> u64 {
+        // Saturating float→int conversion: +∞ and huge times land on u64::MAX (overflow list).
+        (t * self.inv_width) as u64
+    }
+
+    #[inline(always)]
+    fn link(&mut self, i: usize) {
+        let d = self.day(self.keys[i]);
+        let b = if d < self.year_end {
+            (d & self.mask) as usize
+        } else {
+            self.nbuckets
+        };
+        let h = self.head[b];
+        self.next[i] = h;
+        self.prev[i] = NIL;
+        if h != NIL {
+            self.prev[h as usize] = i as u32;
+        }
+        self.head[b] = i as u32;
+        self.loc[i] = b as u32;
+    }
+
+    #[inline(always)]
+    fn unlink(&mut self, i: usize) {
+        let (p, nx) = (self.prev[i], self.next[i]);
+        if p != NIL {
+            self.next[p as usize] = nx;
+        } else {
+            self.head[self.loc[i] as usize] = nx;
+        }
+        if nx != NIL {
+            self.prev[nx as usize] = p;
+        }
+    }
+
+    /// Set the key of particle `i`. The key must not be earlier than the last key returned by
+    /// [`CalendarQueue::min`] (the engine only schedules into the future of its current time,
+    /// which is always a popped key, since even global events live in the queue).
+    #[inline]
+    pub fn update(&mut self, i: usize, key: f64) {
+        self.unlink(i);
+        self.keys[i] = key;
+        self.link(i);
+    }
+
+    /// Replace all keys and choose a new bucket width (O(N)).
+    pub fn rebuild_with_width(&mut self, keys: impl Iterator<Item = f64>, width: f64) {
+        self.inv_width = 1.0 / width;
+        for (k, v) in self.keys.iter_mut().zip(keys) {
+            *k = v;
+        }
+        let tmin = self.keys.iter().copied().fold(f64::INFINITY, f64::min);
+        self.cur = if tmin.is_finite() {
+            self.day(tmin.max(0.0))
+        } else {
+            0
+        };
+        self.year_end = (self.cur & !self.mask) + self.nbuckets as u64;
+        self.head.iter_mut().for_each(|h| *h = NIL);
+        // Link in reverse so each list is in index order (irrelevant for correctness).
+        for i in (0..self.keys.len()).rev() {
+            self.link(i);
+        }
+    }
+
+    /// Move overflow entries that fall into the (new) current year into their buckets.
+    fn rebucket_overflow(&mut self) {
+        let mut i = self.head[self.nbuckets];
+        while i != NIL {
+            let nx = self.next[i as usize];
+            if self.day(self.keys[i as usize]) < self.year_end {
+                self.unlink(i as usize);
+                self.link(i as usize);
+            }
+            i = nx;
+        }
+    }
+
+    /// The earliest (key, particle).
+    #[inline]
+    pub fn min(&mut self) -> (f64, usize) {
+        loop {
+            let b = (self.cur & self.mask) as usize;
+            let mut i = self.head[b];
+            if i != NIL {
+                let mut best = i as usize;
+                i = self.next[best];
+                while i != NIL {
+                    let j = i as usize;
+                    let (kj, kb) = (self.keys[j], self.keys[best]);
+                    if kj < kb || (kj == kb && j < best) {
+                        best = j;
+                    }
+                    i = self.next[j];
+                }
+                return (self.keys[best], best);
+            }
+            self.cur += 1;
+            if self.cur == self.year_end {
+                self.year_end += self.nbuckets as u64;
+                if self.head[self.nbuckets] == NIL {
+                    // Nothing anywhere: every key is +∞ (cannot happen in a running simulation).
+                    if self.keys.iter().all(|k| !k.is_finite()) {
+                        return (f64::INFINITY, 0);
+                    }
+                }
+                self.rebucket_overflow();
+                // Skip empty years quickly: jump to the earliest overflow day.
+                if self.head.iter().take(self.nbuckets).all(|&h| h == NIL) {
+                    let tmin = self.keys.iter().copied().fold(f64::INFINITY, f64::min);
+                    if !tmin.is_finite() {
+                        return (f64::INFINITY, 0);
+                    }
+                    self.cur = self.day(tmin);
+                    self.year_end = (self.cur & !self.mask) + self.nbuckets as u64;
+                    self.rebucket_overflow();
+                }
+            }
+        }
+    }
+}
+
+/// The queue the engine uses, chosen at run time.
+#[derive(Debug, Clone)]
+pub enum Queue {
+    /// Tournament tree.
+    Tree(TreeQueue),
+    /// Calendar queue.
+    Calendar(CalendarQueue),
+}
+
+impl Queue {
+    /// Set the key of particle `i`.
+    #[inline(always)]
+    pub fn update(&mut self, i: usize, key: f64) {
+        match self {
+            Queue::Tree(q) => q.update(i, key),
+            Queue::Calendar(q) => q.update(i, key),
+        }
+    }
+
+    /// The earliest (key, particle).
+    #[inline(always)]
+    pub fn min(&mut self) -> (f64, usize) {
+        match self {
+            Queue::Tree(q) => q.min(),
+            Queue::Calendar(q) => q.min(),
+        }
+    }
+
+    /// Replace all keys; `width` is the calendar's new bucket width.
+    pub fn rebuild(&mut self, keys: &[f64], width: f64) {
+        match self {
+            Queue::Tree(q) => q.rebuild(keys.iter().copied()),
+            Queue::Calendar(q) => q.rebuild_with_width(keys.iter().copied(), width),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// Both queues pop the same sequence as a plain sort (DynamO's sorter test, event_sorters_test).
+    #[test]
+    fn queues_agree_with_a_reference_sort() {
+        let n = 1000;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut keys: Vec<f64> = (0..n).map(|_| rng.random::<f64>() * 10.0).collect();
+        // Some exact ties and some infinities.
+        keys[5] = keys[6];
+        keys[7] = f64::INFINITY;
+        let mut tree = TreeQueue::new(n);
+        let mut cal = CalendarQueue::new(n, 0.02);
+        tree.rebuild(keys.iter().copied());
+        cal.rebuild_with_width(keys.iter().copied(), 0.02);
+        let mut now = 0.0;
+        for step in 0..20000 {
+            let reference = keys
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1.partial_cmp(b.1).unwrap().then(a.0.cmp(&b.0)))
+                .map(|(i, &k)| (k, i))
+                .unwrap();
+            assert_eq!(tree.min(), reference, "tree at step {step}");
+            assert_eq!(cal.min(), reference, "calendar at step {step}");
+            let (k, i) = reference;
+            now = k.max(now);
+            // Reschedule the popped particle and, sometimes, another one.
+            let nk = now + rng.random::<f64>().powi(3) * 30.0;
+            keys[i] = nk;
+            tree.update(i, nk);
+            cal.update(i, nk);
+            if step % 3 == 0 {
+                let j = rng.random_range(0..n);
+                let nk = now + rng.random::<f64>() * 2.0;
+                keys[j] = nk;
+                tree.update(j, nk);
+                cal.update(j, nk);
+            }
+        }
+    }
+}
