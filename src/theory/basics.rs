@@ -70,6 +70,43 @@ pub fn d_enskog(eta: f64, temperature: f64) -> f64 {
     3.0 / (8.0 * number_density(eta) * chi(eta)) * (temperature / PI).sqrt()
 }
 
+/// Dimension of space; the paper works in d = 3.
+pub const DIM: f64 = 3.0;
+
+/// Squared isothermal "thermal velocity" v_th² = (1/m)(∂p/∂n)_T of the paper's equation of state
+/// (Sec. V, after Eq. c1), with the FULL density derivative including χ's (theory.md §2):
+/// v_th² = (T/m){1 + 2(1+ε)[2ηχ + η² dχ/dη]}.
+pub fn v_th2(eta: f64, eps: f64, temperature: f64) -> f64 {
+    temperature * (1.0 + 2.0 * (1.0 + eps) * (2.0 * eta * chi(eta) + eta * eta * dchi_deta(eta)))
+}
+
+/// γ0 = (1 − ε²)/(2d) (paper, after Eq. S8fitnumerator).
+pub fn gamma0(eps: f64) -> f64 {
+    (1.0 - eps * eps) / (2.0 * DIM)
+}
+
+/// Mean dissipation rate of the stationary state, Γ0 = 2 T0 ω_E γ0 = T0 ω_E (1 − ε²)/3
+/// (paper, Sec. V with ν_coll = ω_E; theory.md §0). Equals m ξ0² (driving balances dissipation).
+pub fn dissipation_rate(eta: f64, eps: f64, t0: f64) -> f64 {
+    2.0 * t0 * omega_e(eta, t0) * gamma0(eps)
+}
+
+/// Temperature relaxation rate 3Γ0/(2T0) = 3 γ0 ω_E = ω_E (1 − ε²)/2 (theory.md §0): the rate at
+/// which a homogeneous temperature fluctuation relaxes to T0.
+pub fn temperature_relaxation_rate(eta: f64, eps: f64, t0: f64) -> f64 {
+    3.0 * gamma0(eps) * omega_e(eta, t0)
+}
+
+/// Dilute elastic shear viscosity (first Sonine), η0 = (5/16) a⁻² √(mT/π) (theory.md §0).
+pub fn eta0_dilute(temperature: f64) -> f64 {
+    5.0 / 16.0 * (temperature / PI).sqrt()
+}
+
+/// Dilute elastic heat conductivity (first Sonine), κ0 = (75/64) a⁻² √(T/(πm)) (theory.md §0).
+pub fn kappa0_dilute(temperature: f64) -> f64 {
+    75.0 / 64.0 * (temperature / PI).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -109,5 +146,50 @@ mod tests {
         for eta in [0.1, 0.3, 0.45] {
             assert!(close(z_carnahan_starling(eta), 1.0 + 4.0 * eta * chi(eta), 1e-14));
         }
+    }
+
+    #[test]
+    fn v_th2_and_relaxation_anchors() {
+        // (ε, η, p, v_th², Γ0, 3Γ0/(2T0)) of theory.md §0, six digits.
+        let rows = [
+            (0.8, 0.05, 0.115040, 1.436461, 0.092389, 0.138584),
+            (0.8, 0.10, 0.280584, 2.069959, 0.211745, 0.317618),
+            (0.8, 0.20, 0.865405, 4.339844, 0.571242, 0.856863),
+            (0.9, 0.05, 0.116126, 1.460709, 0.048761, 0.073141),
+            (0.9, 0.10, 0.285562, 2.129401, 0.111754, 0.167632),
+            (0.9, 0.20, 0.892262, 4.525391, 0.301489, 0.452233),
+        ];
+        // Printed with 6 decimals: agree to half a unit of the last digit.
+        let agrees = |x: f64, printed: f64| (x - printed).abs() <= 5.000_001e-7;
+        for (eps, eta, p, v2, g0, rate) in rows {
+            assert!(agrees(pressure(eta, eps, 1.0), p));
+            assert!(agrees(v_th2(eta, eps, 1.0), v2));
+            assert!(agrees(dissipation_rate(eta, eps, 1.0), g0));
+            assert!(agrees(temperature_relaxation_rate(eta, eps, 1.0), rate));
+            // Γ0 = m ξ0² and 3Γ0/(2T0) = 3γ0 ω_E.
+            assert!(close(xi0_sq(eta, eps, 1.0), dissipation_rate(eta, eps, 1.0), 1e-14));
+            let r = temperature_relaxation_rate(eta, eps, 1.0);
+            assert!(close(1.5 * dissipation_rate(eta, eps, 1.0), r, 1e-14));
+        }
+    }
+
+    #[test]
+    fn v_th2_is_the_derivative_of_the_pressure() {
+        // Central difference of p(n) at fixed T; relative truncation error ~ h² ≈ 1e-10.
+        for (eta, eps) in [(0.05, 0.8), (0.2, 0.9), (0.4, 1.0)] {
+            let h = 1e-5;
+            let dp_deta = (pressure(eta + h, eps, 1.0) - pressure(eta - h, eps, 1.0)) / (2.0 * h);
+            let dp_dn = dp_deta * PI / 6.0;
+            assert!(close(v_th2(eta, eps, 1.0), dp_dn, 1e-8));
+        }
+    }
+
+    #[test]
+    fn dilute_references() {
+        assert!(close(gamma0(0.8), 0.06, 1e-14));
+        assert!(close(eta0_dilute(1.0), 0.176_309_2, 1e-6));
+        assert!(close(kappa0_dilute(1.0), 0.661_159_7, 1e-6));
+        // Both scale as √T.
+        assert!(close(eta0_dilute(4.0), 2.0 * eta0_dilute(1.0), 1e-14));
     }
 }

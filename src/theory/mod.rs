@@ -1,7 +1,102 @@
 //! Closed-form kinetic theory and hydrodynamics (`../shared/design/theory.md`).
 //!
-//! Pure functions, no I/O. Units m = a = T0 = 1 unless a temperature is passed explicitly.
+//! Pure functions, no I/O (except the command-line front end in [`cli`]). Units m = a = T0 = 1 and
+//! d = 3; where a temperature matters it is passed explicitly.
+//!
+//! | module | content | theory.md |
+//! |---|---|---|
+//! | [`basics`] | n, χ, EOS, v_th², ω_E, Γ0, ξ0², γ0, η0, κ0, Haff | §0, §2, §6 |
+//! | [`crossover`] | crossover wave number q_c (Eq. eq:qc) | §1 |
+//! | [`sound`] | sound speeds c1 (Eq. c1), c2 (Eq. c2), sound damping γ | §2 |
+//! | [`transport`] | η_s, κ, ζ_b, D_T, ν_l of the three labelled theories | §3 |
+//! | [`enskog`] | elastic Enskog η_s, ζ, λ and the Yeh–Hummer correction of D | §6 |
+//! | [`diffusion`] | self-diffusion: Enskog elastic, Enskog driven, Garzó | §4 |
+//! | [`structure`] | Percus–Yevick static structure factor | §6 |
+//! | [`hydro`] | fluctuating hydrodynamics: S(q,ω), C_l(q,ω), poles | §5 |
+//!
+//! Each labelled theory is its own function; they are not mutually consistent (theory.md, preamble).
 
 pub mod basics;
+pub mod cli;
+pub mod crossover;
+pub mod diffusion;
+pub mod enskog;
+pub mod hydro;
+pub mod sound;
+pub mod structure;
+pub mod transport;
 
 pub use basics::*;
+pub use crossover::q_c;
+pub use diffusion::{d_enskog_driven, d_enskog_elastic, d_garzo};
+pub use hydro::{HydroModel, Modes};
+pub use sound::{c1, c2, sound_damping};
+pub use structure::s_percus_yevick;
+pub use transport::{Transport, TransportTheory};
+
+use thiserror::Error;
+
+/// Invalid input to a theory function: every message names the parameter, its value and the
+/// allowed range.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum TheoryError {
+    /// A parameter lies outside the range where the theory is defined.
+    #[error("invalid {name} = {value}: allowed range is {range}")]
+    OutOfRange {
+        /// Parameter name as the user gives it (e.g. `eta`).
+        name: &'static str,
+        /// The offending value, formatted.
+        value: String,
+        /// The allowed range in words.
+        range: &'static str,
+    },
+}
+
+/// Largest volume fraction accepted: random close packing is ≈ 0.64, the densest packing 0.7405.
+pub const ETA_MAX: f64 = 0.74;
+
+/// Checks η ∈ (0, 0.74), ε ∈ [0, 1] and T0 > 0 (all finite).
+pub fn validate_state(eta: f64, eps: f64, t0: f64) -> Result<(), TheoryError> {
+    if !(eta > 0.0 && eta < ETA_MAX) {
+        return Err(TheoryError::OutOfRange {
+            name: "eta",
+            value: format!("{eta}"),
+            range: "0 < eta < 0.74",
+        });
+    }
+    if !(0.0..=1.0).contains(&eps) {
+        return Err(TheoryError::OutOfRange {
+            name: "eps",
+            value: format!("{eps}"),
+            range: "0 <= eps <= 1",
+        });
+    }
+    if !(t0 > 0.0 && t0.is_finite()) {
+        return Err(TheoryError::OutOfRange {
+            name: "t0",
+            value: format!("{t0}"),
+            range: "0 < t0 < inf",
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validation_names_option_value_and_range() {
+        assert!(validate_state(0.2, 0.9, 1.0).is_ok());
+        assert!(validate_state(0.2, 0.0, 1.0).is_ok());
+        assert!(validate_state(0.2, 1.0, 1.0).is_ok());
+        let e = validate_state(0.8, 0.9, 1.0).unwrap_err().to_string();
+        assert_eq!(e, "invalid eta = 0.8: allowed range is 0 < eta < 0.74");
+        let e = validate_state(0.1, 1.5, 1.0).unwrap_err().to_string();
+        assert_eq!(e, "invalid eps = 1.5: allowed range is 0 <= eps <= 1");
+        assert!(validate_state(f64::NAN, 0.9, 1.0).is_err());
+        assert!(validate_state(0.0, 0.9, 1.0).is_err());
+        assert!(validate_state(0.1, f64::NAN, 1.0).is_err());
+        assert!(validate_state(0.1, 0.9, -1.0).is_err());
+    }
+}
