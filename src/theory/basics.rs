@@ -50,7 +50,8 @@ pub fn xi0_sq(eta: f64, eps: f64, temperature: f64) -> f64 {
 /// Sonine coefficient a2 of the homogeneous cooling state (van Noije & Ernst, d = 3),
 /// a2 = 16(1−ε)(1−2ε²)/[81 − 17ε + 30ε²(1−ε)].
 pub fn a2_hcs(eps: f64) -> f64 {
-    16.0 * (1.0 - eps) * (1.0 - 2.0 * eps * eps) / (81.0 - 17.0 * eps + 30.0 * eps * eps * (1.0 - eps))
+    16.0 * (1.0 - eps) * (1.0 - 2.0 * eps * eps)
+        / (81.0 - 17.0 * eps + 30.0 * eps * eps * (1.0 - eps))
 }
 
 /// Haff time t0 of free cooling, T(t) = T0/(1 + t/t0)², with
@@ -135,7 +136,10 @@ mod tests {
     #[test]
     fn pressure_and_dissipation_anchors() {
         // (ε, η, p, Γ0) of theory.md §0.
-        let rows = [(0.8, 0.05, 0.115040, 0.092389), (0.9, 0.20, 0.892262, 0.301489)];
+        let rows = [
+            (0.8, 0.05, 0.115040, 0.092389),
+            (0.9, 0.20, 0.892262, 0.301489),
+        ];
         for (eps, eta, p, g0) in rows {
             assert!(close(pressure(eta, eps, 1.0), p, 5e-6));
             assert!(close(xi0_sq(eta, eps, 1.0), g0, 5e-6));
@@ -144,7 +148,11 @@ mod tests {
         assert!(close(a2_hcs(0.9), -0.014560, 5e-5));
         // CS identity Z = 1 + 4ηχ.
         for eta in [0.1, 0.3, 0.45] {
-            assert!(close(z_carnahan_starling(eta), 1.0 + 4.0 * eta * chi(eta), 1e-14));
+            assert!(close(
+                z_carnahan_starling(eta),
+                1.0 + 4.0 * eta * chi(eta),
+                1e-14
+            ));
         }
     }
 
@@ -167,7 +175,11 @@ mod tests {
             assert!(agrees(dissipation_rate(eta, eps, 1.0), g0));
             assert!(agrees(temperature_relaxation_rate(eta, eps, 1.0), rate));
             // Γ0 = m ξ0² and 3Γ0/(2T0) = 3γ0 ω_E.
-            assert!(close(xi0_sq(eta, eps, 1.0), dissipation_rate(eta, eps, 1.0), 1e-14));
+            assert!(close(
+                xi0_sq(eta, eps, 1.0),
+                dissipation_rate(eta, eps, 1.0),
+                1e-14
+            ));
             let r = temperature_relaxation_rate(eta, eps, 1.0);
             assert!(close(1.5 * dissipation_rate(eta, eps, 1.0), r, 1e-14));
         }

@@ -215,7 +215,9 @@ impl StatePoint {
             "theory", "eta_s", "kappa", "zeta_b", "D_T", "nu_l", "gamma"
         );
         for t in &self.transport {
-            let gamma = t.sound_damping.map_or_else(|| "-".to_string(), |g| format!("{g:.6}"));
+            let gamma = t
+                .sound_damping
+                .map_or_else(|| "-".to_string(), |g| format!("{g:.6}"));
             let _ = writeln!(
                 out,
                 "  {:<20} {:>10.6} {:>10.6} {:>10.6} {:>10.6} {:>10.6} {:>10}",
@@ -304,7 +306,10 @@ pub fn render(args: &TheoryArgs) -> Result<String> {
         }
         let points = paper_grid()?;
         return if args.json {
-            Ok(serde_json::to_string_pretty(&points).context("serialising the paper tables")? + "\n")
+            Ok(
+                serde_json::to_string_pretty(&points).context("serialising the paper tables")?
+                    + "\n",
+            )
         } else {
             Ok(paper_tables_markdown(&points))
         };
@@ -344,8 +349,19 @@ mod tests {
         let out = render(&args(Some(0.2), Some(0.9), true, false)).unwrap();
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
         for key in [
-            "chi", "p", "v_th2", "omega_e", "dissipation_rate", "xi0_sq", "gamma0", "q_c", "c1",
-            "c2", "transport", "self_diffusion", "enskog_elastic",
+            "chi",
+            "p",
+            "v_th2",
+            "omega_e",
+            "dissipation_rate",
+            "xi0_sq",
+            "gamma0",
+            "q_c",
+            "c1",
+            "c2",
+            "transport",
+            "self_diffusion",
+            "enskog_elastic",
         ] {
             assert!(v.get(key).is_some(), "missing {key}");
         }
@@ -362,7 +378,9 @@ mod tests {
         assert!(text.contains("c1 (Eq. c1)") && text.contains("Garzó"));
         let md = render(&args(None, None, false, true)).unwrap();
         assert!(md.contains("| 0.2 | 0.8 | 1.29 |"));
-        assert!(md.contains("| 0.05 | 0.8 | 3.1929 | 2.2636 | 4.7052 | 2.8156 | 5.6181 | 2.7831 |"));
+        assert!(
+            md.contains("| 0.05 | 0.8 | 3.1929 | 2.2636 | 4.7052 | 2.8156 | 5.6181 | 2.7831 |")
+        );
         let json = render(&args(None, None, true, true)).unwrap();
         let v: serde_json::Value = serde_json::from_str(&json).unwrap();
         assert_eq!(v.as_array().unwrap().len(), 6);
@@ -370,9 +388,13 @@ mod tests {
 
     #[test]
     fn input_errors_name_option_value_and_range() {
-        let e = render(&args(Some(0.9), Some(0.8), false, false)).unwrap_err().to_string();
+        let e = render(&args(Some(0.9), Some(0.8), false, false))
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "invalid eta = 0.9: allowed range is 0 < eta < 0.74");
-        let e = render(&args(Some(0.1), Some(-0.2), false, false)).unwrap_err().to_string();
+        let e = render(&args(Some(0.1), Some(-0.2), false, false))
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "invalid eps = -0.2: allowed range is 0 <= eps <= 1");
         assert!(render(&args(Some(0.1), None, false, false)).is_err());
         assert!(render(&args(Some(0.1), None, false, true)).is_err());
@@ -387,7 +409,10 @@ mod tests {
             theory: TheoryArgs,
         }
         let c = Cli::try_parse_from(["theory", "--eta", "0.1", "--eps", "-0.5", "--json"]).unwrap();
-        assert_eq!((c.theory.eta, c.theory.eps, c.theory.json), (Some(0.1), Some(-0.5), true));
+        assert_eq!(
+            (c.theory.eta, c.theory.eps, c.theory.json),
+            (Some(0.1), Some(-0.5), true)
+        );
         let c = Cli::try_parse_from(["theory", "--table", "paper"]).unwrap();
         assert_eq!(c.theory.table, Some(TableKind::Paper));
         assert!(Cli::try_parse_from(["theory", "--table", "paper", "--eta", "0.1"]).is_err());

@@ -35,7 +35,11 @@ mod tests {
         ];
         for (eta, eps, printed) in rows {
             let q = q_c(eta, eps);
-            assert_eq!(format!("{q:.2}"), format!("{printed:.2}"), "eta={eta} eps={eps} q_c={q}");
+            assert_eq!(
+                format!("{q:.2}"),
+                format!("{printed:.2}"),
+                "eta={eta} eps={eps} q_c={q}"
+            );
         }
     }
 

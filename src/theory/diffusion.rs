@@ -10,7 +10,8 @@
 //!   D = D0 · 4/[(1+ε)² χ (1 + 3a2/16)], D0 = 3/(8 n a²) √(T/(πm)). The exact form of the cited
 //!   Eq. (2.10) could not be read; this is a reconstruction ([`GARZO_D_NOTE`]). Treat its
 //!   deviation from the Enskog forms as uncertain at the level of the a2 correction (≲ 0.3 % for
-//!   0.8 ≤ ε ≤ 0.9) and of the 4/(1+ε)² vs 2/(1+ε) structure (≈ 5 % at ε = 0.9).
+//!   0.8 ≤ ε ≤ 0.9) and of the 4/(1+ε)² vs 2/(1+ε) structure, which differ by the factor
+//!   2/(1+ε): 5 % at ε = 0.9, 11 % at ε = 0.8.
 
 use super::basics::{a2_hcs, chi, d_enskog, number_density, omega_e};
 use std::f64::consts::PI;

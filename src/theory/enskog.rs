@@ -23,7 +23,8 @@ pub fn enskog_elastic(eta: f64, temperature: f64) -> EnskogElastic {
     let b_rho = 4.0 * eta;
     let eta0 = eta0_dilute(temperature);
     EnskogElastic {
-        eta_s: eta0 * ((1.0 + 0.4 * b_rho * c).powi(2) / c + 48.0 / (25.0 * PI) * b_rho * b_rho * c),
+        eta_s: eta0
+            * ((1.0 + 0.4 * b_rho * c).powi(2) / c + 48.0 / (25.0 * PI) * b_rho * b_rho * c),
         zeta_bulk: eta0 * 16.0 / (5.0 * PI) * b_rho * b_rho * c,
         lambda: kappa0_dilute(temperature)
             * ((1.0 + 0.6 * b_rho * c).powi(2) / c + 32.0 / (25.0 * PI) * b_rho * b_rho * c),

@@ -276,7 +276,10 @@ impl HydroModel {
         let propagating = n_real == 1;
         if propagating {
             // Enforce the exact symmetry ω ↔ −ω* of a real M'.
-            let s = C64::new(0.5 * (sound[0].re - sound[1].re), 0.5 * (sound[0].im + sound[1].im));
+            let s = C64::new(
+                0.5 * (sound[0].re - sound[1].re),
+                0.5 * (sound[0].im + sound[1].im),
+            );
             sound = vec![s, -s.conj()];
         }
         Modes {
@@ -329,7 +332,11 @@ mod tests {
     fn integrate_real_line(f: &dyn Fn(f64) -> f64, w: f64, panels: usize, tol: f64) -> f64 {
         let g = |th: f64| {
             let c = th.cos();
-            if c <= 0.0 { 0.0 } else { f(w * th.tan()) * w / (c * c) }
+            if c <= 0.0 {
+                0.0
+            } else {
+                f(w * th.tan()) * w / (c * c)
+            }
         };
         fn simpson(a: f64, b: f64, fa: f64, fm: f64, fb: f64) -> f64 {
             (b - a) / 6.0 * (fa + 4.0 * fm + fb)
@@ -422,14 +429,18 @@ mod tests {
                 for q in [0.1, 0.5, 2.0] {
                     let f = |w: f64| m.s_closed(q, w, d_t, nu_l);
                     let w0 = c2(eta, 1.0, 1.0) * q;
-                    let integral = integrate_real_line(&f, w0, 64, 1e-11) / (2.0 * std::f64::consts::PI);
+                    let integral =
+                        integrate_real_line(&f, w0, 64, 1e-11) / (2.0 * std::f64::consts::PI);
                     assert!(
                         ((integral - target) / target).abs() < 1e-7,
                         "eta={eta} q={q}: {integral} vs {target}"
                     );
                     // Lyapunov form of the same integral, to rounding.
                     let lyap = m.s_static(q, d_t, nu_l);
-                    assert!(((lyap - target) / target).abs() < 1e-12, "{lyap} vs {target}");
+                    assert!(
+                        ((lyap - target) / target).abs() < 1e-12,
+                        "{lyap} vs {target}"
+                    );
                 }
             }
         }
@@ -445,10 +456,13 @@ mod tests {
         let mut previous = f64::INFINITY;
         for q in [0.1, 0.3, 1.0, 3.0] {
             let f = |w: f64| m.s_closed(q, w, t.d_t, t.nu_l);
-            let integral =
-                integrate_real_line(&f, c2(eta, eps, 1.0) * q, 64, 1e-11) / (2.0 * std::f64::consts::PI);
+            let integral = integrate_real_line(&f, c2(eta, eps, 1.0) * q, 64, 1e-11)
+                / (2.0 * std::f64::consts::PI);
             let lyap = m.s_static(q, t.d_t, t.nu_l);
-            assert!(((integral - lyap) / lyap).abs() < 1e-7, "q={q}: {integral} vs {lyap}");
+            assert!(
+                ((integral - lyap) / lyap).abs() < 1e-7,
+                "q={q}: {integral} vs {lyap}"
+            );
             assert!(lyap > 1.0 / m.v_th2);
             assert!(lyap < previous);
             previous = lyap;
@@ -459,7 +473,10 @@ mod tests {
     fn local_maxima(f: &dyn Fn(f64) -> f64, w_max: f64, n: usize) -> Vec<f64> {
         let w: Vec<f64> = (0..=n).map(|k| w_max * k as f64 / n as f64).collect();
         let s: Vec<f64> = w.iter().map(|&x| f(x)).collect();
-        (1..n).filter(|&k| s[k] > s[k - 1] && s[k] > s[k + 1]).map(|k| w[k]).collect()
+        (1..n)
+            .filter(|&k| s[k] > s[k - 1] && s[k] > s[k + 1])
+            .map(|k| w[k])
+            .collect()
     }
 
     #[test]
@@ -499,7 +516,11 @@ mod tests {
                 let gamma = sound_damping(eta, eps, 1.0, t.nu_l);
                 let s = modes.sound[0];
                 assert!((s.re / q - c).abs() < 1e-3 * c, "{} vs {c}", s.re / q);
-                assert!((-s.im / (q * q) - gamma).abs() < 1e-3 * gamma, "{} vs {gamma}", -s.im / (q * q));
+                assert!(
+                    (-s.im / (q * q) - gamma).abs() < 1e-3 * gamma,
+                    "{} vs {gamma}",
+                    -s.im / (q * q)
+                );
                 assert_eq!(modes.sound[1], -s.conj());
                 let rate = m.heat_relaxation_rate();
                 assert_eq!(modes.heat.re, 0.0);

@@ -34,8 +34,7 @@ pub fn sound_damping(eta: f64, eps: f64, t0: f64, nu_l: f64) -> f64 {
     let p0 = pressure(eta, eps, t0);
     let g0 = dissipation_rate(eta, eps, t0);
     let two_gamma = nu_l
-        + 4.0 * p0 * t0 / (3.0 * g0 * n0)
-            * ((1.0 + n_dlnchi_dn(eta)) / 3.0 + p0 / (DIM * t0 * n0));
+        + 4.0 * p0 * t0 / (3.0 * g0 * n0) * ((1.0 + n_dlnchi_dn(eta)) / 3.0 + p0 / (DIM * t0 * n0));
     0.5 * two_gamma
 }
 

@@ -5,7 +5,11 @@
 /// ∫₀¹ r^m j0(x r) dr for m = 2, 3, 5: power series for |x| < 2 (the closed forms cancel
 /// badly at small x), closed forms F2, F3, F5 of theory.md §6 otherwise.
 fn moment(m: u32, x: f64) -> f64 {
-    if x.abs() < 2.0 { moment_series(m, x) } else { moment_closed(m, x) }
+    if x.abs() < 2.0 {
+        moment_series(m, x)
+    } else {
+        moment_closed(m, x)
+    }
 }
 
 /// Σ_k (−1)^k x^{2k} / ((2k+1)! (m + 2k + 1)); 20 terms reach 2^40/41! ≈ 3e-38 at |x| = 2.
@@ -27,8 +31,10 @@ fn moment_closed(m: u32, x: f64) -> f64 {
     match m {
         2 => (s - x * c) / x.powi(3),
         3 => (2.0 * x * s - (x * x - 2.0) * c - 2.0) / x.powi(4),
-        5 => ((4.0 * x.powi(3) - 24.0 * x) * s - (x.powi(4) - 12.0 * x * x + 24.0) * c + 24.0)
-            / x.powi(6),
+        5 => {
+            ((4.0 * x.powi(3) - 24.0 * x) * s - (x.powi(4) - 12.0 * x * x + 24.0) * c + 24.0)
+                / x.powi(6)
+        }
         _ => unreachable!("only the moments 2, 3, 5 enter the PY direct correlation function"),
     }
 }
@@ -38,7 +44,9 @@ fn moment_closed(m: u32, x: f64) -> f64 {
 pub fn n_c_hat_percus_yevick(q: f64, eta: f64) -> f64 {
     let l1 = (1.0 + 2.0 * eta).powi(2) / (1.0 - eta).powi(4);
     let l2 = -(1.0 + 0.5 * eta).powi(2) / (1.0 - eta).powi(4);
-    -24.0 * eta * (l1 * moment(2, q) + 6.0 * eta * l2 * moment(3, q) + 0.5 * eta * l1 * moment(5, q))
+    -24.0
+        * eta
+        * (l1 * moment(2, q) + 6.0 * eta * l2 * moment(3, q) + 0.5 * eta * l1 * moment(5, q))
 }
 
 /// Percus–Yevick static structure factor S(q) = 1/(1 − n ĉ(q)) (a = 1).

@@ -140,8 +140,8 @@ pub fn garzo(eta: f64, eps: f64, temperature: f64) -> Transport {
     let a2 = a2_hcs(eps);
     let zeta_star = 5.0 / 12.0 * (1.0 - eps * eps) * (1.0 + 3.0 * a2 / 16.0);
     let nu_eta = (3.0 - eps) * (1.0 + eps) / 4.0 * (1.0 + 7.0 * a2 / 16.0);
-    let nu_kappa = (1.0 + eps) / 3.0
-        * (1.0 + 33.0 / 16.0 * (1.0 - eps) + (947.0 - 579.0 * eps) * a2 / 256.0);
+    let nu_kappa =
+        (1.0 + eps) / 3.0 * (1.0 + 33.0 / 16.0 * (1.0 - eps) + (947.0 - 579.0 * eps) * a2 / 256.0);
     let eta0 = eta0_dilute(temperature);
     Transport::from_viscosities(
         eta,
@@ -207,7 +207,10 @@ mod tests {
             let t = theory.coefficients(eta, 1.0, 1.0);
             let what = theory.name();
             assert!((t.eta_s / eta0_dilute(1.0) - 1.0).abs() < 1e-8, "{what}");
-            assert!((t.kappa / kappa0_dilute(1.0) - kappa_ratio).abs() < 1e-8, "{what}");
+            assert!(
+                (t.kappa / kappa0_dilute(1.0) - kappa_ratio).abs() < 1e-8,
+                "{what}"
+            );
         }
         // √T scaling.
         let a = dufty(0.2, 0.9, 1.0);
