@@ -20,8 +20,8 @@ use super::diffusion::{
 use super::enskog::{EnskogElastic, enskog_elastic};
 use super::sound::{c1, c2, sound_damping};
 use super::transport::TransportTheory;
-use super::{q_c, validate_state};
-use anyhow::{Context, Result, bail};
+use super::{TheoryError, q_c, validate_state};
+use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -137,7 +137,11 @@ impl StatePoint {
     /// Evaluates everything at (η, ε) with T0 = 1, after validating the input.
     pub fn new(eta: f64, eps: f64) -> Result<Self> {
         let t0 = 1.0;
-        validate_state(eta, eps, t0)?;
+        validate_state(eta, eps, t0).map_err(|e| match e {
+            TheoryError::OutOfRange { name, value, range } => {
+                anyhow!("invalid --{name} {value}: allowed range is {range}")
+            }
+        })?;
         let transport = TransportTheory::ALL
             .into_iter()
             .map(|theory| {
@@ -391,11 +395,11 @@ mod tests {
         let e = render(&args(Some(0.9), Some(0.8), false, false))
             .unwrap_err()
             .to_string();
-        assert_eq!(e, "invalid eta = 0.9: allowed range is 0 < eta < 0.74");
+        assert_eq!(e, "invalid --eta 0.9: allowed range is 0 < eta < 0.74");
         let e = render(&args(Some(0.1), Some(-0.2), false, false))
             .unwrap_err()
             .to_string();
-        assert_eq!(e, "invalid eps = -0.2: allowed range is 0 <= eps <= 1");
+        assert_eq!(e, "invalid --eps -0.2: allowed range is 0 <= eps <= 1");
         assert!(render(&args(Some(0.1), None, false, false)).is_err());
         assert!(render(&args(Some(0.1), None, false, true)).is_err());
     }

@@ -25,7 +25,7 @@ pub const ENSKOG_DRIVEN_NOTE: &str = "Enskog driven D = D_E·2/(1+ε): the proje
 Eq. (5) of Fiege et al. (theory.md §4)";
 
 /// Elastic Enskog self-diffusion D_E = 3/(8 n a² χ) √(T/(πm)) (theory.md §4; same as
-/// [`d_enskog`](crate::theory::basics::d_enskog)).
+/// [`d_enskog`]).
 pub fn d_enskog_elastic(eta: f64, temperature: f64) -> f64 {
     d_enskog(eta, temperature)
 }

@@ -5,7 +5,7 @@ use super::basics::{DIM, dissipation_rate, n_dlnchi_dn, number_density, pressure
 
 /// Sound speed in the inelastic regime D_T q² ≪ 3Γ0/(2T0), paper Eq. (c1):
 /// c² = v_th² − (2p0/(3 m n0)) [1 + (n0/χ)∂χ/∂n], with the full v_th² of
-/// [`v_th2`](crate::theory::basics::v_th2). Returns c (NaN if c² < 0, which does not happen for
+/// [`v_th2`]. Returns c (NaN if c² < 0, which does not happen for
 /// η < 0.74).
 pub fn c1(eta: f64, eps: f64, t0: f64) -> f64 {
     c1_squared(eta, eps, t0).sqrt()
