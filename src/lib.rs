@@ -27,5 +27,8 @@
 //! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
 //! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
 
+// Index loops over the three Cartesian components read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod sim;
 pub mod theory;

@@ -1,16 +1,25 @@
 //! End-to-end check of `granfluid theory --table paper` and `--eta/--eps --json` through the
-//! library's CLI module, against the values the paper prints (Table qcvalues) and the anchors of
+//! real binary, against the values the paper prints (Table qcvalues) and the anchors of
 //! theory.md (§2 sound-speed examples, §3d transport table). Each value must appear with exactly
 //! its printed digits.
 
-use granfluid::theory::cli::{TableKind, TheoryArgs, render};
+use std::process::Command;
+
+fn granfluid(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_granfluid"))
+        .args(args)
+        .output()
+        .expect("run granfluid");
+    assert!(
+        out.status.success(),
+        "granfluid {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
 
 fn paper_markdown() -> String {
-    render(&TheoryArgs {
-        table: Some(TableKind::Paper),
-        ..TheoryArgs::default()
-    })
-    .expect("the paper tables render")
+    granfluid(&["theory", "--table", "paper"])
 }
 
 #[test]
@@ -59,13 +68,7 @@ fn sound_speed_examples_of_theory_md_2() {
 
 #[test]
 fn state_point_json_matches_the_tables() {
-    let json = render(&TheoryArgs {
-        eta: Some(0.1),
-        eps: Some(0.8),
-        json: true,
-        table: None,
-    })
-    .unwrap();
+    let json = granfluid(&["theory", "--eta", "0.1", "--eps", "0.8", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     let get = |path: &[&str]| {
         let mut x = &v;
@@ -80,4 +83,18 @@ fn state_point_json_matches_the_tables() {
     assert!((get(&["dissipation_rate"]) - 0.211745).abs() < 5e-7);
     assert!((get(&["q_c"]) - 0.48).abs() < 5e-3);
     assert!((v["transport"][2]["nu_l"].as_f64().unwrap() - 1.5296).abs() < 5e-5);
+}
+
+#[test]
+fn bad_state_point_is_refused_with_the_range() {
+    let out = Command::new(env!("CARGO_BIN_EXE_granfluid"))
+        .args(["theory", "--eta", "0.9", "--eps", "0.8"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("eta") && err.contains("allowed range"),
+        "{err}"
+    );
 }

@@ -1,6 +1,7 @@
 //! Command-line interface (clap); `main.rs` only calls `main_entry`.
 
 mod simulate;
+mod theory;
 
 use clap::{Parser, Subcommand};
 
@@ -18,6 +19,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Measure engine throughput (collisions per second) on a grid of densities.
     Bench(simulate::BenchArgs),
+    /// Print the kinetic-theory and hydrodynamic predictions for a state point (or the paper's tables).
+    Theory(theory::TheoryArgs),
 }
 
 /// Parse the command line and run the command.
@@ -26,5 +29,6 @@ pub fn main_entry() -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Bench(a) => simulate::bench(&a),
+        Command::Theory(a) => theory::run(&a),
     }
 }

@@ -58,7 +58,7 @@ impl Recorder {
 
 impl Observer for Recorder {
     fn next_sample_time(&self) -> Option<f64> {
-        (self.samples.len() < self.count).then(|| self.samples.len() as f64 * self.dt)
+        (self.samples.len() < self.count).then_some(self.samples.len() as f64 * self.dt)
     }
     fn observe(&mut self, snap: &Snapshot<'_>) {
         self.samples.push((snap.t, snap.unwrapped[0], snap.vel[0]));

@@ -135,14 +135,13 @@ pub fn run_phases(
     e.set_dynamics(params.eps, params.drive.then_some((xi0_sq, f_dr)))?;
     let calibrated = phases.calibrate && params.drive && params.eps < 1.0 && phases.t_relax > 0.0;
     e.begin_phase();
-    let temperature_relax;
-    if calibrated {
+    let temperature_relax = if calibrated {
         calibrate(&mut e, phases.t_relax);
-        temperature_relax = f64::NAN;
+        f64::NAN
     } else {
         e.run(phases.t_relax, &mut []);
-        temperature_relax = e.stats().temperature(params.n);
-    }
+        e.stats().temperature(params.n)
+    };
     // 3. Production.
     e.begin_phase();
     let t0 = Instant::now();

@@ -1,6 +1,6 @@
 //! Closed-form kinetic theory and hydrodynamics (`../shared/design/theory.md`).
 //!
-//! Pure functions, no I/O (except the command-line front end in [`cli`]). Units m = a = T0 = 1 and
+//! Pure functions, no I/O (the `granfluid theory` command prints them). Units m = a = T0 = 1 and
 //! d = 3; where a temperature matters it is passed explicitly.
 //!
 //! | module | content | theory.md |
@@ -17,7 +17,6 @@
 //! Each labelled theory is its own function; they are not mutually consistent (theory.md, preamble).
 
 pub mod basics;
-pub mod cli;
 pub mod crossover;
 pub mod diffusion;
 pub mod enskog;

@@ -10,18 +10,18 @@
 //!   tables for the paper's grid η ∈ {0.05, 0.1, 0.2} × ε ∈ {0.8, 0.9}, as Markdown (or a JSON
 //!   array of the state points).
 
-use super::basics::{
+use anyhow::{Context, Result, anyhow, bail};
+use granfluid::theory::basics::{
     a2_hcs, chi, dchi_deta, dissipation_rate, gamma0, n_dlnchi_dn, number_density, omega_e,
     pressure, temperature_relaxation_rate, v_th2, xi0_sq,
 };
-use super::diffusion::{
+use granfluid::theory::diffusion::{
     ENSKOG_DRIVEN_NOTE, GARZO_D_NOTE, d_enskog_driven, d_enskog_elastic, d_garzo,
 };
-use super::enskog::{EnskogElastic, enskog_elastic};
-use super::sound::{c1, c2, sound_damping};
-use super::transport::TransportTheory;
-use super::{TheoryError, q_c, validate_state};
-use anyhow::{Context, Result, anyhow, bail};
+use granfluid::theory::enskog::{EnskogElastic, enskog_elastic};
+use granfluid::theory::sound::{c1, c2, sound_damping};
+use granfluid::theory::transport::TransportTheory;
+use granfluid::theory::{TheoryError, q_c, validate_state};
 use serde::Serialize;
 use std::fmt::Write as _;
 

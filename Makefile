@@ -1,0 +1,32 @@
+# granfluid — build, test, benchmark.
+#
+#   make test        unit + physics tests in an optimised test profile (a few minutes on 2 cores)
+#   make test-long   the long physics checks (marked #[ignore]), tens of minutes
+#   make bench       engine throughput table (median of 3 runs per point, one thread)
+#   make campaign    the default campaign end to end (see README: not available yet)
+
+CARGO ?= cargo
+PROFILE_TEST := --profile test-opt
+
+.PHONY: build test test-long bench lint campaign
+
+build:
+	$(CARGO) build --release
+
+test:
+	$(CARGO) test $(PROFILE_TEST)
+
+test-long:
+	$(CARGO) test $(PROFILE_TEST) -- --ignored
+
+lint:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --all-targets $(PROFILE_TEST) -- -D warnings
+
+bench: build
+	./target/release/granfluid bench --repeats 3 --large
+
+campaign:
+	@echo "make campaign: the campaign pipeline (issue 4) is not implemented yet." >&2
+	@echo "Run a single simulation instead, e.g.: ./target/release/granfluid simulate --n 2000 --eta 0.1 --eps 0.9" >&2
+	@exit 2

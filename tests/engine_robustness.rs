@@ -1,0 +1,278 @@
+//! Robustness of the engine at the extremes, determinism, the sampling hook, and bad input.
+
+use granfluid::sim::observer::Recorder;
+use granfluid::sim::{Engine, Phases, QueueKind, RunSummary, SimError, SimParams, run_phases};
+use granfluid::theory;
+
+fn summary(p: &SimParams, phases: Phases) -> RunSummary {
+    run_phases(p, &phases, &mut []).unwrap().summary
+}
+
+/// The summary without its wall-clock fields.
+fn physics_json(s: &RunSummary) -> serde_json::Value {
+    let mut v = serde_json::to_value(s).unwrap();
+    for k in ["wall_s", "wall_total_s", "collisions_per_s", "events_per_s"] {
+        v.as_object_mut().unwrap().remove(k);
+    }
+    v
+}
+
+#[test]
+fn nearly_elastic_collapse_is_avoided_at_eps_0_05() {
+    let p = SimParams::new(2000, 0.3, 0.05, 1);
+    let s = summary(
+        &p,
+        Phases {
+            t_eq: 5.0,
+            t_relax: 10.0,
+            t_run: 45.0,
+            calibrate: false,
+        },
+    );
+    assert!(s.collisions >= 1_000_000, "{} collisions", s.collisions);
+    // No Zeno cascade: the collision rate stays a small multiple of the Enskog rate at the
+    // measured temperature (measured ≈ 2.2×; a collapse would diverge).
+    let ratio = s.collision_rate / theory::omega_e(0.3, s.temperature);
+    assert!(ratio < 5.0, "collision rate {ratio} × Enskog");
+    assert!(s.events as f64 / s.t_run < 10.0 * s.n as f64 * theory::omega_e(0.3, s.temperature));
+    assert_eq!(s.pending_overflow, 0);
+    assert!(s.max_overlap < 1e-10);
+    assert!(s.momentum_max_abs < 1e-12 * s.n as f64);
+    assert!(s.energy_books_error < 1e-10);
+}
+
+#[test]
+fn dense_elastic_fluid_near_freezing() {
+    let mut p = SimParams::new(2000, 0.49, 1.0, 2);
+    p.drive = false;
+    let s = summary(
+        &p,
+        Phases {
+            t_eq: 5.0,
+            t_relax: 0.0,
+            t_run: 10.0,
+            calibrate: false,
+        },
+    );
+    assert!(s.max_overlap < 1e-10, "overlap {}", s.max_overlap);
+    assert!(s.energy_books_error < 1e-10);
+    assert!(s.z_pressure > 5.0 && s.z_pressure.is_finite());
+}
+
+#[test]
+fn tiny_hull_still_dissipates_once_per_episode() {
+    let mut p = SimParams::new(2000, 0.2, 0.8, 3);
+    p.delta = 1e-8;
+    let s = summary(
+        &p,
+        Phases {
+            t_eq: 5.0,
+            t_relax: 30.0,
+            t_run: 30.0,
+            calibrate: false,
+        },
+    );
+    assert!(s.energy_books_error < 1e-10);
+    assert_eq!(s.pending_overflow, 0);
+    // Every contact episode ends with exactly one hull exit (± the episodes open at the ends).
+    assert!((s.collisions - s.pending_core_hits).abs_diff(s.hull_exits) < 100);
+    assert!((s.temperature - 1.0).abs() < 0.06, "T = {}", s.temperature);
+    assert!(s.max_overlap < 1e-10);
+}
+
+/// 10⁵ time units with a rebase every time unit: energy conserved to 10⁻¹⁰.
+#[test]
+fn long_run_keeps_energy() {
+    let mut p = SimParams::new(32, 0.1, 1.0, 4);
+    p.drive = false;
+    let out = run_phases(
+        &p,
+        &Phases {
+            t_eq: 0.0,
+            t_relax: 0.0,
+            t_run: 1e5,
+            calibrate: false,
+        },
+        &mut [],
+    )
+    .unwrap();
+    let s = &out.production;
+    assert!(s.syncs >= 99_999);
+    let rel = (s.ekin_end - s.ekin_start).abs() / s.ekin_start;
+    assert!(
+        rel < 1e-10,
+        "energy drift {rel:e} over {} collisions",
+        s.collisions
+    );
+    assert!(out.summary.max_overlap < 1e-10);
+}
+
+#[test]
+fn same_seed_same_run_and_queues_agree() {
+    let phases = Phases {
+        t_eq: 2.0,
+        t_relax: 5.0,
+        t_run: 5.0,
+        calibrate: true,
+    };
+    let p = SimParams::new(1000, 0.2, 0.8, 5);
+    let a = summary(&p, phases);
+    let b = summary(&p, phases);
+    assert_eq!(physics_json(&a), physics_json(&b));
+    let mut pt = p.clone();
+    pt.queue = QueueKind::Tree;
+    let t = summary(&pt, phases);
+    let (mut ja, mut jt) = (physics_json(&a), physics_json(&t));
+    ja.as_object_mut().unwrap().remove("queue");
+    jt.as_object_mut().unwrap().remove("queue");
+    assert_eq!(
+        ja, jt,
+        "tree and calendar queues must give identical trajectories"
+    );
+    let mut p2 = p.clone();
+    p2.seed = 6;
+    let c = summary(&p2, phases);
+    assert_ne!(a.temperature, c.temperature);
+    assert_ne!(a.collisions, c.collisions);
+}
+
+/// Observers see exact sample times and do not perturb the dynamics.
+#[test]
+fn sampling_is_exact_and_does_not_perturb() {
+    let p = SimParams::new(1000, 0.1, 0.9, 7);
+    let phases = Phases {
+        t_eq: 2.0,
+        t_relax: 5.0,
+        t_run: 10.0,
+        calibrate: false,
+    };
+    let plain = summary(&p, phases);
+    let mut rec = Recorder::new(0.05, 201);
+    let obs = run_phases(&p, &phases, &mut [&mut rec]).unwrap().summary;
+    assert_eq!(plain.collisions, obs.collisions);
+    assert_eq!(plain.temperature, obs.temperature);
+    assert_eq!(plain.z_pressure, obs.z_pressure);
+    assert_eq!(rec.samples.len(), 201);
+    let vmax = 6.0; // |v| of a T = 1 Maxwellian practically never exceeds 6
+    for (k, w) in rec.samples.windows(2).enumerate() {
+        assert_eq!(w[0].0, k as f64 * 0.05);
+        let d: f64 = (0..3)
+            .map(|c| (w[1].1[c] - w[0].1[c]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(d <= vmax * 0.05 + 1e-12, "unwrapped position jumped by {d}");
+    }
+    for m in &rec.momentum {
+        assert!(m.iter().all(|x| x.abs() < 1e-12 * 1000.0));
+    }
+}
+
+fn err_of(p: SimParams) -> String {
+    match Engine::new(&p) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("accepted invalid input {p:?}"),
+    }
+}
+
+#[test]
+fn impossible_input_names_the_parameter_and_range() {
+    let base = SimParams::new(1000, 0.2, 0.8, 1);
+    let cases: Vec<(SimParams, &str)> = vec![
+        (
+            SimParams {
+                eta: 0.74,
+                ..base.clone()
+            },
+            "eta",
+        ),
+        (
+            SimParams {
+                eta: 0.0,
+                ..base.clone()
+            },
+            "eta",
+        ),
+        (
+            SimParams {
+                n: 1,
+                ..base.clone()
+            },
+            "n",
+        ),
+        (
+            SimParams {
+                n: 1001,
+                ..base.clone()
+            },
+            "even n",
+        ),
+        (
+            SimParams {
+                eps: 1.2,
+                ..base.clone()
+            },
+            "eps",
+        ),
+        (
+            SimParams {
+                eps: -0.1,
+                ..base.clone()
+            },
+            "eps",
+        ),
+        (
+            SimParams {
+                delta: 0.0,
+                ..base.clone()
+            },
+            "delta",
+        ),
+        (
+            SimParams {
+                f_dr: Some(-1.0),
+                ..base.clone()
+            },
+            "f_dr",
+        ),
+    ];
+    for (p, name) in cases {
+        let msg = err_of(p);
+        assert!(
+            msg.contains(name) && msg.contains("allowed range"),
+            "message: {msg}"
+        );
+    }
+    // Odd N is fine without driving.
+    assert!(
+        Engine::new(&SimParams {
+            n: 1001,
+            drive: false,
+            ..base.clone()
+        })
+        .is_ok()
+    );
+    // Too small a box for the cell list is refused with advice.
+    let e = Engine::new(&SimParams {
+        n: 4,
+        ..base.clone()
+    })
+    .err()
+    .unwrap();
+    assert!(
+        matches!(e, SimError::Infeasible(_)) && e.to_string().contains("use n ≥"),
+        "{e}"
+    );
+    let ph = Phases {
+        t_eq: 1.0,
+        t_relax: 1.0,
+        t_run: 0.0,
+        calibrate: false,
+    };
+    assert!(
+        run_phases(&base, &ph, &mut [])
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("t_run")
+    );
+}
