@@ -14,14 +14,14 @@ build:
 	$(CARGO) build --release
 
 test:
-	$(CARGO) test $(PROFILE_TEST)
+	$(CARGO) test --workspace $(PROFILE_TEST)
 
 test-long:
-	$(CARGO) test $(PROFILE_TEST) -- --ignored
+	$(CARGO) test --workspace $(PROFILE_TEST) -- --ignored
 
 lint:
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --all-targets $(PROFILE_TEST) -- -D warnings
+	$(CARGO) clippy --workspace --all-targets $(PROFILE_TEST) -- -D warnings
 
 bench: build
 	./target/release/granfluid bench --repeats 3 --large
