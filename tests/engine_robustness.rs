@@ -1,7 +1,10 @@
 //! Robustness of the engine at the extremes, determinism, the sampling hook, and bad input.
 
+use granfluid::sim::kernel::Kernel;
 use granfluid::sim::observer::Recorder;
-use granfluid::sim::{Engine, Phases, QueueKind, RunSummary, SimError, SimParams, run_phases};
+use granfluid::sim::{
+    Engine, KernelKind, Phases, QueueKind, RunSummary, SimError, SimParams, run_phases,
+};
 use granfluid::theory;
 
 fn summary(p: &SimParams, phases: Phases) -> RunSummary {
@@ -134,6 +137,28 @@ fn same_seed_same_run_and_queues_agree() {
     let c = summary(&p2, phases);
     assert_ne!(a.temperature, c.temperature);
     assert_ne!(a.collisions, c.collisions);
+}
+
+/// The AVX-512 and scalar kernels give bit-identical trajectories (driven, inelastic, dense).
+#[test]
+fn kernels_give_identical_trajectories() {
+    if !Kernel::avx512_available() {
+        eprintln!("no AVX-512 here: skipped (only the scalar kernel can run)");
+        return;
+    }
+    let phases = Phases {
+        t_eq: 2.0,
+        t_relax: 3.0,
+        t_run: 5.0,
+        calibrate: false,
+    };
+    let mut p = SimParams::new(2000, 0.4, 0.8, 8);
+    p.kernel = KernelKind::Scalar;
+    let a = summary(&p, phases);
+    p.kernel = KernelKind::Avx512;
+    let b = summary(&p, phases);
+    assert!(a.collisions > 100_000);
+    assert_eq!(physics_json(&a), physics_json(&b));
 }
 
 /// Observers see exact sample times and do not perturb the dynamics.

@@ -3,7 +3,9 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use granfluid::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
-use granfluid::sim::{Dissipation, Phases, QueueKind, RunSummary, SimParams, run_phases};
+use granfluid::sim::{
+    Dissipation, KernelKind, Phases, QueueKind, RunSummary, SimParams, run_phases,
+};
 use granfluid::theory;
 
 /// Options of `granfluid simulate`. Units: m = a = T = 1, times in a√(m/T).
@@ -57,6 +59,10 @@ pub struct SimulateArgs {
     /// Event queue: `calendar` (default) or `tree` (reference); trajectories are identical.
     #[arg(long, default_value = "calendar", value_parser = parse_queue)]
     pub queue: QueueKind,
+    /// Pair-prediction kernel: `auto` (AVX-512 where available), `scalar` or `avx512`;
+    /// trajectories are identical.
+    #[arg(long, default_value = "auto")]
+    pub kernel: KernelKind,
     /// Print one JSON object instead of a readable summary.
     #[arg(long)]
     pub json: bool,
@@ -83,6 +89,7 @@ impl SimulateArgs {
         p.tc_time = self.tc_time;
         p.sync_dt = self.sync_dt;
         p.queue = self.queue;
+        p.kernel = self.kernel;
         p
     }
 }
@@ -178,6 +185,9 @@ pub struct BenchArgs {
     /// Event queue.
     #[arg(long, default_value = "calendar", value_parser = parse_queue)]
     pub queue: QueueKind,
+    /// Pair-prediction kernel: `auto`, `scalar` or `avx512`.
+    #[arg(long, default_value = "auto")]
+    pub kernel: KernelKind,
     /// Print JSON lines instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -215,6 +225,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         for r in 0..a.repeats {
             let mut p = SimParams::new(n, eta, eps, 1000 + r as u64);
             p.queue = a.queue;
+            p.kernel = a.kernel;
             p.drive = eps < 1.0;
             let omega = theory::omega_e(eta, 1.0);
             let t_run = a.collisions as f64 / (0.5 * n as f64 * omega);

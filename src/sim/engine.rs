@@ -20,8 +20,9 @@
 use super::cells::{CellList, unpack};
 use super::error::SimError;
 use super::init;
+use super::kernel::{Kernel, NONE};
 use super::observer::{Observer, Snapshot};
-use super::params::{Dissipation, QueueKind, SimParams};
+use super::params::{Dissipation, KernelKind, QueueKind, SimParams};
 use super::queue::{CalendarQueue, Queue, TreeQueue};
 use super::stats::PhaseStats;
 use rand::{RngExt, SeedableRng};
@@ -30,7 +31,6 @@ use rand_distr::{Distribution, Exp1, StandardNormal};
 
 /// Most partners a particle can be pending with at once (the list almost always holds 0 or 1).
 pub const PENDING_MAX: usize = 8;
-const NONE: u32 = u32::MAX;
 const KIND_NONE: u8 = 0;
 const KIND_CORE: u8 = 1;
 const KIND_HULL: u8 = 2;
@@ -135,6 +135,7 @@ pub struct Engine {
     snap_vel: Vec<[f64; 3]>,
     stats: PhaseStats,
     books_base: (f64, f64, f64),
+    kernel: Kernel,
 }
 
 #[inline(always)]
@@ -208,6 +209,7 @@ impl Engine {
             snap_vel: Vec::new(),
             stats: PhaseStats::default(),
             books_base: (0.0, 0.0, 0.0),
+            kernel: select_kernel(params.kernel, n)?,
         };
         for i in 0..n {
             let c = e.cells.cell_of(&positions[i]);
@@ -257,6 +259,11 @@ impl Engine {
     /// Current kick rate per particle f_Dr (0 when driving is off).
     pub fn f_dr(&self) -> f64 {
         self.drive.as_ref().map_or(0.0, |d| d.f_dr)
+    }
+
+    /// The prediction kernel in use.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
     }
 
     /// Statistics of the current phase.
@@ -470,7 +477,7 @@ impl Engine {
         let ri = self.pos_at(i, t);
         let vi = self.p[i].v;
         let ncand = self.cells.gather27(self.p[i].cell, &mut self.cand);
-        let (dt, j) = scan_scalar(
+        let (dt, j) = self.kernel.scan(
             &self.p,
             &self.cand[..ncand],
             i as u32,
@@ -582,7 +589,7 @@ impl Engine {
         let ri = self.pos_at(i, t);
         let vi = self.p[i].v;
         let ncand = self.cells.gather9(new, axis, sign, &mut self.cand);
-        let (dt, j) = scan_scalar(
+        let (dt, j) = self.kernel.scan(
             &self.p,
             &self.cand[..ncand],
             i as u32,
@@ -933,45 +940,29 @@ impl Engine {
     }
 }
 
-/// Earliest core collision of i with the candidates: returns (time from now, partner), or
-/// (+∞, NONE). Branch-free per candidate; ties go to the smaller index, so any kernel that
-/// computes the same IEEE operations returns the same answer.
-#[inline]
-#[allow(clippy::too_many_arguments)]
-fn scan_scalar(
-    p: &[Particle],
-    cand: &[u32],
-    i: u32,
-    ri: [f64; 3],
-    vi: [f64; 3],
-    t: f64,
-    l: f64,
-    inv_l: f64,
-) -> (f64, u32) {
-    let mut best = f64::INFINITY;
-    let mut bj = NONE;
-    for &j in cand {
-        let q = &p[j as usize];
-        let dtj = t - q.t;
-        let mut dx = ri[0] - (q.r[0] + q.v[0] * dtj);
-        let mut dy = ri[1] - (q.r[1] + q.v[1] * dtj);
-        let mut dz = ri[2] - (q.r[2] + q.v[2] * dtj);
-        dx -= l * (dx * inv_l).round_ties_even();
-        dy -= l * (dy * inv_l).round_ties_even();
-        dz -= l * (dz * inv_l).round_ties_even();
-        let gx = vi[0] - q.v[0];
-        let gy = vi[1] - q.v[1];
-        let gz = vi[2] - q.v[2];
-        let b = dx * gx + dy * gy + dz * gz;
-        let g2 = gx * gx + gy * gy + gz * gz;
-        let c = (dx * dx + dy * dy + dz * dz) - 1.0;
-        let disc = b * b - g2 * c;
-        let tc = c.max(0.0) / (disc.max(0.0).sqrt() - b);
-        let ok = (b < 0.0) & (disc > 0.0) & (j != i);
-        let tc = if ok { tc } else { f64::INFINITY };
-        let better = (tc < best) | ((tc == best) & (j < bj) & ok);
-        best = if better { tc } else { best };
-        bj = if better { j } else { bj };
+/// The kernel for a requested kind: AVX-512 when asked for (or `auto`) and available.
+fn select_kernel(kind: KernelKind, n: usize) -> Result<Kernel, SimError> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let fits = n < (1 << 28);
+        match kind {
+            KernelKind::Scalar => Ok(Kernel::Scalar),
+            KernelKind::Auto if Kernel::avx512_available() && fits => Ok(Kernel::Avx512),
+            KernelKind::Auto => Ok(Kernel::Scalar),
+            KernelKind::Avx512 if Kernel::avx512_available() && fits => Ok(Kernel::Avx512),
+            KernelKind::Avx512 => Err(SimError::Infeasible(
+                "kernel = avx512 needs a processor with AVX-512F/VL and n < 2^28; use kernel = auto or scalar".into(),
+            )),
+        }
     }
-    (best, bj)
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = n;
+        match kind {
+            KernelKind::Avx512 => Err(SimError::Infeasible(
+                "kernel = avx512 is only available on x86_64".into(),
+            )),
+            _ => Ok(Kernel::Scalar),
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! The EDMD engine: driven inelastic hard spheres with virtual hulls (paper, Sec. II).
 //!
 //! Layers: [`params`] (inputs and their ranges), [`init`] (lattice, velocities, pairing),
-//! [`cells`] (cell list), [`queue`] (event queues), [`engine`] (the event loop and the collision
+//! [`cells`] (cell list), [`queue`] (event queues), [`kernel`] (pair prediction), [`engine`] (the event loop and the collision
 //! rules), [`observer`] (the sampling hook), [`stats`] (on-the-fly scalars), [`run`] (the three
 //! phases of a run).
 
@@ -9,6 +9,7 @@ pub mod cells;
 pub mod engine;
 pub mod error;
 pub mod init;
+pub mod kernel;
 pub mod observer;
 pub mod params;
 pub mod queue;
@@ -18,6 +19,6 @@ pub mod stats;
 pub use engine::Engine;
 pub use error::SimError;
 pub use observer::{Observer, Snapshot};
-pub use params::{Dissipation, Phases, QueueKind, SimParams};
+pub use params::{Dissipation, KernelKind, Phases, QueueKind, SimParams};
 pub use run::{RunOutcome, RunSummary, run_phases};
 pub use stats::PhaseStats;

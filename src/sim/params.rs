@@ -50,6 +50,33 @@ pub enum QueueKind {
     Tree,
 }
 
+/// Which pair-prediction kernel the engine uses. All give bit-identical trajectories.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum KernelKind {
+    /// AVX-512 when the processor has it, otherwise scalar.
+    #[default]
+    Auto,
+    /// Portable branch-free scalar code.
+    Scalar,
+    /// AVX-512 (an error where the processor lacks it).
+    Avx512,
+}
+
+impl std::str::FromStr for KernelKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(KernelKind::Auto),
+            "scalar" => Ok(KernelKind::Scalar),
+            "avx512" => Ok(KernelKind::Avx512),
+            _ => Err(format!(
+                "invalid kernel = {s}: allowed values are auto, scalar, avx512"
+            )),
+        }
+    }
+}
+
 /// Everything that defines the dynamics of one simulation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimParams {
@@ -77,6 +104,8 @@ pub struct SimParams {
     pub sync_dt: f64,
     /// Event queue.
     pub queue: QueueKind,
+    /// Pair-prediction kernel.
+    pub kernel: KernelKind,
 }
 
 impl SimParams {
@@ -95,6 +124,7 @@ impl SimParams {
             xi0_sq: None,
             sync_dt: DEFAULT_SYNC_DT,
             queue: QueueKind::Calendar,
+            kernel: KernelKind::Auto,
         }
     }
 

@@ -1,0 +1,261 @@
+//! Pair-prediction kernels: the earliest core collision of one particle with a list of
+//! candidates (methods.md §1(c); speed.md "Prediction kernel").
+//!
+//! For each candidate j, with both particles streamed to the current time t, the separation
+//! r = r_i − r_j (minimum image), relative velocity g = v_i − v_j, b = r·g, c = r² − a² and
+//! disc = b² − g² c give the contact time
+//! Δt = max(c, 0) / (√disc − b) when b < 0 and disc > 0 (approaching and hitting), else +∞.
+//! This is the cancellation-free root, and max(c, 0) is the stable event detection of
+//! Bannerman et al. (an overlapping, approaching pair collides now; never a negative time).
+//!
+//! Both kernels perform the same IEEE-754 operations in the same order (no fused multiply–add)
+//! and break ties towards the smaller particle index, so they return bit-identical results: the
+//! choice of kernel never changes a trajectory.
+
+use super::engine::Particle;
+
+/// "No partner".
+pub const NONE: u32 = u32::MAX;
+
+/// The kernel in use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// Portable branch-free scalar loop.
+    Scalar,
+    /// AVX-512 (8 candidates per step, masked gathers from the particle records).
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Kernel {
+    /// Whether this processor can run the AVX-512 kernel.
+    pub fn avx512_available() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
+    /// Earliest core collision of particle `i` (at `ri`, `vi`, time `t`) with the candidates:
+    /// (time from now, partner) or (+∞, [`NONE`]).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn scan(
+        self,
+        p: &[Particle],
+        cand: &[u32],
+        i: u32,
+        ri: [f64; 3],
+        vi: [f64; 3],
+        t: f64,
+        l: f64,
+        inv_l: f64,
+    ) -> (f64, u32) {
+        match self {
+            Kernel::Scalar => scan_scalar(p, cand, i, ri, vi, t, l, inv_l),
+            // SAFETY: this variant is only constructed after `avx512_available()` returned true.
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => unsafe { scan_avx512(p, cand, i, ri, vi, t, l, inv_l) },
+        }
+    }
+}
+
+/// The scalar kernel.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn scan_scalar(
+    p: &[Particle],
+    cand: &[u32],
+    i: u32,
+    ri: [f64; 3],
+    vi: [f64; 3],
+    t: f64,
+    l: f64,
+    inv_l: f64,
+) -> (f64, u32) {
+    let mut best = f64::INFINITY;
+    let mut bj = NONE;
+    for &j in cand {
+        let q = &p[j as usize];
+        let dtj = t - q.t;
+        let mut dx = ri[0] - (q.r[0] + q.v[0] * dtj);
+        let mut dy = ri[1] - (q.r[1] + q.v[1] * dtj);
+        let mut dz = ri[2] - (q.r[2] + q.v[2] * dtj);
+        dx -= l * (dx * inv_l).round_ties_even();
+        dy -= l * (dy * inv_l).round_ties_even();
+        dz -= l * (dz * inv_l).round_ties_even();
+        let gx = vi[0] - q.v[0];
+        let gy = vi[1] - q.v[1];
+        let gz = vi[2] - q.v[2];
+        let b = dx * gx + dy * gy + dz * gz;
+        let g2 = gx * gx + gy * gy + gz * gz;
+        let c = (dx * dx + dy * dy + dz * dz) - 1.0;
+        let disc = b * b - g2 * c;
+        let tc = c.max(0.0) / (disc.max(0.0).sqrt() - b);
+        let ok = (b < 0.0) & (disc > 0.0) & (j != i);
+        let tc = if ok { tc } else { f64::INFINITY };
+        let better = (tc < best) | ((tc == best) & (j < bj) & ok);
+        best = if better { tc } else { best };
+        bj = if better { j } else { bj };
+    }
+    (best, bj)
+}
+
+/// The AVX-512 kernel: 8 candidates per step; the fields of each candidate's 64-byte record
+/// (r, t, v) are gathered with masked gathers, so the tail needs no scalar loop.
+///
+/// # Safety
+/// The processor must support AVX-512F and AVX-512VL; every candidate index must be < p.len()
+/// and p.len() < 2²⁸ (gather offsets are 32-bit multiples of 8).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn scan_avx512(
+    p: &[Particle],
+    cand: &[u32],
+    i: u32,
+    ri: [f64; 3],
+    vi: [f64; 3],
+    t: f64,
+    l: f64,
+    inv_l: f64,
+) -> (f64, u32) {
+    use std::arch::x86_64::*;
+    const _: () = assert!(std::mem::size_of::<Particle>() == 64);
+    let base = p.as_ptr() as *const f64;
+    let inf = _mm512_set1_pd(f64::INFINITY);
+    let zero = _mm512_setzero_pd();
+    let one = _mm512_set1_pd(1.0);
+    let vt = _mm512_set1_pd(t);
+    let vl = _mm512_set1_pd(l);
+    let vinv = _mm512_set1_pd(inv_l);
+    let r = [
+        _mm512_set1_pd(ri[0]),
+        _mm512_set1_pd(ri[1]),
+        _mm512_set1_pd(ri[2]),
+    ];
+    let v = [
+        _mm512_set1_pd(vi[0]),
+        _mm512_set1_pd(vi[1]),
+        _mm512_set1_pd(vi[2]),
+    ];
+    let self_idx = _mm256_set1_epi32(i as i32);
+    let mut best = inf;
+    let mut bj = _mm256_set1_epi32(NONE as i32);
+    let mut k = 0;
+    while k < cand.len() {
+        let rem = cand.len() - k;
+        let m: __mmask8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
+        // SAFETY: the masked load reads only the `rem` valid entries of `cand`.
+        let idx = unsafe { _mm256_maskz_loadu_epi32(m, cand.as_ptr().add(k) as *const i32) };
+        let off = _mm256_slli_epi32::<3>(idx);
+        // SAFETY: masked-off lanes are not read; valid lanes index records inside `p`.
+        let g =
+            |field: usize| unsafe { _mm512_mask_i32gather_pd::<8>(zero, m, off, base.add(field)) };
+        let dtj = _mm512_sub_pd(vt, g(3));
+        let mut d = [zero; 3];
+        let mut gv = [zero; 3];
+        for a in 0..3 {
+            let va = g(4 + a);
+            let x = _mm512_sub_pd(r[a], _mm512_add_pd(g(a), _mm512_mul_pd(va, dtj)));
+            let rnd = _mm512_roundscale_pd::<0x08>(_mm512_mul_pd(x, vinv));
+            d[a] = _mm512_sub_pd(x, _mm512_mul_pd(vl, rnd));
+            gv[a] = _mm512_sub_pd(v[a], va);
+        }
+        let b = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(d[0], gv[0]), _mm512_mul_pd(d[1], gv[1])),
+            _mm512_mul_pd(d[2], gv[2]),
+        );
+        let g2 = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(gv[0], gv[0]), _mm512_mul_pd(gv[1], gv[1])),
+            _mm512_mul_pd(gv[2], gv[2]),
+        );
+        let r2 = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
+            _mm512_mul_pd(d[2], d[2]),
+        );
+        let c = _mm512_sub_pd(r2, one);
+        let disc = _mm512_sub_pd(_mm512_mul_pd(b, b), _mm512_mul_pd(g2, c));
+        let tc = _mm512_div_pd(
+            _mm512_max_pd(c, zero),
+            _mm512_sub_pd(_mm512_sqrt_pd(_mm512_max_pd(disc, zero)), b),
+        );
+        let ok = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, b, zero)
+            & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(disc, zero)
+            & _mm256_mask_cmpneq_epi32_mask(m, idx, self_idx);
+        let tc = _mm512_mask_blend_pd(ok, inf, tc);
+        let better = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(tc, best)
+            | (_mm512_cmp_pd_mask::<_CMP_EQ_OQ>(tc, best) & _mm256_cmplt_epu32_mask(idx, bj) & ok);
+        best = _mm512_mask_blend_pd(better, best, tc);
+        bj = _mm256_mask_blend_epi32(better, bj, idx);
+        k += 8;
+    }
+    let mut bt = [0.0f64; 8];
+    let mut bi = [0u32; 8];
+    // SAFETY: plain unaligned stores into local arrays of the right size.
+    unsafe {
+        _mm512_storeu_pd(bt.as_mut_ptr(), best);
+        _mm256_storeu_si256(bi.as_mut_ptr() as *mut __m256i, bj);
+    }
+    let (mut tbest, mut jbest) = (f64::INFINITY, NONE);
+    for lane in 0..8 {
+        if bt[lane] < tbest || (bt[lane] == tbest && bi[lane] < jbest) {
+            tbest = bt[lane];
+            jbest = bi[lane];
+        }
+    }
+    (tbest, jbest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// Both kernels agree bit for bit on random candidate sets, including overlapping pairs,
+    /// exact ties, the particle itself and every tail length.
+    #[test]
+    fn kernels_agree_bit_for_bit() {
+        if !Kernel::avx512_available() {
+            eprintln!("no AVX-512 on this processor: only the scalar kernel exists here");
+            return;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let l = 6.0;
+        let mut p: Vec<Particle> = (0..200)
+            .map(|_| Particle {
+                r: std::array::from_fn(|_| rng.random::<f64>() * l),
+                t: -rng.random::<f64>() * 0.1,
+                v: std::array::from_fn(|_| rng.random::<f64>() * 4.0 - 2.0),
+                counter: 0,
+                cell: 0,
+            })
+            .collect();
+        // An exact duplicate of particle 5 makes an exact tie.
+        p[6] = p[5];
+        for trial in 0..2000 {
+            let len = trial % 40;
+            let cand: Vec<u32> = (0..len).map(|_| rng.random_range(0..200u32)).collect();
+            let i = rng.random_range(0..200u32);
+            let qi = p[i as usize];
+            let t = 0.05;
+            let dt = t - qi.t;
+            let mut ri = [0.0; 3];
+            for k in 0..3 {
+                ri[k] = qi.r[k] + qi.v[k] * dt;
+            }
+            let a = scan_scalar(&p, &cand, i, ri, qi.v, t, l, 1.0 / l);
+            let b = unsafe { scan_avx512(&p, &cand, i, ri, qi.v, t, l, 1.0 / l) };
+            assert_eq!(
+                (a.0.to_bits() & !(1 << 63), a.1),
+                (b.0.to_bits() & !(1 << 63), b.1),
+                "trial {trial}"
+            );
+        }
+    }
+}
