@@ -3,7 +3,7 @@
 #   make test        unit + physics tests in an optimised test profile (a few minutes on 2 cores)
 #   make test-long   the long physics checks (marked #[ignore]), tens of minutes
 #   make bench       engine throughput table (median of 3 runs per point, one thread)
-#   make campaign    the default campaign end to end (see README: not available yet)
+#   make campaign    the default campaign end to end: run → reduce → tables (results/default/)
 
 CARGO ?= cargo
 PROFILE_TEST := --profile test-opt
@@ -26,7 +26,7 @@ lint:
 bench: build
 	./target/release/granfluid bench --repeats 3 --large
 
-campaign:
-	@echo "make campaign: the campaign pipeline (issue 4) is not implemented yet." >&2
-	@echo "Run a single simulation instead, e.g.: ./target/release/granfluid simulate --n 2000 --eta 0.1 --eps 0.9" >&2
-	@exit 2
+campaign: build
+	./target/release/granfluid campaign run campaigns/default.toml
+	./target/release/granfluid campaign tables campaigns/default.toml
+	@echo "tables: results/default/tables/scalars.md"

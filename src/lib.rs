@@ -24,11 +24,13 @@
 //! | `t_eq`, `t_relax`, `t_run` | | durations of elastic equilibration, relaxation, production |
 //!
 //! ## Layers
+//! - [`campaign`]: ensembles of runs, the results folder, reduction and tables.
 //! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
 //! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
 
 // Index loops over the three Cartesian components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod campaign;
 pub mod sim;
 pub mod theory;

@@ -1,5 +1,6 @@
 //! Command-line interface (clap); `main.rs` only calls `main_entry`.
 
+mod campaign;
 mod simulate;
 mod theory;
 
@@ -17,6 +18,8 @@ pub struct Cli {
 enum Command {
     /// Run one simulation (equilibration → relaxation → production) and report its scalars.
     Simulate(simulate::SimulateArgs),
+    /// Campaigns: ensembles of runs over (η, ε), resumable, reduced with error bars.
+    Campaign(campaign::CampaignArgs),
     /// Measure engine throughput (collisions per second) on a grid of densities.
     Bench(simulate::BenchArgs),
     /// Print the kinetic-theory and hydrodynamic predictions for a state point (or the paper's tables).
@@ -29,6 +32,7 @@ pub fn main_entry() -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Bench(a) => simulate::bench(&a),
+        Command::Campaign(a) => campaign::run(&a),
         Command::Theory(a) => theory::run(&a),
     }
 }

@@ -153,14 +153,7 @@ impl Engine {
         let n = params.n;
         let l = params.box_side();
         let hull = 1.0 + params.delta;
-        let cells = CellList::new(l, hull).ok_or_else(|| {
-            SimError::Infeasible(format!(
-                "box side L = {l:.4} (n = {n}, eta = {}) must hold between 3 and 1023 cells of side (1+delta)a = {hull}: \
-                 use n ≥ {} at this eta",
-                params.eta,
-                (params.eta * 6.0 / std::f64::consts::PI * (3.0 * hull).powi(3)).ceil() as u64
-            ))
-        })?;
+        let cells = cell_list(params)?;
         let seeded = |s| {
             let mut r = ChaCha8Rng::seed_from_u64(params.seed);
             r.set_stream(s);
@@ -229,6 +222,14 @@ impl Engine {
         }
         e.rebuild_queue();
         Ok(e)
+    }
+
+    /// Check that the parameters can be realised (valid ranges, a box that holds the cell list,
+    /// a lattice without overlap) without building the engine.
+    pub fn check_feasible(params: &SimParams) -> Result<(), SimError> {
+        params.validate()?;
+        cell_list(params)?;
+        init::fcc_cells(params.n, params.box_side()).map(|_| ())
     }
 
     /// Number of particles.
@@ -965,4 +966,19 @@ fn select_kernel(kind: KernelKind, n: usize) -> Result<Kernel, SimError> {
             _ => Ok(Kernel::Scalar),
         }
     }
+}
+
+/// The cell list for the parameters' box, or an error that says how to fix the input.
+fn cell_list(params: &SimParams) -> Result<CellList, SimError> {
+    let l = params.box_side();
+    let hull = 1.0 + params.delta;
+    CellList::new(l, hull).ok_or_else(|| {
+        SimError::Infeasible(format!(
+            "box side L = {l:.4} (n = {}, eta = {}) must hold between 3 and 1023 cells of side (1+delta)a = {hull}: \
+             use n ≥ {} at this eta",
+            params.n,
+            params.eta,
+            (params.eta * 6.0 / std::f64::consts::PI * (3.0 * hull).powi(3)).ceil() as u64
+        ))
+    })
 }

@@ -18,6 +18,9 @@ pub enum SimError {
     /// The parameters are individually valid but cannot be realised together.
     #[error("{0}")]
     Infeasible(String),
+    /// The run was stopped by its progress hook (e.g. Ctrl-C) before it finished.
+    #[error("run interrupted")]
+    Interrupted,
 }
 
 impl SimError {

@@ -10,18 +10,25 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-/// N positions in [0, L)³ on an FCC lattice with random vacancies.
-pub fn fcc_positions(n: usize, l: f64, rng: &mut ChaCha8Rng) -> Result<Vec<[f64; 3]>, SimError> {
+/// Number m of cubic FCC cells per axis (4m³ ≥ N sites) for N spheres in a box of side L, or an
+/// error if their nearest-neighbour distance L/(m√2) would not exceed a.
+pub fn fcc_cells(n: usize, l: f64) -> Result<usize, SimError> {
     let m = ((n as f64 / 4.0).cbrt().ceil() as usize).max(1);
     let m = if 4 * m * m * m < n { m + 1 } else { m };
-    let b = l / m as f64;
-    let nn = b / std::f64::consts::SQRT_2;
+    let nn = l / m as f64 / std::f64::consts::SQRT_2;
     if nn <= 1.0 + 1e-9 {
         return Err(SimError::Infeasible(format!(
             "cannot place n = {n} spheres without overlap on a {m}³-cell FCC lattice in a box of side {l:.4}: \
              nearest-neighbour distance {nn:.4} < a = 1 (lower eta or choose n = 4m³)"
         )));
     }
+    Ok(m)
+}
+
+/// N positions in [0, L)³ on an FCC lattice with random vacancies.
+pub fn fcc_positions(n: usize, l: f64, rng: &mut ChaCha8Rng) -> Result<Vec<[f64; 3]>, SimError> {
+    let m = fcc_cells(n, l)?;
+    let b = l / m as f64;
     const BASIS: [[f64; 3]; 4] = [
         [0.0, 0.0, 0.0],
         [0.5, 0.5, 0.0],

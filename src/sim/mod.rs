@@ -20,5 +20,5 @@ pub use engine::Engine;
 pub use error::SimError;
 pub use observer::{Observer, Snapshot};
 pub use params::{Dissipation, KernelKind, Phases, QueueKind, SimParams};
-pub use run::{RunOutcome, RunSummary, run_phases};
+pub use run::{Phase, RunOutcome, RunSummary, run_phases, run_phases_with};
 pub use stats::PhaseStats;

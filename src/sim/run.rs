@@ -115,18 +115,85 @@ pub struct RunOutcome {
     pub engine: Engine,
 }
 
+/// The phases of a run, for progress reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Elastic equilibration.
+    Equilibration,
+    /// Relaxation at ε with driving.
+    Relaxation,
+    /// Production.
+    Production,
+}
+
+impl Phase {
+    /// Short name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Equilibration => "equilibration",
+            Phase::Relaxation => "relaxation",
+            Phase::Production => "production",
+        }
+    }
+}
+
+/// Called between chunks of a phase with (phase, time done, phase duration); returning false
+/// stops the run with [`SimError::Interrupted`].
+pub type ProgressHook<'a> = dyn FnMut(Phase, f64, f64) -> bool + 'a;
+
+/// Number of chunks a phase is run in. Chunking does not change the trajectory: the end of a
+/// chunk is a global event that touches no particle.
+const CHUNKS: usize = 50;
+
+fn run_chunked(
+    e: &mut Engine,
+    phase: Phase,
+    duration: f64,
+    observers: &mut [&mut dyn Observer],
+    hook: &mut ProgressHook<'_>,
+) -> Result<(), SimError> {
+    if !hook(phase, 0.0, duration) {
+        return Err(SimError::Interrupted);
+    }
+    let step = duration / CHUNKS as f64;
+    for k in 1..=CHUNKS {
+        // Chunks end at exact multiples of the step, the last one exactly at `duration`.
+        let target = if k == CHUNKS {
+            duration
+        } else {
+            k as f64 * step
+        };
+        let done = e.stats().duration;
+        e.run(target - done, observers);
+        if !hook(phase, target, duration) {
+            return Err(SimError::Interrupted);
+        }
+    }
+    Ok(())
+}
+
 /// Run the three phases; only production feeds the observers and the summary.
 pub fn run_phases(
     params: &SimParams,
     phases: &Phases,
     observers: &mut [&mut dyn Observer],
 ) -> Result<RunOutcome, SimError> {
+    run_phases_with(params, phases, observers, &mut |_, _, _| true)
+}
+
+/// [`run_phases`] with a progress hook that can also stop the run.
+pub fn run_phases_with(
+    params: &SimParams,
+    phases: &Phases,
+    observers: &mut [&mut dyn Observer],
+    hook: &mut ProgressHook<'_>,
+) -> Result<RunOutcome, SimError> {
     phases.validate()?;
     let start = Instant::now();
     let mut e = Engine::new(params)?;
     // 1. Elastic equilibration (ε = 1, no driving).
     e.begin_phase();
-    e.run(phases.t_eq, &mut []);
+    run_chunked(&mut e, Phase::Equilibration, phases.t_eq, &mut [], hook)?;
     let temperature_eq = e.temperature_now();
     // 2. Relaxation at ε with driving.
     let xi0_sq_enskog = theory::xi0_sq(params.eta, params.eps, 1.0);
@@ -136,16 +203,16 @@ pub fn run_phases(
     let calibrated = phases.calibrate && params.drive && params.eps < 1.0 && phases.t_relax > 0.0;
     e.begin_phase();
     let temperature_relax = if calibrated {
-        calibrate(&mut e, phases.t_relax);
+        calibrate(&mut e, phases.t_relax, hook)?;
         f64::NAN
     } else {
-        e.run(phases.t_relax, &mut []);
+        run_chunked(&mut e, Phase::Relaxation, phases.t_relax, &mut [], hook)?;
         e.stats().temperature(params.n)
     };
     // 3. Production.
     e.begin_phase();
     let t0 = Instant::now();
-    e.run(phases.t_run, observers);
+    run_chunked(&mut e, Phase::Production, phases.t_run, observers, hook)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let s = e.stats().clone();
     let n = params.n;
@@ -211,11 +278,14 @@ pub fn run_phases(
 /// kicks put in (3/2) m ξ0² per particle, so ξ0² = (2/3) P / T^{3/2}. Each window's estimate is
 /// applied to the next window; the final value is the mean of the estimates of the second half
 /// of the windows, and it stays frozen during production.
-fn calibrate(e: &mut Engine, t_relax: f64) -> f64 {
+fn calibrate(e: &mut Engine, t_relax: f64, hook: &mut ProgressHook<'_>) -> Result<f64, SimError> {
     let n = e.n() as f64;
     let w = t_relax / CALIBRATION_WINDOWS as f64;
     let mut late = Vec::new();
     for k in 0..CALIBRATION_WINDOWS {
+        if !hook(Phase::Relaxation, k as f64 * w, t_relax) {
+            return Err(SimError::Interrupted);
+        }
         e.begin_phase();
         e.run(w, &mut []);
         let s = e.stats();
@@ -233,5 +303,5 @@ fn calibrate(e: &mut Engine, t_relax: f64) -> f64 {
         let mean = late.iter().sum::<f64>() / late.len() as f64;
         e.set_xi0_sq(mean);
     }
-    e.xi0_sq()
+    Ok(e.xi0_sq())
 }

@@ -1,0 +1,94 @@
+//! Typed errors of the campaign layer.
+
+use crate::sim::SimError;
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// What can go wrong with a campaign.
+#[derive(Debug, Error)]
+pub enum CampaignError {
+    /// The file is not valid TOML or has unknown keys / wrong types (the message has the line).
+    #[error("{file}: {msg}")]
+    Toml {
+        /// Campaign file.
+        file: String,
+        /// Parser message.
+        msg: String,
+    },
+    /// A value out of its allowed range.
+    #[error("{file}{}: invalid {key} = {value}: allowed range is {range}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Invalid {
+        /// Campaign file.
+        file: String,
+        /// Line of the value, when known.
+        line: Option<usize>,
+        /// Key (dotted path, list index in brackets).
+        key: String,
+        /// The value.
+        value: String,
+        /// The allowed range.
+        range: String,
+    },
+    /// The results folder belongs to a different campaign.
+    #[error(
+        "results folder {path} holds a different campaign ({why}); use another campaign name or --results folder"
+    )]
+    Mismatch {
+        /// Results folder.
+        path: PathBuf,
+        /// First difference.
+        why: String,
+    },
+    /// A simulation parameter problem.
+    #[error("{context}: {source}")]
+    Sim {
+        /// Which task or state point.
+        context: String,
+        /// The engine's error.
+        source: SimError,
+    },
+    /// File-system error.
+    #[error("{path}: {source}")]
+    Io {
+        /// Path involved.
+        path: PathBuf,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// Parquet layer error.
+    #[error(transparent)]
+    Table(#[from] granfluid_io::IoError),
+    /// Malformed JSON in the results folder.
+    #[error("{path}: {msg}")]
+    Json {
+        /// File.
+        path: PathBuf,
+        /// Parser message.
+        msg: String,
+    },
+    /// The campaign was stopped (Ctrl-C) before all tasks finished; finished runs are kept.
+    #[error(
+        "campaign interrupted: {done} runs finished in this session, the rest will be done by the next `campaign run`"
+    )]
+    Interrupted {
+        /// Runs finished before the stop.
+        done: usize,
+    },
+    /// Bad command-line value.
+    #[error("invalid {name} = {value}: allowed range is {range}")]
+    Option {
+        /// Option name.
+        name: String,
+        /// Its value.
+        value: String,
+        /// Allowed range.
+        range: String,
+    },
+}
+
+pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
+    move |source| CampaignError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}

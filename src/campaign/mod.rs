@@ -1,0 +1,21 @@
+//! Campaigns: ensembles of independent runs over a grid of (η, ε), run on a rayon pool, stored
+//! per run, resumable, reduced to ensemble means with standard errors.
+//!
+//! [`spec`] (campaign files) → [`plan`] (tasks with stable ids and seeds) → [`runner`] (pool,
+//! locks, atomic writes) → [`store`] (the results folder) → [`reduce`] (ensemble averages) →
+//! [`tables`] (scalar tables); [`status`] reports progress. This is the only layer that touches
+//! the file system and threads.
+
+pub mod error;
+pub mod plan;
+pub mod reduce;
+pub mod runner;
+pub mod spec;
+pub mod status;
+pub mod store;
+pub mod tables;
+
+pub use error::CampaignError;
+pub use plan::{Shard, Task};
+pub use runner::{NoProgress, Progress, RunReport, run_campaign};
+pub use spec::Campaign;

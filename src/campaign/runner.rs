@@ -1,0 +1,268 @@
+//! Running a campaign: expand, skip what is complete, run the rest on a rayon pool.
+//!
+//! Every task runs from its own elastic equilibration. A task holds an advisory lock on
+//! `locks/ID.lock` while it runs, so two processes given the same shard by mistake never work on
+//! the same run (the second skips it). Runs are written with [`Store::write_run`]: tables first,
+//! `run.json` last and atomically, so an interruption at any moment (Ctrl-C, SIGKILL, a full
+//! disk) leaves at worst an incomplete folder that the next `campaign run` clears and redoes.
+
+use super::error::{CampaignError, io_err};
+use super::plan::{Shard, Task, tasks};
+use super::spec::Campaign;
+use super::store::{RunFile, Store};
+use crate::sim::{Phase, RunSummary, SimError, run_phases_with};
+use granfluid_io::Table;
+use rayon::prelude::*;
+use std::fs::{File, TryLockError};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// Progress reports of a running campaign (the CLI draws them with indicatif).
+pub trait Progress: Sync {
+    /// The campaign starts: `total` tasks in scope, `done` of them already complete.
+    fn start(&self, total: usize, done: usize);
+    /// Worker `worker` starts `task`.
+    fn task_begin(&self, worker: usize, task: &Task);
+    /// Worker `worker` has simulated `done` of `total` time units of `phase`.
+    fn task_update(&self, worker: usize, task: &Task, phase: Phase, done: f64, total: f64);
+    /// Worker `worker` finished `task` (`None` if it was skipped or stopped).
+    fn task_end(&self, worker: usize, task: &Task, summary: Option<&RunSummary>);
+}
+
+/// No progress output.
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn start(&self, _: usize, _: usize) {}
+    fn task_begin(&self, _: usize, _: &Task) {}
+    fn task_update(&self, _: usize, _: &Task, _: Phase, _: f64, _: f64) {}
+    fn task_end(&self, _: usize, _: &Task, _: Option<&RunSummary>) {}
+}
+
+/// What a `campaign run` did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RunReport {
+    /// Tasks in scope (after sharding).
+    pub total: usize,
+    /// Tasks found complete and skipped.
+    pub skipped: usize,
+    /// Tasks run now.
+    pub ran: usize,
+    /// Tasks left to another process holding their lock.
+    pub busy: usize,
+}
+
+/// Simulate one task and build its tables.
+pub fn execute(
+    c: &Campaign,
+    t: &Task,
+    hook: &mut dyn FnMut(Phase, f64, f64) -> bool,
+) -> Result<(RunSummary, Vec<RunFile>), SimError> {
+    let p = c.sim_params(t.eta, t.eps, t.seed);
+    let out = run_phases_with(&p, &c.phases, &mut [], hook)?;
+    let s = out.summary;
+    let meta = provenance(c, t);
+    let tables = vec![RunFile {
+        stem: "summary".into(),
+        table: summary_table(t, &s),
+        meta,
+    }];
+    Ok((s, tables))
+}
+
+/// Key–value metadata every per-run file carries.
+pub fn provenance(c: &Campaign, t: &Task) -> Vec<(String, String)> {
+    vec![
+        ("granfluid.version".into(), env!("CARGO_PKG_VERSION").into()),
+        ("granfluid.campaign".into(), c.name.clone()),
+        (
+            "granfluid.task".into(),
+            serde_json::to_string(t).expect("task serialises"),
+        ),
+        (
+            "granfluid.units".into(),
+            "m = a = T = 1; time in a*sqrt(m/T)".into(),
+        ),
+    ]
+}
+
+/// Names of the physics scalars of a run, in table order (no wall-clock quantities: the
+/// tables must be bit-identical between reruns).
+pub const SCALARS: [&str; 12] = [
+    "temperature",
+    "z_pressure",
+    "collision_rate",
+    "a2",
+    "xi0_sq",
+    "f_dr",
+    "temperature_relax",
+    "momentum_max_abs",
+    "max_overlap",
+    "energy_books_error",
+    "hull_exits_per_collision",
+    "pending_core_hits_per_collision",
+];
+
+/// The value of scalar `name` of a run summary.
+pub fn scalar(s: &RunSummary, name: &str) -> f64 {
+    let c = s.collisions.max(1) as f64;
+    match name {
+        "temperature" => s.temperature,
+        "z_pressure" => s.z_pressure,
+        "collision_rate" => s.collision_rate,
+        "a2" => s.a2,
+        "xi0_sq" => s.xi0_sq,
+        "f_dr" => s.f_dr,
+        "temperature_relax" => s.temperature_relax,
+        "momentum_max_abs" => s.momentum_max_abs,
+        "max_overlap" => s.max_overlap,
+        "energy_books_error" => s.energy_books_error,
+        "hull_exits_per_collision" => s.hull_exits as f64 / c,
+        "pending_core_hits_per_collision" => s.pending_core_hits as f64 / c,
+        _ => panic!("unknown scalar {name}"),
+    }
+}
+
+/// One-row table of a run's scalars.
+pub fn summary_table(t: &Task, s: &RunSummary) -> Table {
+    let mut tab = Table::new()
+        .u64("seed", vec![t.seed])
+        .u64("n", vec![s.n as u64])
+        .f64("t_run", vec![s.t_run])
+        .u64("collisions", vec![s.collisions]);
+    for name in SCALARS {
+        tab = tab.f64(name, vec![scalar(s, name)]);
+    }
+    tab
+}
+
+/// Run the campaign's missing tasks (those of `shard`, if given) with `jobs` workers.
+pub fn run_campaign(
+    c: &Campaign,
+    results: &Path,
+    jobs: usize,
+    shard: Option<Shard>,
+    progress: &dyn Progress,
+    stop: &AtomicBool,
+) -> Result<RunReport, CampaignError> {
+    if jobs == 0 {
+        return Err(CampaignError::Option {
+            name: "--jobs".into(),
+            value: "0".into(),
+            range: "jobs ≥ 1".into(),
+        });
+    }
+    let store = Store::new(results, c);
+    store.prepare(c)?;
+    let all: Vec<Task> = tasks(c)
+        .into_iter()
+        .filter(|t| shard.is_none_or(|s| s.contains(t)))
+        .collect();
+    let pending: Vec<Task> = all
+        .iter()
+        .copied()
+        .filter(|t| store.complete_record(t).is_none())
+        .collect();
+    let mut report = RunReport {
+        total: all.len(),
+        skipped: all.len() - pending.len(),
+        ..Default::default()
+    };
+    progress.start(all.len(), report.skipped);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| CampaignError::Option {
+            name: "--jobs".into(),
+            value: jobs.to_string(),
+            range: e.to_string(),
+        })?;
+    let ran = AtomicUsize::new(0);
+    let busy = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let results: Vec<Result<(), CampaignError>> = pool.install(|| {
+        pending
+            .par_iter()
+            .map(|t| {
+                if stop.load(Ordering::Relaxed) || failed.load(Ordering::Relaxed) {
+                    return Ok(());
+                }
+                let worker = rayon::current_thread_index().unwrap_or(0);
+                let r = run_one(c, &store, t, worker, progress, stop);
+                match &r {
+                    Ok(Outcome::Ran) => {
+                        ran.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Ok(Outcome::Busy) => {
+                        busy.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Ok(Outcome::Stopped) => {}
+                    Err(_) => failed.store(true, Ordering::Relaxed),
+                }
+                r.map(|_| ())
+            })
+            .collect()
+    });
+    report.ran = ran.load(Ordering::Relaxed);
+    report.busy = busy.load(Ordering::Relaxed);
+    if let Some(e) = results.into_iter().find_map(Result::err) {
+        return Err(e);
+    }
+    if stop.load(Ordering::Relaxed) && report.ran + report.skipped + report.busy < report.total {
+        return Err(CampaignError::Interrupted { done: report.ran });
+    }
+    Ok(report)
+}
+
+enum Outcome {
+    Ran,
+    Busy,
+    Stopped,
+}
+
+fn run_one(
+    c: &Campaign,
+    store: &Store,
+    t: &Task,
+    worker: usize,
+    progress: &dyn Progress,
+    stop: &AtomicBool,
+) -> Result<Outcome, CampaignError> {
+    let lock_path = store.lock_path(t);
+    let lock = File::create(&lock_path).map_err(io_err(&lock_path))?;
+    match lock.try_lock() {
+        Ok(()) => {}
+        Err(TryLockError::WouldBlock) => return Ok(Outcome::Busy),
+        Err(TryLockError::Error(e)) => {
+            return Err(CampaignError::Io {
+                path: lock_path,
+                source: e,
+            });
+        }
+    }
+    // Another process may have finished it between our scan and the lock.
+    if store.complete_record(t).is_some() {
+        return Ok(Outcome::Busy);
+    }
+    progress.task_begin(worker, t);
+    let mut hook = |phase: Phase, done: f64, total: f64| {
+        progress.task_update(worker, t, phase, done, total);
+        !stop.load(Ordering::Relaxed)
+    };
+    let res = execute(c, t, &mut hook);
+    match res {
+        Ok((summary, tables)) => {
+            store.write_run(t, &summary, &tables)?;
+            progress.task_end(worker, t, Some(&summary));
+            Ok(Outcome::Ran)
+        }
+        Err(SimError::Interrupted) => {
+            progress.task_end(worker, t, None);
+            Ok(Outcome::Stopped)
+        }
+        Err(e) => Err(CampaignError::Sim {
+            context: format!("run {}", t.rel_dir()),
+            source: e,
+        }),
+    }
+}

@@ -1,0 +1,372 @@
+//! Campaign files (`campaigns/*.toml`): parsing, validation and the normalised [`Campaign`].
+//!
+//! Unknown keys are errors (with the line, from the TOML parser); out-of-range values are errors
+//! naming the key, the value, the allowed range and the line.
+
+use super::error::CampaignError;
+use crate::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
+use crate::sim::{Dissipation, Phases, SimParams};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use toml::Spanned;
+
+/// The campaign file as written (every number keeps its position for error messages).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCampaign {
+    name: Spanned<String>,
+    seed: Spanned<i64>,
+    n: Spanned<i64>,
+    eta: Vec<Spanned<f64>>,
+    eps: Vec<Spanned<f64>>,
+    runs: Spanned<i64>,
+    phases: RawPhases,
+    #[serde(default)]
+    driving: RawDriving,
+    #[serde(default)]
+    engine: RawEngine,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPhases {
+    t_eq: Spanned<f64>,
+    t_relax: Spanned<f64>,
+    t_run: Spanned<f64>,
+    #[serde(default)]
+    calibrate: bool,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawDriving {
+    drive: Option<bool>,
+    f_dr: Option<Spanned<f64>>,
+    xi0_sq: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawEngine {
+    delta: Option<Spanned<f64>>,
+    dissipation: Option<Spanned<String>>,
+    tc_time: Option<Spanned<f64>>,
+    sync_dt: Option<Spanned<f64>>,
+}
+
+/// Driving settings of a campaign.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Driving {
+    /// Pair driving on during relaxation and production.
+    pub drive: bool,
+    /// Kick rate per particle; `None` = ω_E(η, T = 1) for each η.
+    pub f_dr: Option<f64>,
+    /// Driving strength; `None` = the Enskog value for each (η, ε).
+    pub xi0_sq: Option<f64>,
+}
+
+/// Engine settings of a campaign.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EngineSettings {
+    /// Relative hull width δ.
+    pub delta: f64,
+    /// Dissipation rule.
+    pub dissipation: Dissipation,
+    /// TC time.
+    pub tc_time: f64,
+    /// Synchronisation interval.
+    pub sync_dt: f64,
+}
+
+/// A validated, normalised campaign (η and ε sorted ascending).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Campaign {
+    /// Name: also the results folder name.
+    pub name: String,
+    /// Master seed.
+    pub seed: u64,
+    /// Spheres per run.
+    pub n: usize,
+    /// Volume fractions.
+    pub eta: Vec<f64>,
+    /// Restitution coefficients.
+    pub eps: Vec<f64>,
+    /// Independent runs per (η, ε).
+    pub runs: u32,
+    /// Phase durations.
+    pub phases: Phases,
+    /// Driving.
+    pub driving: Driving,
+    /// Engine settings.
+    pub engine: EngineSettings,
+}
+
+fn line_of(src: &str, span: std::ops::Range<usize>) -> usize {
+    src[..span.start.min(src.len())].matches('\n').count() + 1
+}
+
+struct Checker<'a> {
+    file: &'a str,
+    src: &'a str,
+}
+
+impl Checker<'_> {
+    fn err<T: std::fmt::Display>(&self, key: &str, v: &Spanned<T>, range: &str) -> CampaignError {
+        CampaignError::Invalid {
+            file: self.file.to_string(),
+            line: Some(line_of(self.src, v.span())),
+            key: key.to_string(),
+            value: v.get_ref().to_string(),
+            range: range.to_string(),
+        }
+    }
+
+    fn f64_in(
+        &self,
+        key: &str,
+        v: &Spanned<f64>,
+        ok: impl Fn(f64) -> bool,
+        range: &str,
+    ) -> Result<f64, CampaignError> {
+        let x = *v.get_ref();
+        if x.is_finite() && ok(x) {
+            Ok(x)
+        } else {
+            Err(self.err(key, v, range))
+        }
+    }
+}
+
+/// Check a campaign name: it becomes a folder under the results folder, so it must be a single
+/// plain path component.
+pub fn valid_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 100
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.')
+        && !name.contains("..")
+}
+
+impl Campaign {
+    /// Parse and validate a campaign from TOML text; `file` names it in error messages.
+    pub fn from_toml(src: &str, file: &str) -> Result<Campaign, CampaignError> {
+        let raw: RawCampaign = toml::from_str(src).map_err(|e| CampaignError::Toml {
+            file: file.to_string(),
+            msg: e.to_string(),
+        })?;
+        let ck = Checker { file, src };
+        let name = raw.name.get_ref().clone();
+        if !valid_name(&name) {
+            return Err(ck.err(
+                "name",
+                &raw.name,
+                "1–100 characters from A–Z a–z 0–9 - _ . (no path separators, no '..', not starting with '.')",
+            ));
+        }
+        if *raw.seed.get_ref() < 0 {
+            return Err(ck.err("seed", &raw.seed, "seed ≥ 0"));
+        }
+        let n = *raw.n.get_ref();
+        if !(2..=100_000_000).contains(&n) {
+            return Err(ck.err("n", &raw.n, "2 ≤ n ≤ 10^8"));
+        }
+        let runs = *raw.runs.get_ref();
+        if !(1..=1_000_000).contains(&runs) {
+            return Err(ck.err("runs", &raw.runs, "1 ≤ runs ≤ 10^6"));
+        }
+        let mut eta = Vec::new();
+        for (k, v) in raw.eta.iter().enumerate() {
+            eta.push(ck.f64_in(
+                &format!("eta[{k}]"),
+                v,
+                |x| x > 0.0 && x < 0.74,
+                "0 < eta < 0.74",
+            )?);
+        }
+        let mut eps = Vec::new();
+        for (k, v) in raw.eps.iter().enumerate() {
+            eps.push(ck.f64_in(
+                &format!("eps[{k}]"),
+                v,
+                |x| (0.0..=1.0).contains(&x),
+                "0 ≤ eps ≤ 1",
+            )?);
+        }
+        for (key, list) in [("eta", &mut eta), ("eps", &mut eps)] {
+            if list.is_empty() {
+                return Err(CampaignError::Invalid {
+                    file: file.into(),
+                    line: None,
+                    key: key.into(),
+                    value: "[]".into(),
+                    range: "a non-empty list".into(),
+                });
+            }
+            list.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+            if let Some(w) = list.windows(2).find(|w| w[0] == w[1]) {
+                return Err(CampaignError::Invalid {
+                    file: file.into(),
+                    line: None,
+                    key: key.into(),
+                    value: w[0].to_string(),
+                    range: "each value at most once".into(),
+                });
+            }
+        }
+        let nonneg = |x: f64| x >= 0.0;
+        let phases = Phases {
+            t_eq: ck.f64_in("phases.t_eq", &raw.phases.t_eq, nonneg, "t_eq ≥ 0")?,
+            t_relax: ck.f64_in("phases.t_relax", &raw.phases.t_relax, nonneg, "t_relax ≥ 0")?,
+            t_run: ck.f64_in("phases.t_run", &raw.phases.t_run, |x| x > 0.0, "t_run > 0")?,
+            calibrate: raw.phases.calibrate,
+        };
+        let drive = raw.driving.drive.unwrap_or(true);
+        if drive && n % 2 == 1 {
+            return Err(ck.err("n", &raw.n, "an even n when driving is on"));
+        }
+        let f_dr = raw
+            .driving
+            .f_dr
+            .as_ref()
+            .map(|v| ck.f64_in("driving.f_dr", v, |x| x > 0.0, "f_dr > 0"))
+            .transpose()?;
+        let xi0_sq = raw
+            .driving
+            .xi0_sq
+            .as_ref()
+            .map(|v| ck.f64_in("driving.xi0_sq", v, nonneg, "xi0_sq ≥ 0"))
+            .transpose()?;
+        let e = &raw.engine;
+        let delta = e
+            .delta
+            .as_ref()
+            .map(|v| ck.f64_in("engine.delta", v, |x| x > 0.0 && x < 0.1, "0 < delta < 0.1"))
+            .transpose()?
+            .unwrap_or(DEFAULT_DELTA);
+        let dissipation = match &e.dissipation {
+            None => Dissipation::Hull,
+            Some(v) => v
+                .get_ref()
+                .parse()
+                .map_err(|_| ck.err("engine.dissipation", v, "\"hull\" or \"tc\""))?,
+        };
+        let tc_time = e
+            .tc_time
+            .as_ref()
+            .map(|v| ck.f64_in("engine.tc_time", v, nonneg, "tc_time ≥ 0"))
+            .transpose()?
+            .unwrap_or(DEFAULT_TC_TIME);
+        let sync_dt = e
+            .sync_dt
+            .as_ref()
+            .map(|v| ck.f64_in("engine.sync_dt", v, |x| x > 0.0, "sync_dt > 0"))
+            .transpose()?
+            .unwrap_or(DEFAULT_SYNC_DT);
+        let c = Campaign {
+            name,
+            seed: *raw.seed.get_ref() as u64,
+            n: n as usize,
+            eta,
+            eps,
+            runs: runs as u32,
+            phases,
+            driving: Driving {
+                drive,
+                f_dr,
+                xi0_sq,
+            },
+            engine: EngineSettings {
+                delta,
+                dissipation,
+                tc_time,
+                sync_dt,
+            },
+        };
+        // Every state point must be realisable (box large enough for the cell list, lattice fits).
+        for &eta in &c.eta {
+            let p = c.sim_params(eta, c.eps[0], 0);
+            p.validate().map_err(|e| CampaignError::Sim {
+                context: format!("{file}: eta = {eta}"),
+                source: e,
+            })?;
+            crate::sim::Engine::check_feasible(&p).map_err(|e| CampaignError::Sim {
+                context: format!("{file}: eta = {eta}"),
+                source: e,
+            })?;
+        }
+        Ok(c)
+    }
+
+    /// Read and validate a campaign file.
+    pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
+        let src = std::fs::read_to_string(path).map_err(|e| CampaignError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        Campaign::from_toml(&src, &path.display().to_string())
+    }
+
+    /// Simulation parameters of one task.
+    pub fn sim_params(&self, eta: f64, eps: f64, seed: u64) -> SimParams {
+        let mut p = SimParams::new(self.n, eta, eps, seed);
+        p.delta = self.engine.delta;
+        p.dissipation = self.engine.dissipation;
+        p.tc_time = self.engine.tc_time;
+        p.sync_dt = self.engine.sync_dt;
+        p.drive = self.driving.drive;
+        p.f_dr = self.driving.f_dr;
+        p.xi0_sq = self.driving.xi0_sq;
+        p
+    }
+
+    /// Whether `self` only adds work to `old` (same settings; η, ε supersets; at least as many
+    /// runs). Returns the first difference otherwise.
+    pub fn extends(&self, old: &Campaign) -> Result<(), String> {
+        let same = |what: &str, a: String, b: String| {
+            if a == b {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{what}: {b} in the results folder, {a} in the file"
+                ))
+            }
+        };
+        same("name", self.name.clone(), old.name.clone())?;
+        same("seed", self.seed.to_string(), old.seed.to_string())?;
+        same("n", self.n.to_string(), old.n.to_string())?;
+        same(
+            "phases",
+            format!("{:?}", self.phases),
+            format!("{:?}", old.phases),
+        )?;
+        same(
+            "driving",
+            format!("{:?}", self.driving),
+            format!("{:?}", old.driving),
+        )?;
+        same(
+            "engine",
+            format!("{:?}", self.engine),
+            format!("{:?}", old.engine),
+        )?;
+        if let Some(x) = old.eta.iter().find(|x| !self.eta.contains(x)) {
+            return Err(format!(
+                "eta = {x} is in the results folder but not in the file (values may only be added)"
+            ));
+        }
+        if let Some(x) = old.eps.iter().find(|x| !self.eps.contains(x)) {
+            return Err(format!(
+                "eps = {x} is in the results folder but not in the file (values may only be added)"
+            ));
+        }
+        if self.runs < old.runs {
+            return Err(format!(
+                "runs = {} in the file but {} in the results folder (runs may only grow)",
+                self.runs, old.runs
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,195 @@
+//! The results folder of a campaign:
+//!
+//! ```text
+//! results/NAME/campaign.json                       normalised campaign (guards the folder)
+//! results/NAME/runs/eta=E/eps=P/run=RRRR/*.parquet  per-run tables
+//! results/NAME/runs/eta=E/eps=P/run=RRRR/run.json   written last: marks the run complete
+//! results/NAME/locks/ID.lock                       advisory locks of runs in progress
+//! results/NAME/ensemble/*.parquet                  reduced ensemble averages
+//! results/NAME/tables/*.parquet, tables/*.md        scalar tables
+//! ```
+//!
+//! A run counts as complete only if its `run.json` parses and every file it lists exists with the
+//! recorded size and checksum; anything else in a run folder is debris of an interrupted run and
+//! is cleared before the run is redone.
+
+use super::error::{CampaignError, io_err};
+use super::plan::Task;
+use super::spec::Campaign;
+use crate::sim::RunSummary;
+use serde::{Deserialize, Serialize};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// One file of a run, as recorded in its `run.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FileRecord {
+    /// File name inside the run folder.
+    pub name: String,
+    /// Size in bytes.
+    pub bytes: u64,
+    /// FNV-1a 64-bit checksum of the contents, hex.
+    pub fnv64: String,
+}
+
+/// The `run.json` of a finished run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// The task.
+    pub task: Task,
+    /// The run's scalars.
+    pub summary: RunSummary,
+    /// Files of the run (all but run.json).
+    pub files: Vec<FileRecord>,
+}
+
+/// One table of a run, to be written as `STEM.parquet`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunFile {
+    /// File stem (observable name).
+    pub stem: String,
+    /// The table.
+    pub table: granfluid_io::Table,
+    /// Parquet key–value metadata (provenance, conventions, `granfluid.value_columns`).
+    pub meta: Vec<(String, String)>,
+}
+
+/// FNV-1a, 64 bit.
+pub fn fnv64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Paths of one campaign's results folder.
+#[derive(Debug, Clone)]
+pub struct Store {
+    /// `results/NAME`.
+    pub root: PathBuf,
+}
+
+impl Store {
+    /// The folder of campaign `c` under `results`.
+    pub fn new(results: &Path, c: &Campaign) -> Store {
+        Store {
+            root: results.join(&c.name),
+        }
+    }
+
+    /// Folder of one run.
+    pub fn run_dir(&self, t: &Task) -> PathBuf {
+        self.root.join("runs").join(t.rel_dir())
+    }
+
+    /// Lock file of one run.
+    pub fn lock_path(&self, t: &Task) -> PathBuf {
+        self.root.join("locks").join(format!("{:016x}.lock", t.id))
+    }
+
+    /// The ensemble folder.
+    pub fn ensemble_dir(&self) -> PathBuf {
+        self.root.join("ensemble")
+    }
+
+    /// The tables folder.
+    pub fn tables_dir(&self) -> PathBuf {
+        self.root.join("tables")
+    }
+
+    fn campaign_json(&self) -> PathBuf {
+        self.root.join("campaign.json")
+    }
+
+    /// Create the folder for `c`, or check that the existing folder holds the same campaign or
+    /// one that `c` only extends (then record the extension).
+    pub fn prepare(&self, c: &Campaign) -> Result<(), CampaignError> {
+        for d in [self.root.join("runs"), self.root.join("locks")] {
+            fs::create_dir_all(&d).map_err(io_err(&d))?;
+        }
+        let path = self.campaign_json();
+        if path.exists() {
+            let old = self.stored_campaign()?;
+            if &old != c {
+                c.extends(&old).map_err(|why| CampaignError::Mismatch {
+                    path: self.root.clone(),
+                    why,
+                })?;
+            } else {
+                return Ok(());
+            }
+        }
+        let json = serde_json::to_string_pretty(c).expect("campaign serialises");
+        granfluid_io::write_atomic(&path, json.as_bytes())?;
+        Ok(())
+    }
+
+    /// The campaign recorded in the folder.
+    pub fn stored_campaign(&self) -> Result<Campaign, CampaignError> {
+        let path = self.campaign_json();
+        let s = fs::read_to_string(&path).map_err(io_err(&path))?;
+        serde_json::from_str(&s).map_err(|e| CampaignError::Json {
+            path,
+            msg: e.to_string(),
+        })
+    }
+
+    /// The record of a complete run, or `None` if the run is missing, unfinished or damaged.
+    pub fn complete_record(&self, t: &Task) -> Option<RunRecord> {
+        let dir = self.run_dir(t);
+        let s = fs::read_to_string(dir.join("run.json")).ok()?;
+        let rec: RunRecord = serde_json::from_str(&s).ok()?;
+        if rec.task != *t {
+            return None;
+        }
+        for f in &rec.files {
+            let bytes = fs::read(dir.join(&f.name)).ok()?;
+            if bytes.len() as u64 != f.bytes || format!("{:016x}", fnv64(&bytes)) != f.fnv64 {
+                return None;
+            }
+        }
+        Some(rec)
+    }
+
+    /// Remove whatever an interrupted run left behind and create its empty folder.
+    pub fn clear_run(&self, t: &Task) -> Result<PathBuf, CampaignError> {
+        let dir = self.run_dir(t);
+        if dir.exists() {
+            fs::remove_dir_all(&dir).map_err(io_err(&dir))?;
+        }
+        fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+        Ok(dir)
+    }
+
+    /// Write the tables of a finished run, then its `run.json` (last, atomically).
+    pub fn write_run(
+        &self,
+        t: &Task,
+        summary: &RunSummary,
+        tables: &[RunFile],
+    ) -> Result<(), CampaignError> {
+        let dir = self.clear_run(t)?;
+        let mut files = Vec::new();
+        for f in tables {
+            let fname = format!("{}.parquet", f.stem);
+            let path = dir.join(&fname);
+            granfluid_io::write_parquet(&path, &f.table, &f.meta)?;
+            let bytes = fs::read(&path).map_err(io_err(&path))?;
+            files.push(FileRecord {
+                name: fname,
+                bytes: bytes.len() as u64,
+                fnv64: format!("{:016x}", fnv64(&bytes)),
+            });
+        }
+        let rec = RunRecord {
+            task: *t,
+            summary: summary.clone(),
+            files,
+        };
+        let json = serde_json::to_string_pretty(&rec).expect("record serialises");
+        granfluid_io::write_atomic(&dir.join("run.json"), json.as_bytes())?;
+        Ok(())
+    }
+}

@@ -1,0 +1,259 @@
+//! `granfluid campaign run|status|reduce|tables`.
+
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand};
+use granfluid::campaign::reduce::reduce;
+use granfluid::campaign::status::status;
+use granfluid::campaign::tables::write_tables;
+use granfluid::campaign::{Campaign, CampaignError, Progress, Shard, Task, run_campaign};
+use granfluid::sim::{Phase, RunSummary};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// `granfluid campaign …`
+#[derive(Debug, Args)]
+pub struct CampaignArgs {
+    #[command(subcommand)]
+    command: CampaignCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum CampaignCommand {
+    /// Run every missing run of the campaign (resumes an interrupted campaign).
+    Run(RunArgs),
+    /// Runs done / total, CPU time used and estimated time left, per (η, ε) and per shard.
+    Status(StatusArgs),
+    /// Ensemble means and standard errors of every scalar and table into results/NAME/ensemble/.
+    Reduce(CommonArgs),
+    /// Scalar tables per (η, ε) into results/NAME/tables/ (Parquet and Markdown); reduces first.
+    Tables(CommonArgs),
+}
+
+#[derive(Debug, Args)]
+struct CommonArgs {
+    /// Campaign file (TOML).
+    file: PathBuf,
+    /// Results folder (the campaign's outputs go to RESULTS/NAME/).
+    #[arg(long, default_value = "results")]
+    results: PathBuf,
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Worker threads (each runs one simulation at a time); default: all cores.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Run only shard I of K (0 ≤ I < K): the tasks whose stable id mod K equals I.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Progress bars: auto (when stderr is a terminal) or never.
+    #[arg(long, default_value = "auto")]
+    progress: String,
+}
+
+#[derive(Debug, Args)]
+struct StatusArgs {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Also show progress per shard for K shards.
+    #[arg(long, default_value_t = 1)]
+    shards: u64,
+    /// Workers assumed for the wall-time estimate; default: all cores.
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+/// Run a campaign subcommand.
+pub fn run(a: &CampaignArgs) -> Result<()> {
+    match &a.command {
+        CampaignCommand::Run(r) => cmd_run(r),
+        CampaignCommand::Status(s) => cmd_status(s),
+        CampaignCommand::Reduce(c) => cmd_reduce(c),
+        CampaignCommand::Tables(c) => {
+            cmd_reduce(c)?;
+            let camp = load(&c.file)?;
+            for f in write_tables(&camp, &c.results)? {
+                println!("wrote {}", f.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn load(file: &Path) -> Result<Campaign> {
+    Ok(Campaign::load(file)?)
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+struct Bars {
+    overall: ProgressBar,
+    workers: Vec<ProgressBar>,
+}
+
+impl Progress for Bars {
+    fn start(&self, total: usize, done: usize) {
+        self.overall.set_length(total as u64);
+        self.overall.set_position(done as u64);
+        self.overall.reset_eta();
+    }
+    fn task_begin(&self, worker: usize, task: &Task) {
+        if let Some(b) = self.workers.get(worker) {
+            b.set_message(format!("{} starting", task.rel_dir()));
+            b.set_position(0);
+        }
+    }
+    fn task_update(&self, worker: usize, task: &Task, phase: Phase, done: f64, total: f64) {
+        if let Some(b) = self.workers.get(worker) {
+            b.set_length(1000);
+            b.set_position(if total > 0.0 {
+                (1000.0 * done / total) as u64
+            } else {
+                1000
+            });
+            b.set_message(format!(
+                "{} {} t = {done:.0}/{total:.0}",
+                task.rel_dir(),
+                phase.name()
+            ));
+        }
+    }
+    fn task_end(&self, worker: usize, task: &Task, summary: Option<&RunSummary>) {
+        if let Some(s) = summary {
+            self.overall.inc(1);
+            self.overall
+                .set_message(format!("last: {} T = {:.4}", task.rel_dir(), s.temperature));
+        }
+        if let Some(b) = self.workers.get(worker) {
+            b.set_message("idle");
+            b.set_position(0);
+        }
+    }
+}
+
+fn cmd_run(r: &RunArgs) -> Result<()> {
+    let camp = load(&r.common.file)?;
+    let jobs = r.jobs.unwrap_or_else(cores);
+    let shard = match &r.shard {
+        None => None,
+        Some(s) => Some(Shard::parse(s).ok_or_else(|| CampaignError::Option {
+            name: "--shard".into(),
+            value: s.clone(),
+            range: "I/K with integers 0 ≤ I < K".into(),
+        })?),
+    };
+    if r.progress != "auto" && r.progress != "never" {
+        anyhow::bail!(
+            "invalid --progress = {}: allowed values are auto, never",
+            r.progress
+        );
+    }
+    let mp = MultiProgress::new();
+    if r.progress == "never" {
+        mp.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    let overall = mp.add(ProgressBar::new(0));
+    overall.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} runs, ETA {eta}  {msg}")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    overall.set_prefix(camp.name.clone());
+    overall.enable_steady_tick(Duration::from_millis(500));
+    let workers = (0..jobs)
+        .map(|k| {
+            let b = mp.add(ProgressBar::new(1000));
+            b.set_style(
+                ProgressStyle::with_template("  worker {prefix} [{bar:20}] {msg}")
+                    .expect("template")
+                    .progress_chars("=> "),
+            );
+            b.set_prefix(k.to_string());
+            b.set_message("idle");
+            b
+        })
+        .collect();
+    let bars = Bars { overall, workers };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A failure to install the handler (e.g. a second one in tests) only loses clean Ctrl-C.
+        let _ = ctrlc::set_handler(move || {
+            eprintln!(
+                "\nstopping: finishing nothing new; runs in progress are abandoned and redone next time"
+            );
+            stop.store(true, Ordering::SeqCst);
+        });
+    }
+    let t0 = std::time::Instant::now();
+    let rep = run_campaign(&camp, &r.common.results, jobs, shard, &bars, &stop);
+    bars.overall.finish_and_clear();
+    for b in &bars.workers {
+        b.finish_and_clear();
+    }
+    let rep = rep.with_context(|| format!("campaign {}", camp.name))?;
+    println!(
+        "campaign {}: {} runs in scope, {} already complete, {} run now, {} left to another process ({:.1} s, {} workers)",
+        camp.name,
+        rep.total,
+        rep.skipped,
+        rep.ran,
+        rep.busy,
+        t0.elapsed().as_secs_f64(),
+        jobs
+    );
+    Ok(())
+}
+
+fn cmd_status(s: &StatusArgs) -> Result<()> {
+    let camp = load(&s.common.file)?;
+    let jobs = s.jobs.unwrap_or_else(cores) as f64;
+    let (pts, shards) = status(&camp, &s.common.results, s.shards);
+    println!(
+        "campaign {} ({}):",
+        camp.name,
+        s.common.results.join(&camp.name).display()
+    );
+    println!(
+        "| eta | eps | runs done | CPU used [s] | CPU left [s] | wall left at {jobs} workers [s] |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for p in &pts {
+        println!(
+            "| {} | {} | {}/{} | {:.1} | {:.1} | {:.1} |",
+            p.eta,
+            p.eps,
+            p.done,
+            p.total,
+            p.cpu_s,
+            p.cpu_left_s,
+            p.cpu_left_s / jobs
+        );
+    }
+    if s.shards > 1 {
+        println!("| shard | runs done |\n|---|---|");
+        for (k, (d, t)) in shards.iter().enumerate() {
+            println!("| {k}/{} | {d}/{t} |", s.shards);
+        }
+    }
+    Ok(())
+}
+
+fn cmd_reduce(c: &CommonArgs) -> Result<()> {
+    let camp = load(&c.file)?;
+    let rep = reduce(&camp, &c.results)?;
+    for (eta, eps, n) in &rep.points {
+        println!("eta = {eta}, eps = {eps}: {n} runs reduced");
+    }
+    for f in &rep.files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
