@@ -123,9 +123,14 @@ pub fn scalar(s: &RunSummary, name: &str) -> f64 {
     }
 }
 
-/// One-row table of a run's scalars.
+/// One-row table of a run's scalars. Every per-run table carries its state point and run index
+/// as columns (eta, eps, run), so a glob over the runs folder reads as one dataset without any
+/// partition inference; the hive-style folder names repeat them for humans and path filters.
 pub fn summary_table(t: &Task, s: &RunSummary) -> Table {
     let mut tab = Table::new()
+        .f64("eta", vec![t.eta])
+        .f64("eps", vec![t.eps])
+        .u64("run", vec![t.run as u64])
         .u64("seed", vec![t.seed])
         .u64("n", vec![s.n as u64])
         .f64("t_run", vec![s.t_run])

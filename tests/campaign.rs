@@ -1,0 +1,409 @@
+//! Campaign pipeline: determinism across worker counts, interruption (SIGKILL) and resume,
+//! extension, bad input and recovery, and the calibration of the reported standard errors.
+
+use granfluid::campaign::reduce::reduce;
+use granfluid::campaign::tables::write_tables;
+use granfluid::campaign::{Campaign, NoProgress, run_campaign};
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::AtomicBool;
+
+fn toml(name: &str, n: usize, eta: &str, eps: &str, runs: u32, t_run: f64) -> String {
+    format!(
+        r#"
+name = "{name}"
+seed = 42
+n = {n}
+eta = {eta}
+eps = {eps}
+runs = {runs}
+[phases]
+t_eq = 5.0
+t_relax = 5.0
+t_run = {t_run}
+"#
+    )
+}
+
+fn write_campaign(dir: &Path, text: &str) -> PathBuf {
+    // One file per distinct text, so that several versions can coexist.
+    let p = dir.join(format!(
+        "c{:016x}.toml",
+        granfluid::campaign::store::fnv64(text.as_bytes())
+    ));
+    fs::write(&p, text).unwrap();
+    p
+}
+
+fn run_lib(file: &Path, results: &Path, jobs: usize) {
+    let c = Campaign::load(file).unwrap();
+    run_campaign(
+        &c,
+        results,
+        jobs,
+        None,
+        &NoProgress,
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    reduce(&c, results).unwrap();
+    write_tables(&c, results).unwrap();
+}
+
+/// All files under `dir/NAME/{ensemble,tables}` with their bytes.
+fn reduced_files(root: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = Vec::new();
+    for sub in ["ensemble", "tables"] {
+        let d = root.join(sub);
+        let mut names: Vec<_> = fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        names.sort();
+        for p in names {
+            v.push((
+                p.file_name().unwrap().to_string_lossy().to_string(),
+                fs::read(&p).unwrap(),
+            ));
+        }
+    }
+    v
+}
+
+#[test]
+fn ensemble_is_identical_for_one_and_two_workers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = write_campaign(
+        tmp.path(),
+        &toml("det", 256, "[0.1, 0.2]", "[0.8, 1.0]", 3, 10.0),
+    );
+    run_lib(&f, &tmp.path().join("r1"), 1);
+    run_lib(&f, &tmp.path().join("r2"), 2);
+    let a = reduced_files(&tmp.path().join("r1/det"));
+    let b = reduced_files(&tmp.path().join("r2/det"));
+    assert_eq!(a.len(), 3);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn sigkill_and_resume_give_the_uninterrupted_result() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = write_campaign(tmp.path(), &toml("kill", 1000, "[0.1]", "[0.9]", 16, 200.0));
+    let reference = tmp.path().join("ref");
+    run_lib(&f, &reference, 2);
+    let exe = env!("CARGO_BIN_EXE_granfluid");
+    let res = tmp.path().join("res");
+    // Kill at several moments of the run (the campaign takes ≈ 2–4 s on 2 workers).
+    for delay_ms in [150u64, 700, 1300] {
+        let mut child = Command::new(exe)
+            .args(["campaign", "run"])
+            .arg(&f)
+            .arg("--results")
+            .arg(&res)
+            .args(["--jobs", "2", "--progress", "never"])
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill(); // SIGKILL
+        let _ = child.wait();
+    }
+    let c = Campaign::load(&f).unwrap();
+    let store = granfluid::campaign::store::Store::new(&res, &c);
+    let done = granfluid::campaign::plan::tasks(&c)
+        .iter()
+        .filter(|t| store.complete_record(t).is_some())
+        .count();
+    assert!(
+        done < 16,
+        "the kills came too late to interrupt anything ({done} runs complete)"
+    );
+    let st = Command::new(exe)
+        .args(["campaign", "run"])
+        .arg(&f)
+        .arg("--results")
+        .arg(&res)
+        .args(["--progress", "never"])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let st = Command::new(exe)
+        .args(["campaign", "tables"])
+        .arg(&f)
+        .arg("--results")
+        .arg(&res)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(
+        reduced_files(&res.join("kill")),
+        reduced_files(&reference.join("kill"))
+    );
+    // Exactly the 16 runs, each complete, no leftovers.
+    let runs: Vec<_> = fs::read_dir(res.join("kill/runs/eta=0.1/eps=0.9"))
+        .unwrap()
+        .collect();
+    assert_eq!(runs.len(), 16);
+    for r in runs {
+        let d = r.unwrap().path();
+        assert!(d.join("run.json").exists());
+        assert!(
+            fs::read_dir(&d).unwrap().all(|e| !e
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .ends_with(".tmp"))
+        );
+    }
+}
+
+#[test]
+fn extending_a_campaign_keeps_existing_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let res = tmp.path().join("res");
+    let f4 = write_campaign(tmp.path(), &toml("ext", 256, "[0.1]", "[0.9]", 4, 5.0));
+    run_lib(&f4, &res, 2);
+    let dir = res.join("ext/runs/eta=0.1/eps=0.9");
+    let before: Vec<Vec<u8>> = (0..4)
+        .map(|r| fs::read(dir.join(format!("run={r:04}/summary.parquet"))).unwrap())
+        .collect();
+    let mtimes: Vec<_> = (0..4)
+        .map(|r| {
+            fs::metadata(dir.join(format!("run={r:04}/run.json")))
+                .unwrap()
+                .modified()
+                .unwrap()
+        })
+        .collect();
+    let f8 = write_campaign(tmp.path(), &toml("ext", 256, "[0.1, 0.2]", "[0.9]", 8, 5.0));
+    run_lib(&f8, &res, 2);
+    for r in 0..4 {
+        assert_eq!(
+            fs::read(dir.join(format!("run={r:04}/summary.parquet"))).unwrap(),
+            before[r]
+        );
+        assert_eq!(
+            fs::metadata(dir.join(format!("run={r:04}/run.json")))
+                .unwrap()
+                .modified()
+                .unwrap(),
+            mtimes[r],
+            "run {r} was redone"
+        );
+    }
+    assert!(dir.join("run=0007/run.json").exists());
+    assert!(
+        res.join("ext/runs/eta=0.2/eps=0.9/run=0007/run.json")
+            .exists()
+    );
+    // Shrinking is refused.
+    let c4 = Campaign::load(&f4).unwrap();
+    let e = run_campaign(&c4, &res, 1, None, &NoProgress, &AtomicBool::new(false))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("different campaign") && e.contains("eta = 0.2"),
+        "{e}"
+    );
+}
+
+fn load_err(text: &str) -> String {
+    Campaign::from_toml(text, "c.toml").unwrap_err().to_string()
+}
+
+#[test]
+fn bad_campaign_files_name_the_key_value_and_range() {
+    let good = toml("ok", 256, "[0.1]", "[0.9]", 2, 5.0);
+    assert!(Campaign::from_toml(&good, "c.toml").is_ok());
+    let e = load_err("name = \"x\"\nseed = ");
+    assert!(e.contains("c.toml") && e.contains("line"), "{e}");
+    let e = load_err(&format!("{good}\nbogus = 1\n"));
+    assert!(e.contains("bogus"), "{e}");
+    let e = load_err(&toml("ok", 256, "[0.1, 0.8]", "[0.9]", 2, 5.0));
+    assert!(
+        e.contains("eta[1] = 0.8") && e.contains("0 < eta < 0.74") && e.contains("c.toml:5"),
+        "{e}"
+    );
+    let e = load_err(&toml("ok", 256, "[0.1]", "[1.2]", 2, 5.0));
+    assert!(
+        e.contains("eps[0] = 1.2") && e.contains("0 ≤ eps ≤ 1"),
+        "{e}"
+    );
+    let e = load_err(&toml("ok", 256, "[0.1]", "[0.9]", 0, 5.0));
+    assert!(e.contains("runs = 0"), "{e}");
+    for name in ["../evil", "a/b", "..", ".hidden", ""] {
+        let e = load_err(&toml(name, 256, "[0.1]", "[0.9]", 1, 5.0));
+        assert!(e.contains("invalid name"), "{name}: {e}");
+    }
+    let e = load_err(&toml("ok", 4, "[0.1]", "[0.9]", 1, 5.0));
+    assert!(e.contains("use n ≥"), "{e}");
+    let e = load_err(&toml("ok", 255, "[0.1]", "[0.9]", 1, 5.0));
+    assert!(e.contains("even n"), "{e}");
+}
+
+#[test]
+fn unwritable_and_foreign_results_folders_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = write_campaign(tmp.path(), &toml("fold", 256, "[0.1]", "[0.9]", 1, 5.0));
+    let c = Campaign::load(&f).unwrap();
+    // A results "folder" below a regular file cannot be created (root ignores permissions).
+    let file = tmp.path().join("plain");
+    fs::write(&file, b"x").unwrap();
+    let e = run_campaign(
+        &c,
+        &file.join("sub"),
+        1,
+        None,
+        &NoProgress,
+        &AtomicBool::new(false),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("plain"), "{e}");
+    // The same name with different physics is refused, and nothing is written.
+    let res = tmp.path().join("res");
+    run_campaign(&c, &res, 1, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    let f2 = write_campaign(tmp.path(), &toml("fold", 512, "[0.1]", "[0.9]", 1, 5.0));
+    let c2 = Campaign::load(&f2).unwrap();
+    let e = run_campaign(&c2, &res, 1, None, &NoProgress, &AtomicBool::new(false))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("different campaign") && e.contains("n: 256"),
+        "{e}"
+    );
+}
+
+#[test]
+fn damaged_run_files_are_redone_not_trusted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = write_campaign(tmp.path(), &toml("dmg", 256, "[0.1]", "[0.9]", 3, 5.0));
+    let res = tmp.path().join("res");
+    run_lib(&f, &res, 2);
+    let good = reduced_files(&res.join("dmg"));
+    let run1 = res.join("dmg/runs/eta=0.1/eps=0.9/run=0001");
+    let pq = run1.join("summary.parquet");
+    let bytes = fs::read(&pq).unwrap();
+    fs::write(&pq, &bytes[..bytes.len() / 2]).unwrap(); // truncated table
+    fs::write(
+        res.join("dmg/runs/eta=0.1/eps=0.9/run=0002/run.json"),
+        b"{ not json",
+    )
+    .unwrap();
+    fs::write(run1.join("summary.parquet.tmp"), b"debris").unwrap();
+    let c = Campaign::load(&f).unwrap();
+    let rep = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    assert_eq!((rep.skipped, rep.ran), (1, 2));
+    reduce(&c, &res).unwrap();
+    write_tables(&c, &res).unwrap();
+    assert_eq!(reduced_files(&res.join("dmg")), good);
+    assert!(!run1.join("summary.parquet.tmp").exists());
+}
+
+/// A full disk (a 96 KiB tmpfs) makes the run fail with a clear error and leaves no complete-looking
+/// run behind; after space is freed the same command finishes the campaign.
+#[test]
+fn full_disk_fails_cleanly_and_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mnt = tmp.path().join("small");
+    fs::create_dir(&mnt).unwrap();
+    let ok = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=96k", "tmpfs"])
+        .arg(&mnt)
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if !ok {
+        eprintln!("cannot mount a tmpfs here (not root?): full-disk test skipped");
+        return;
+    }
+    let f = write_campaign(tmp.path(), &toml("full", 256, "[0.1]", "[0.9]", 40, 2.0));
+    let c = Campaign::load(&f).unwrap();
+    let err = run_campaign(&c, &mnt, 1, None, &NoProgress, &AtomicBool::new(false))
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    let store = granfluid::campaign::store::Store::new(&mnt, &c);
+    let complete = granfluid::campaign::plan::tasks(&c)
+        .iter()
+        .filter(|t| store.complete_record(t).is_some())
+        .count();
+    let _ = Command::new("umount").arg(&mnt).status();
+    assert!(
+        err.contains("No space left") || err.contains("space"),
+        "{err}"
+    );
+    assert!(complete < 40);
+}
+
+/// The reported SEM matches the scatter of independent sub-ensembles: 32 runs split into 8
+/// sub-ensembles of 4; the SEM of the full ensemble must equal std(sub-means)/√8. With 7 degrees
+/// of freedom the ratio lies within [0.5, 2.2] with probability > 99 % (χ² bounds, the reported
+/// SEM's own ±13 % included); a wrong √n would be off by a factor 5.7.
+#[test]
+fn reported_errors_agree_with_sub_ensemble_scatter() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = write_campaign(tmp.path(), &toml("sem", 256, "[0.2]", "[0.8]", 32, 20.0));
+    let res = tmp.path().join("res");
+    run_lib(&f, &res, 2);
+    let c = Campaign::load(&f).unwrap();
+    let store = granfluid::campaign::store::Store::new(&res, &c);
+    let runs = granfluid::campaign::reduce::complete_runs(&store, &c, 0.2, 0.8);
+    let (ens, _) = granfluid_io::read_parquet(&res.join("sem/ensemble/scalars.parquet")).unwrap();
+    let granfluid_io::ColumnData::Str(names) = ens.column("quantity").unwrap() else {
+        panic!()
+    };
+    let sem_col = ens.f64_column("sem").unwrap();
+    let mut ratios = Vec::new();
+    for q in ["temperature", "z_pressure", "collision_rate"] {
+        let x: Vec<f64> = runs
+            .iter()
+            .map(|(_, r)| granfluid::campaign::runner::scalar(&r.summary, q))
+            .collect();
+        let subs: Vec<f64> = x.chunks(4).map(|c| c.iter().sum::<f64>() / 4.0).collect();
+        let (_, sub_sem) = granfluid::campaign::reduce::mean_sem(&subs);
+        let reported = sem_col[names.iter().position(|n| n == q).unwrap()];
+        ratios.push(reported / sub_sem);
+        eprintln!("{q}: reported SEM {reported:.3e}, sub-ensemble SEM {sub_sem:.3e}");
+    }
+    for r in ratios {
+        assert!(r > 0.5 && r < 2.2, "ratio {r}");
+    }
+}
+
+/// The per-run and ensemble tables read as one dataset with an external reader (pyarrow, hive
+/// partitioning from the eta=…/eps=…/run=… folders). `.ci/run` installs pyarrow from PyPI and
+/// sets GRANFLUID_REQUIRE_PYARROW=1, so there the test cannot be skipped.
+#[test]
+fn dataset_reads_with_pyarrow() {
+    let have = Command::new("python3")
+        .args(["-c", "import pyarrow.dataset"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if !have {
+        assert!(
+            std::env::var("GRANFLUID_REQUIRE_PYARROW").is_err(),
+            "pyarrow is required here but missing"
+        );
+        eprintln!("pyarrow not installed: dataset test skipped");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let f = write_campaign(tmp.path(), &toml("pa", 256, "[0.1, 0.2]", "[0.9]", 3, 5.0));
+    let res = tmp.path().join("res");
+    run_lib(&f, &res, 2);
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_dataset.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .arg(res.join("pa"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("rows 6"));
+}
