@@ -3,12 +3,13 @@
 #   make test        unit + physics tests in an optimised test profile (a few minutes on 2 cores)
 #   make test-long   the long physics checks (marked #[ignore]), tens of minutes
 #   make bench       engine throughput table (median of 3 runs per point, one thread)
+#   make test-slurm  the job-array path on a real single-node Slurm (installs Debian's slurm, as root)
 #   make campaign    the default campaign end to end: run → reduce → tables (results/default/)
 
 CARGO ?= cargo
 PROFILE_TEST := --profile test-opt
 
-.PHONY: build test test-long bench lint campaign
+.PHONY: build test test-long test-slurm bench lint campaign
 
 build:
 	$(CARGO) build --release
@@ -18,6 +19,9 @@ test:
 
 test-long:
 	$(CARGO) test --workspace $(PROFILE_TEST) -- --ignored
+
+test-slurm: build
+	bash tests/slurm/test-slurm.sh
 
 lint:
 	$(CARGO) fmt --all -- --check

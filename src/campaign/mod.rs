@@ -3,13 +3,14 @@
 //!
 //! [`spec`] (campaign files) → [`plan`] (tasks with stable ids and seeds) → [`runner`] (pool,
 //! locks, atomic writes) → [`store`] (the results folder) → [`reduce`] (ensemble averages) →
-//! [`tables`] (scalar tables); [`status`] reports progress. This is the only layer that touches
+//! [`tables`] (scalar tables); [`status`] reports progress; [`slurm`] writes job-array scripts. This is the only layer that touches
 //! the file system and threads.
 
 pub mod error;
 pub mod plan;
 pub mod reduce;
 pub mod runner;
+pub mod slurm;
 pub mod spec;
 pub mod status;
 pub mod store;

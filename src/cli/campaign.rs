@@ -30,6 +30,30 @@ enum CampaignCommand {
     Reduce(CommonArgs),
     /// Scalar tables per (η, ε) into results/NAME/tables/ (Parquet and Markdown); reduces first.
     Tables(CommonArgs),
+    /// Write (do not submit) a Slurm job-array script for the campaign: K shards plus a chained
+    /// reduce job. Submit it with `bash SCRIPT` (add `--wait` to block until the reduce is done).
+    Slurm(SlurmArgs),
+}
+
+#[derive(Debug, Args)]
+struct SlurmArgs {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Number of array tasks K (each runs shard I/K).
+    #[arg(long = "array-size", default_value_t = 4)]
+    array_size: u64,
+    /// CPUs per array task (= worker threads per task).
+    #[arg(long = "cpus-per-task", default_value_t = 1)]
+    cpus_per_task: u32,
+    /// Wall-time limit per task, [D-]HH:MM:SS.
+    #[arg(long, default_value = "04:00:00")]
+    time: String,
+    /// Slurm partition.
+    #[arg(long)]
+    partition: Option<String>,
+    /// Write the script to this file instead of standard output.
+    #[arg(long)]
+    output: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -74,6 +98,7 @@ pub fn run(a: &CampaignArgs) -> Result<()> {
         CampaignCommand::Run(r) => cmd_run(r),
         CampaignCommand::Status(s) => cmd_status(s),
         CampaignCommand::Reduce(c) => cmd_reduce(c),
+        CampaignCommand::Slurm(s) => cmd_slurm(s),
         CampaignCommand::Tables(c) => {
             cmd_reduce(c)?;
             let camp = load(&c.file)?;
@@ -254,6 +279,48 @@ fn cmd_reduce(c: &CommonArgs) -> Result<()> {
     }
     for f in &rep.files {
         println!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+fn cmd_slurm(a: &SlurmArgs) -> Result<()> {
+    use granfluid::campaign::slurm::{SlurmOptions, script, valid_time};
+    let camp = load(&a.common.file)?;
+    let bad = |name: &str, value: String, range: &str| CampaignError::Option {
+        name: name.into(),
+        value,
+        range: range.into(),
+    };
+    if !(1..=100_000).contains(&a.array_size) {
+        return Err(bad("--array-size", a.array_size.to_string(), "1 ≤ K ≤ 100000").into());
+    }
+    if a.cpus_per_task == 0 {
+        return Err(bad("--cpus-per-task", "0".into(), "≥ 1").into());
+    }
+    if !valid_time(&a.time) {
+        return Err(bad("--time", a.time.clone(), "[D-]HH:MM:SS").into());
+    }
+    let abs = |p: &Path| std::path::absolute(p).with_context(|| format!("{}", p.display()));
+    let exe = std::env::current_exe().context("locating the granfluid binary")?;
+    let opts = SlurmOptions {
+        array_size: a.array_size,
+        cpus_per_task: a.cpus_per_task,
+        time: a.time.clone(),
+        partition: a.partition.clone(),
+    };
+    let text = script(
+        &camp,
+        &opts,
+        &exe,
+        &abs(&a.common.file)?,
+        &abs(&a.common.results)?,
+    );
+    match &a.output {
+        Some(p) => {
+            granfluid_io::write_atomic(p, text.as_bytes())?;
+            eprintln!("wrote {}; submit with: bash {}", p.display(), p.display());
+        }
+        None => print!("{text}"),
     }
     Ok(())
 }

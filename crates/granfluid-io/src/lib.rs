@@ -2,7 +2,7 @@
 //!
 //! A [`Table`] is a list of named, typed, equally long columns (long/"tidy" format: one row per
 //! observation, e.g. (eta, eps, run, q, n_vectors, t, value)). Files are written atomically:
-//! to `NAME.tmp` first, closed (which writes the Parquet footer), flushed to disk and renamed, so
+//! to a unique `NAME.PID.K.tmp` first, closed (which writes the Parquet footer), flushed to disk and renamed, so
 //! a file under its final name is always complete. Key–value metadata (provenance, conventions)
 //! goes into the Parquet footer.
 //!
@@ -190,9 +190,17 @@ fn fs_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
     }
 }
 
+/// A temporary name beside `path`, unique per process and call, so that concurrent writers of
+/// the same file (e.g. two Slurm array tasks creating a campaign folder) never share one.
 fn tmp_path(path: &Path) -> PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
     let mut s = path.as_os_str().to_owned();
-    s.push(".tmp");
+    s.push(format!(
+        ".{}.{}.tmp",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
     PathBuf::from(s)
 }
 
@@ -348,7 +356,17 @@ mod tests {
         write_parquet(&p1, &t, &meta).unwrap();
         write_parquet(&p2, &t, &meta).unwrap();
         assert_eq!(fs::read(&p1).unwrap(), fs::read(&p2).unwrap());
-        assert!(!tmp_path(&p1).exists());
+        let leftovers = fs::read_dir(&dir)
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .path()
+                    .to_string_lossy()
+                    .ends_with(".tmp")
+            })
+            .count();
+        assert_eq!(leftovers, 0);
         let (back, m) = read_parquet(&p1).unwrap();
         assert_eq!(back, t);
         assert_eq!(m, meta);
@@ -360,7 +378,18 @@ mod tests {
         let bad = Table::new().f64("a", vec![1.0]).f64("b", vec![]);
         let p3 = dir.join("c.parquet");
         assert!(write_parquet(&p3, &bad, &[]).is_err());
-        assert!(!p3.exists() && !tmp_path(&p3).exists());
+        assert!(!p3.exists());
+        let leftovers = fs::read_dir(&dir)
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .path()
+                    .to_string_lossy()
+                    .ends_with(".tmp")
+            })
+            .count();
+        assert_eq!(leftovers, 0);
         fs::remove_dir_all(&dir).unwrap();
     }
 }

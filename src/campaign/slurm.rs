@@ -1,0 +1,165 @@
+//! Slurm job arrays: the script `granfluid campaign slurm` writes.
+//!
+//! One file serves both ends. Run with `bash` outside Slurm, it submits itself as a job array of
+//! K tasks plus a reduce job chained with `--dependency=afterok` (and `--kill-on-invalid-dep`, so
+//! a failed task cancels the reduce instead of leaving it pending). Run by Slurm as an array task,
+//! it executes `granfluid campaign run FILE --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`
+//! with `$SLURM_CPUS_PER_TASK` worker threads. Shards are fixed slices of the stable task ids,
+//! so a re-submitted array skips every run already complete and redoes only what is missing.
+
+use super::spec::Campaign;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Settings of the generated job array.
+#[derive(Debug, Clone)]
+pub struct SlurmOptions {
+    /// Number of array tasks K (shards).
+    pub array_size: u64,
+    /// CPUs per array task (worker threads of each task).
+    pub cpus_per_task: u32,
+    /// Wall-time limit per task, HH:MM:SS.
+    pub time: String,
+    /// Partition, if any.
+    pub partition: Option<String>,
+}
+
+/// Whether `s` is a Slurm time limit of the form [D-]HH:MM:SS.
+pub fn valid_time(s: &str) -> bool {
+    let rest = match s.split_once('-') {
+        Some((d, r)) if !d.is_empty() && d.chars().all(|c| c.is_ascii_digit()) => r,
+        Some(_) => return false,
+        None => s,
+    };
+    let parts: Vec<&str> = rest.split(':').collect();
+    parts.len() == 3
+        && parts
+            .iter()
+            .all(|p| !p.is_empty() && p.len() <= 2 && p.chars().all(|c| c.is_ascii_digit()))
+}
+
+fn quote(p: &Path) -> String {
+    format!("'{}'", p.display().to_string().replace('\'', r"'\''"))
+}
+
+/// The script for campaign `c` with absolute paths of the binary, the campaign file and the
+/// results folder.
+pub fn script(
+    c: &Campaign,
+    opts: &SlurmOptions,
+    exe: &Path,
+    file: &Path,
+    results: &Path,
+) -> String {
+    let k = opts.array_size;
+    let name = &c.name;
+    let logs = results.join(name).join("slurm");
+    let mut s = String::new();
+    let _ = writeln!(s, "#!/bin/bash");
+    let _ = writeln!(
+        s,
+        "# granfluid campaign '{name}' as a Slurm job array (written by `granfluid campaign slurm`)."
+    );
+    let _ = writeln!(s, "#");
+    let _ = writeln!(
+        s,
+        "# Submit:  bash THIS_FILE          submits the array and, after it, the reduce job"
+    );
+    let _ = writeln!(
+        s,
+        "#          bash THIS_FILE --wait   ... and waits until the reduce job has finished"
+    );
+    let _ = writeln!(s, "#");
+    let _ = writeln!(
+        s,
+        "# Array task I of {k} runs shard I/{k}: the runs whose stable id mod {k} is I ({} runs in all).",
+        c.eta.len() * c.eps.len() * c.runs as usize
+    );
+    let _ = writeln!(
+        s,
+        "# A task that is re-run after a failure skips the runs already complete; runs in progress are"
+    );
+    let _ = writeln!(
+        s,
+        "# protected by per-run locks, so two tasks given the same shard by mistake never write the same"
+    );
+    let _ = writeln!(
+        s,
+        "# files. All tasks share one results folder: {}",
+        results.join(name).display()
+    );
+    let _ = writeln!(
+        s,
+        "# After the array: `granfluid campaign reduce` and `campaign tables` (job chained with afterok)."
+    );
+    let _ = writeln!(
+        s,
+        "# Progress: granfluid campaign status FILE --results RESULTS --shards {k}"
+    );
+    let _ = writeln!(s, "#SBATCH --job-name=granfluid-{name}");
+    let _ = writeln!(s, "#SBATCH --array=0-{}", k - 1);
+    let _ = writeln!(s, "#SBATCH --ntasks=1");
+    let _ = writeln!(s, "#SBATCH --cpus-per-task={}", opts.cpus_per_task);
+    let _ = writeln!(s, "#SBATCH --time={}", opts.time);
+    if let Some(p) = &opts.partition {
+        let _ = writeln!(s, "#SBATCH --partition={p}");
+    }
+    let _ = writeln!(s, "#SBATCH --output={}/%x-%A_%a.out", logs.display());
+    let _ = writeln!(s, "set -euo pipefail");
+    let _ = writeln!(s, "GRANFLUID={}", quote(exe));
+    let _ = writeln!(s, "CAMPAIGN={}", quote(file));
+    let _ = writeln!(s, "RESULTS={}", quote(results));
+    let _ = writeln!(s, "if [ -z \"${{SLURM_JOB_ID:-}}\" ]; then");
+    let _ = writeln!(
+        s,
+        "    # Outside Slurm: submit the array, then the reduce job that depends on all its tasks."
+    );
+    let _ = writeln!(s, "    mkdir -p {}", quote(&logs));
+    let _ = writeln!(s, "    array=$(sbatch --parsable \"$0\")");
+    let _ = writeln!(s, "    array=${{array%%;*}}");
+    let _ = writeln!(s, "    wait_opt=()");
+    let _ = writeln!(
+        s,
+        "    if [ \"${{1:-}}\" = \"--wait\" ]; then wait_opt=(--wait); fi"
+    );
+    let part = opts
+        .partition
+        .as_ref()
+        .map(|p| format!(" --partition={p}"))
+        .unwrap_or_default();
+    let _ = writeln!(
+        s,
+        "    reduce=$(sbatch --parsable \"${{wait_opt[@]}}\" --dependency=afterok:\"$array\" --kill-on-invalid-dep=yes \\\n        --job-name=granfluid-{name}-reduce --ntasks=1 --cpus-per-task=1 --time={}{part} \\\n        --output={}/%x-%j.out \\\n        --wrap=\"'$GRANFLUID' campaign reduce '$CAMPAIGN' --results '$RESULTS' && '$GRANFLUID' campaign tables '$CAMPAIGN' --results '$RESULTS'\")",
+        opts.time,
+        logs.display()
+    );
+    let _ = writeln!(
+        s,
+        "    echo \"submitted array job $array ({k} tasks) and reduce job ${{reduce%%;*}}\""
+    );
+    let _ = writeln!(s, "    exit 0");
+    let _ = writeln!(s, "fi");
+    let _ = writeln!(
+        s,
+        "# Inside Slurm: one array task = one shard, SLURM_CPUS_PER_TASK worker threads."
+    );
+    let _ = writeln!(
+        s,
+        "exec \"$GRANFLUID\" campaign run \"$CAMPAIGN\" --results \"$RESULTS\" \\\n    --shard \"$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT\" --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --progress never"
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_limits() {
+        assert!(valid_time("01:30:00"));
+        assert!(valid_time("2-00:00:00"));
+        assert!(!valid_time("90"));
+        assert!(!valid_time("1:2"));
+        assert!(!valid_time("aa:bb:cc"));
+    }
+}

@@ -1,0 +1,164 @@
+#!/usr/bin/env bash
+# End-to-end test of `granfluid campaign slurm` on a real single-node Slurm (not a mock).
+#
+# 1. installs Debian's slurmctld, slurmd, slurm-client and munge if missing;
+# 2. writes a single-node slurm.conf for this host (no cgroups: proctrack/linuxproc,
+#    task/none; accounting off) in a private folder, starts munged, slurmctld and slurmd there,
+#    and waits until the node is idle;
+# 3. runs the campaign locally (`campaign run` + `tables`) as the reference;
+# 4. submits the same campaign as a job array of 4 tasks plus the chained reduce job
+#    (`bash script --wait`) and checks that the ensemble and table files are bit-identical;
+# 5. submits again into a fresh folder, kills one array task in the middle of a run, checks that
+#    the reduce job was cancelled, resubmits the array and checks bit-identical files again.
+# The daemons it started are stopped by their PID files at the end, also on failure.
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
+BIN="$ROOT/target/release/granfluid"
+CAMPAIGN="$ROOT/tests/slurm/campaign.toml"
+WORK=$(mktemp -d /tmp/granfluid-slurm.XXXXXX)
+chmod 755 "$WORK"
+T0=$(date +%s)
+log() { echo "[test-slurm $(( $(date +%s) - T0 ))s] $*"; }
+
+cleanup() {
+    local rc=$?
+    for pf in "$WORK/run/slurmd.pid" "$WORK/run/slurmctld.pid" "$WORK/run/munged.pid"; do
+        if [ -f "$pf" ]; then kill "$(cat "$pf")" 2>/dev/null || true; fi
+    done
+    sleep 1
+    for pf in "$WORK/run/slurmd.pid" "$WORK/run/slurmctld.pid" "$WORK/run/munged.pid"; do
+        if [ -f "$pf" ]; then kill -9 "$(cat "$pf")" 2>/dev/null || true; fi
+    done
+    if [ $rc -ne 0 ]; then
+        echo "test-slurm FAILED (rc=$rc); logs:"
+        tail -n 30 "$WORK"/log/*.log 2>/dev/null || true
+        tail -n 30 "$WORK"/results*/slurm-test/slurm/*.out 2>/dev/null || true
+    else
+        rm -rf "$WORK"
+    fi
+    exit $rc
+}
+trap cleanup EXIT
+
+[ -x "$BIN" ] || { echo "build the release binary first (make build)"; exit 1; }
+if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! command -v sbatch >/dev/null || ! command -v munged >/dev/null; then
+    log "installing slurm and munge"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq slurmctld slurmd slurm-client munge >/dev/null
+fi
+
+mkdir -p "$WORK"/{run,log,state,spool,munge}
+chmod 700 "$WORK/munge"
+# munge: its own key, socket and PID file (runs as root with --force, in the private folder).
+dd if=/dev/urandom of="$WORK/munge/munge.key" bs=1024 count=1 status=none
+chmod 400 "$WORK/munge/munge.key"
+munged --force --key-file="$WORK/munge/munge.key" --socket="$WORK/munge/socket" \
+    --pid-file="$WORK/run/munged.pid" --log-file="$WORK/log/munged.log" --seed-file="$WORK/munge/seed"
+
+HOST=$(hostname -s)
+CPUS=$(nproc)
+MEM=$(awk '/MemTotal/ {print int($2/1024*0.8)}' /proc/meminfo)
+cat > "$WORK/slurm.conf" <<CONF
+ClusterName=granfluidtest
+SlurmctldHost=$HOST
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+AuthInfo=socket=$WORK/munge/socket
+CredType=cred/munge
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+MpiDefault=none
+SwitchType=switch/none
+SchedulerType=sched/backfill
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+StateSaveLocation=$WORK/state
+SlurmdSpoolDir=$WORK/spool
+SlurmctldPidFile=$WORK/run/slurmctld.pid
+SlurmdPidFile=$WORK/run/slurmd.pid
+SlurmctldLogFile=$WORK/log/slurmctld.log
+SlurmdLogFile=$WORK/log/slurmd.log
+SlurmctldPort=16817
+SlurmdPort=16818
+AccountingStorageType=accounting_storage/none
+JobAcctGatherType=jobacct_gather/none
+JobCompType=jobcomp/none
+ReturnToService=2
+MaxArraySize=1000
+NodeName=$HOST CPUs=$CPUS RealMemory=$MEM State=UNKNOWN
+PartitionName=test Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
+CONF
+export SLURM_CONF="$WORK/slurm.conf"
+slurmctld -f "$SLURM_CONF"
+slurmd -f "$SLURM_CONF"
+for _ in $(seq 1 60); do
+    state=$(sinfo -h -o %T 2>/dev/null | head -n 1 || true)
+    [ "$state" = "idle" ] && break
+    sleep 1
+done
+[ "$state" = "idle" ] || { echo "node never became idle (state '$state')"; exit 1; }
+log "slurm is up: node $HOST idle with $CPUS CPUs"
+
+compare() { # compare the reduced files of two results folders
+    local a="$1/slurm-test" b="$2/slurm-test"
+    local n=0
+    for f in "$a"/ensemble/*.parquet "$a"/tables/*; do
+        cmp "$f" "$b/${f#"$a"/}" || { echo "differs: ${f#"$a"/}"; return 1; }
+        n=$((n + 1))
+    done
+    [ "$n" -ge 3 ] || { echo "only $n files compared"; return 1; }
+    log "bit-identical: $n reduced files ($1 vs $2)"
+}
+
+log "local reference run"
+"$BIN" campaign run "$CAMPAIGN" --results "$WORK/results-local" --jobs 2 --progress never
+"$BIN" campaign tables "$CAMPAIGN" --results "$WORK/results-local" >/dev/null
+
+log "job array of 4 tasks + reduce job"
+"$BIN" campaign slurm "$CAMPAIGN" --results "$WORK/results-slurm" --array-size 4 --cpus-per-task 1 \
+    --time 00:10:00 --partition test --output "$WORK/submit.sh"
+bash "$WORK/submit.sh" --wait
+compare "$WORK/results-local" "$WORK/results-slurm"
+"$BIN" campaign status "$CAMPAIGN" --results "$WORK/results-slurm" --shards 4
+
+log "kill one array task mid-run, resubmit"
+"$BIN" campaign slurm "$CAMPAIGN" --results "$WORK/results-kill" --array-size 4 --cpus-per-task 1 \
+    --time 00:10:00 --partition test --output "$WORK/submit-kill.sh"
+out=$(bash "$WORK/submit-kill.sh")
+echo "$out"
+array=$(echo "$out" | sed -n 's/^submitted array job \([0-9]*\).*/\1/p')
+reduce=$(echo "$out" | sed -n 's/.*reduce job \([0-9]*\).*/\1/p')
+# Wait until task 1 is running and has simulated for a while, then SIGKILL it.
+for _ in $(seq 1 120); do
+    st=$(squeue -h -j "${array}_1" -o %T 2>/dev/null || true)
+    [ "$st" = "RUNNING" ] && break
+    sleep 0.5
+done
+[ "$st" = "RUNNING" ] || { echo "task 1 never ran (state '$st')"; exit 1; }
+sleep 2
+scancel --signal=KILL "${array}_1"
+log "killed task ${array}_1"
+# Wait for the array to drain; the reduce job must be cancelled (dependency never satisfied).
+for _ in $(seq 1 240); do
+    left=$(squeue -h -j "$array" 2>/dev/null | wc -l)
+    [ "$left" -eq 0 ] && break
+    sleep 0.5
+done
+for _ in $(seq 1 20); do
+    squeue -h -j "$reduce" 2>/dev/null | grep -q . || break
+    sleep 0.5
+done
+if squeue -h -j "$reduce" 2>/dev/null | grep -q .; then echo "reduce job still queued after a failed task"; exit 1; fi
+"$BIN" campaign status "$CAMPAIGN" --results "$WORK/results-kill" --shards 4 | tee "$WORK/status-kill.txt"
+# The kill really interrupted shard 1: it has runs left.
+line=$(grep '^| 1/4 |' "$WORK/status-kill.txt")
+done_runs=$(echo "$line" | sed 's/^| 1\/4 | \([0-9]*\)\/\([0-9]*\) |$/\1/')
+all_runs=$(echo "$line" | sed 's/^| 1\/4 | \([0-9]*\)\/\([0-9]*\) |$/\2/')
+[ "$done_runs" -lt "$all_runs" ] || { echo "task 1 finished before the kill ($line)"; exit 1; }
+log "shard 1 interrupted with $done_runs of $all_runs runs done"
+bash "$WORK/submit-kill.sh" --wait
+compare "$WORK/results-local" "$WORK/results-kill"
+log "passed"
+echo "test-slurm: 2 passed, 0 failed"
