@@ -8,6 +8,9 @@
 
 CARGO ?= cargo
 PROFILE_TEST := --profile test-opt
+# The release binary (honours CARGO_TARGET_DIR, which CI points at a build cache).
+BIN := $(or $(CARGO_TARGET_DIR),target)/release/granfluid
+export GRANFLUID_BIN := $(abspath $(BIN))
 
 .PHONY: build test test-long test-slurm bench lint campaign
 
@@ -28,9 +31,9 @@ lint:
 	$(CARGO) clippy --workspace --all-targets $(PROFILE_TEST) -- -D warnings
 
 bench: build
-	./target/release/granfluid bench --repeats 3 --large
+	$(BIN) bench --repeats 3 --large
 
 campaign: build
-	./target/release/granfluid campaign run campaigns/default.toml
-	./target/release/granfluid campaign tables campaigns/default.toml
+	$(BIN) campaign run campaigns/default.toml
+	$(BIN) campaign tables campaigns/default.toml
 	@echo "tables: results/default/tables/scalars.md"

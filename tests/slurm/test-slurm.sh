@@ -13,7 +13,7 @@
 # The daemons it started are stopped by their PID files at the end, also on failure.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
-BIN="$ROOT/target/release/granfluid"
+BIN="${GRANFLUID_BIN:-$ROOT/target/release/granfluid}"
 CAMPAIGN="$ROOT/tests/slurm/campaign.toml"
 WORK=$(mktemp -d /tmp/granfluid-slurm.XXXXXX)
 chmod 755 "$WORK"
