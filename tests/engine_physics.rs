@@ -278,3 +278,62 @@ fn hull_and_tc_agree() {
     assert!((t1 - t2).abs() < 3.0 * (st1 * st1 + st2 * st2).sqrt());
     assert!((w1 - w2).abs() < 3.0 * (sw1 * sw1 + sw2 * sw2).sqrt());
 }
+
+/// Long check (`make test-long`): without calibration the dense driven fluid settles a few %
+/// above T = 1 (velocity correlations lower the real cooling rate below the Enskog one), with
+/// hull and TC rules; 4 runs of N = 4000 each.
+#[test]
+#[ignore]
+fn long_dense_driven_temperature_is_a_few_percent_high() {
+    for eps in [0.8, 0.9] {
+        let mut t = Vec::new();
+        for seed in 0..4 {
+            let p = params(4000, 0.4, eps, 700 + seed);
+            let phases = Phases {
+                t_eq: 20.0,
+                t_relax: 100.0,
+                t_run: 200.0,
+                calibrate: false,
+            };
+            t.push(
+                run_phases(&p, &phases, &mut [])
+                    .unwrap()
+                    .summary
+                    .temperature,
+            );
+        }
+        let (m, s) = mean_sem(&t);
+        eprintln!("eta 0.4 eps {eps}: T = {m:.5} ± {s:.5}");
+        assert!(m > 1.0 + 3.0 * s && m < 1.06, "T = {m} ± {s}");
+    }
+}
+
+/// Long check (`make test-long`): Z of the elastic fluid at η = 0.4, N = 10976, within 0.5 % of
+/// Carnahan–Starling (which underestimates Z by ≈ 0.3 % there) and the exact identity
+/// ω = 6(Z − 1)/√π within 3 SEM.
+#[test]
+#[ignore]
+fn long_elastic_dense_equation_of_state() {
+    let (mut z, mut diff) = (Vec::new(), Vec::new());
+    for seed in 0..3 {
+        let mut p = params(10976, 0.4, 1.0, 800 + seed);
+        p.drive = false;
+        let phases = Phases {
+            t_eq: 20.0,
+            t_relax: 0.0,
+            t_run: 40.0,
+            calibrate: false,
+        };
+        let s = run_phases(&p, &phases, &mut []).unwrap().summary;
+        z.push(s.z_pressure);
+        diff.push(s.collision_rate - 6.0 * (s.z_pressure - 1.0) / std::f64::consts::PI.sqrt());
+    }
+    let (zm, zs) = mean_sem(&z);
+    let (dm, ds) = mean_sem(&diff);
+    let zcs = theory::z_carnahan_starling(0.4);
+    eprintln!(
+        "eta 0.4: Z = {zm:.5} ± {zs:.5} (CS {zcs:.5}); identity residual {dm:.2e} ± {ds:.2e}"
+    );
+    assert!((zm - zcs).abs() < 0.005 * zcs + 3.0 * zs);
+    assert!(dm.abs() < 3.0 * ds.max(1e-6));
+}
