@@ -226,25 +226,33 @@ fn driven_temperature_offset_is_explained_by_collision_statistics() {
     }
 }
 
-/// Calibration at η = 0.4: the stationary T is 1 within 0.3 %.
+/// Calibration at η = 0.4: the stationary T is 1 within 0.3 %. The stationary T is an
+/// expectation: a single 50-time-unit production of N = 2000 scatters by up to ≈ 0.6 %, so the
+/// mean over 4 independent calibrated runs is tested (its SEM is ≈ 0.1 %).
 #[test]
 fn calibrated_driving_holds_unit_temperature_at_high_density() {
     for eps in [0.8, 0.9] {
-        let p = params(2000, 0.4, eps, 500);
-        let phases = Phases {
-            t_eq: 10.0,
-            t_relax: 100.0,
-            t_run: 50.0,
-            calibrate: true,
-        };
-        let s = run_phases(&p, &phases, &mut []).unwrap().summary;
-        eprintln!(
-            "eta 0.4 eps {eps}: calibrated xi0² = {:.5} (Enskog {:.5}), T = {:.5}",
-            s.xi0_sq, s.xi0_sq_enskog, s.temperature
-        );
-        assert!(s.calibrated);
-        assert!((s.temperature - 1.0).abs() < 0.003, "T = {}", s.temperature);
-        assert!(s.momentum_max_abs < 1e-12 * s.n as f64);
+        let mut t = Vec::new();
+        for seed in 0..4 {
+            let p = params(2000, 0.4, eps, 500 + seed);
+            let phases = Phases {
+                t_eq: 10.0,
+                t_relax: 100.0,
+                t_run: 50.0,
+                calibrate: true,
+            };
+            let s = run_phases(&p, &phases, &mut []).unwrap().summary;
+            eprintln!(
+                "eta 0.4 eps {eps} seed {seed}: calibrated xi0² = {:.5} (Enskog {:.5}), T = {:.5}",
+                s.xi0_sq, s.xi0_sq_enskog, s.temperature
+            );
+            assert!(s.calibrated);
+            assert!(s.momentum_max_abs < 1e-12 * s.n as f64);
+            t.push(s.temperature);
+        }
+        let (m, sem) = mean_sem(&t);
+        eprintln!("eta 0.4 eps {eps}: calibrated T = {m:.5} ± {sem:.5}");
+        assert!((m - 1.0).abs() < 0.003, "T = {m} ± {sem}");
     }
 }
 
