@@ -26,9 +26,12 @@
 //! ## Layers
 //! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
 //! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
+//! - [`observe`]: correlation functions on the fly (MSD, F_incoh, F(q,t), C_l(q,t), S(q), spectra)
+//!   and their tidy tables.
 
 // Index loops over the three Cartesian components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod observe;
 pub mod sim;
 pub mod theory;

@@ -1,0 +1,451 @@
+//! Collective part (paper, Sec. IV): density and longitudinal-current modes, their time
+//! correlations over all time origins, the static structure factor and the spectra.
+//!
+//! # Quantities (per lattice vector q of a shell, N particles, m = 1)
+//! - ρ_q(t) = Σ_j exp(i q·r_j(t)),   j_q(t) = Σ_j (q̂·v_j(t)) exp(i q·r_j(t))
+//! - `fqt`: F(q,τ) = ⟨ρ_q(t+τ) ρ_q(t)*⟩/N = ⟨ρ_q(t+τ) ρ_−q(t)⟩/N, averaged over all origins t
+//!   ([`super::correlate`], unbiased per lag) and over the n_vectors vectors of the shell.
+//!   `value` = Re F, `im` = Im F (zero up to noise: F is real for a stationary, time-reversal
+//!   symmetric state), `stderr` = standard deviation over the vectors of the per-vector Re F,
+//!   divided by √n_vectors (vectors of one shell are nearly independent; NaN for one vector).
+//! - `cl`: C_l(q,τ) = ⟨j_q(t+τ) j_q(t)*⟩/N = ⟨(1/N) Σ_ij (q̂·v_i)(q̂·v_j) e^{iq·(r_i(t+τ)−r_j(t))}⟩,
+//!   the paper's definition (q·v)²/q² = (q̂·v)²; C_l(q,0) = T/m and C_l = −(1/q²) ∂²F/∂τ².
+//! - `sq`: S(q) = F(q,0) (per particle; → 1 at large q), with `n_samples` and `stderr`.
+//! - `sqw`, `clw`: S(q,ω) = ∫dt e^{iωt} F(q,t), C_l(q,ω) likewise ([`super::spectrum`], no 1/2π),
+//!   from Re F and Re C_l, with the window in column `window`; the unwindowed spectrum is always
+//!   written, the chosen window (if not `none`) in addition.
+//!
+//! # Sampling plan (per shell s with mean |q| = q_s, q_ref = the largest q_s)
+//! Samples are taken at t = k·`sample_dt`, k = 0, 1, …; shell s is sampled every
+//! stride_s = ⌊q_ref/q_s⌋ samples with `interval_scaling = inv-q` (a fixed number of samples per
+//! sound period 2π/(c q)), every sample with `fixed`. Its maximum lag is
+//! T_s = min(`max_lag`·(q_ref/q_s)², `max_lag_cap`) with `lag_scaling = inv-q2` (diffusive decay
+//! ∝ 1/(D q²)), `max_lag` with `fixed`; in samples M_s = max(1, round(T_s/(stride_s·sample_dt))).
+//! A sample costs O(N·Σ_{due shells} n_vectors) ([`super::phase`]) plus O(log P) per vector for the
+//! correlation.
+//!
+//! # Memory
+//! Per vector and per requested function (ρ for fqt/sq/sqw, j for cl/clw):
+//! 16·(P_s + M_s + 1) bytes, P_s the power of two ≥ 2(M_s + 1) ([`super::correlate`]);
+//! independent of N and of the run length.
+
+use super::correlate::BlockCorrelator;
+use super::error::ObserveError;
+use super::phase::{C64, PhaseKernel};
+use super::qgrid::QGrid;
+use super::spectrum::{Window, spectrum};
+use super::{RunMeta, meta_table};
+use crate::sim::{Observer, Snapshot};
+use granfluid_io::Table;
+
+/// Default base sample interval.
+pub const DEFAULT_SAMPLE_DT: f64 = 0.05;
+/// Default maximum lag at the largest q.
+pub const DEFAULT_MAX_LAG: f64 = 10.0;
+
+/// How the sample interval of a shell depends on its |q|.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntervalScaling {
+    /// Every shell every `sample_dt`.
+    Fixed,
+    /// stride ⌊q_ref/q⌋: the interval grows like 1/q.
+    InvQ,
+}
+
+/// How the maximum lag of a shell depends on its |q|.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LagScaling {
+    /// Every shell up to `max_lag`.
+    Fixed,
+    /// max_lag·(q_ref/q)², capped: the lag grows like 1/q².
+    InvQ2,
+}
+
+/// Configuration of the collective part.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CollectiveConfig {
+    /// Base sample interval (> 0).
+    pub sample_dt: f64,
+    /// Maximum lag at the largest q (≥ sample_dt).
+    pub max_lag: f64,
+    /// Upper bound of any shell's maximum lag.
+    pub max_lag_cap: f64,
+    /// Sample interval versus q.
+    pub interval_scaling: IntervalScaling,
+    /// Maximum lag versus q.
+    pub lag_scaling: LagScaling,
+    /// Production duration: no sample after it.
+    pub t_run: f64,
+    /// Window of the spectra (besides the unwindowed one).
+    pub window: Window,
+}
+
+impl CollectiveConfig {
+    /// Defaults for a production of length `t_run`: dt = 0.05, lag 10 at the largest q growing
+    /// like 1/q² up to t_run/4, interval growing like 1/q, no window.
+    pub fn for_run(t_run: f64) -> CollectiveConfig {
+        CollectiveConfig {
+            sample_dt: DEFAULT_SAMPLE_DT,
+            max_lag: DEFAULT_MAX_LAG.min(0.25 * t_run),
+            max_lag_cap: 0.25 * t_run,
+            interval_scaling: IntervalScaling::InvQ,
+            lag_scaling: LagScaling::InvQ2,
+            t_run,
+            window: Window::None,
+        }
+    }
+
+    /// Check ranges.
+    pub fn validate(&self) -> Result<(), ObserveError> {
+        if !(self.sample_dt > 0.0 && self.sample_dt.is_finite()) {
+            return Err(ObserveError::range("sample-dt", self.sample_dt, "sample-dt > 0"));
+        }
+        if !(self.max_lag >= self.sample_dt && self.max_lag.is_finite()) {
+            return Err(ObserveError::range(
+                "max-lag",
+                self.max_lag,
+                format!("sample-dt = {} ≤ max-lag < ∞", self.sample_dt),
+            ));
+        }
+        if !(self.max_lag_cap >= self.max_lag && self.max_lag_cap.is_finite()) {
+            return Err(ObserveError::range(
+                "max-lag-cap",
+                self.max_lag_cap,
+                format!("max-lag = {} ≤ max-lag-cap < ∞", self.max_lag),
+            ));
+        }
+        if !(self.t_run > 0.0 && self.t_run.is_finite()) {
+            return Err(ObserveError::range("t-run", self.t_run, "t_run > 0"));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug)]
+struct ShellPlan {
+    stride: u64,
+    v0: usize,
+    nv: usize,
+    rho: Option<BlockCorrelator>,
+    cur: Option<BlockCorrelator>,
+}
+
+/// The collective correlator (an [`Observer`]).
+#[derive(Debug)]
+pub struct CollectiveCorrelator {
+    cfg: CollectiveConfig,
+    grid: QGrid,
+    kernel: PhaseKernel,
+    n: usize,
+    plans: Vec<ShellPlan>,
+    k: u64,
+    k_last: u64,
+    active: Vec<bool>,
+    rho_tmp: Vec<C64>,
+    cur_tmp: Vec<C64>,
+    want_rho: bool,
+    want_cur: bool,
+}
+
+impl CollectiveCorrelator {
+    /// A collective correlator on the shells of `grid`; `want_rho` enables F(q,t), S(q), S(q,ω),
+    /// `want_cur` enables C_l(q,t), C_l(q,ω). Only what is enabled is computed.
+    pub fn new(
+        cfg: CollectiveConfig,
+        n: usize,
+        grid: QGrid,
+        want_rho: bool,
+        want_cur: bool,
+    ) -> Result<CollectiveCorrelator, ObserveError> {
+        cfg.validate()?;
+        let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
+        let kernel = PhaseKernel::new(&sets);
+        let q_ref = grid
+            .shells
+            .iter()
+            .map(|s| s.q_mean)
+            .fold(0.0f64, f64::max);
+        let mut plans = Vec::new();
+        let mut v0 = 0;
+        for sh in &grid.shells {
+            let ratio = q_ref / sh.q_mean;
+            let stride = match cfg.interval_scaling {
+                IntervalScaling::Fixed => 1,
+                IntervalScaling::InvQ => ((ratio + 1e-9).floor() as u64).max(1),
+            };
+            let lag = match cfg.lag_scaling {
+                LagScaling::Fixed => cfg.max_lag,
+                LagScaling::InvQ2 => (cfg.max_lag * ratio * ratio).min(cfg.max_lag_cap),
+            };
+            let m = ((lag / (stride as f64 * cfg.sample_dt)).round() as usize).max(1);
+            let nv = sh.n.len();
+            plans.push(ShellPlan {
+                stride,
+                v0,
+                nv,
+                rho: want_rho.then(|| BlockCorrelator::new(nv, m)),
+                cur: want_cur.then(|| BlockCorrelator::new(nv, m)),
+            });
+            v0 += nv;
+        }
+        let nvt = kernel.n_vectors();
+        let k_last = (cfg.t_run / cfg.sample_dt).floor() as u64;
+        Ok(CollectiveCorrelator {
+            active: vec![false; plans.len()],
+            cfg,
+            grid,
+            kernel,
+            n,
+            plans,
+            k: 0,
+            k_last,
+            rho_tmp: vec![[0.0; 2]; nvt],
+            cur_tmp: vec![[0.0; 2]; if want_cur { nvt } else { 0 }],
+            want_rho,
+            want_cur,
+        })
+    }
+
+    /// Bytes held by the correlators (see the module docs).
+    pub fn memory_bytes(&self) -> usize {
+        self.plans
+            .iter()
+            .map(|p| {
+                p.rho.as_ref().map_or(0, |c| c.memory_bytes())
+                    + p.cur.as_ref().map_or(0, |c| c.memory_bytes())
+            })
+            .sum()
+    }
+
+    /// The shells.
+    pub fn grid(&self) -> &QGrid {
+        &self.grid
+    }
+
+    /// Per shell: (stride in samples, maximum lag in samples).
+    pub fn plan(&self) -> Vec<(u64, usize)> {
+        self.plans
+            .iter()
+            .map(|p| {
+                let m = p
+                    .rho
+                    .as_ref()
+                    .or(p.cur.as_ref())
+                    .map_or(0, |c| c.max_lag());
+                (p.stride, m)
+            })
+            .collect()
+    }
+
+    /// Process what is buffered; call once after the run, before the tables.
+    pub fn finish(&mut self) {
+        for p in &mut self.plans {
+            if let Some(c) = &mut p.rho {
+                c.finish();
+            }
+            if let Some(c) = &mut p.cur {
+                c.finish();
+            }
+        }
+    }
+
+    /// Per shell: (lag times, n_origins, mean Re, mean Im, stderr of Re), normalised by 1/N.
+    fn reduce(&self, cur: bool) -> Vec<(Vec<f64>, Vec<u64>, Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let nf = self.n as f64;
+        self.plans
+            .iter()
+            .map(|p| {
+                let c = if cur { p.cur.as_ref() } else { p.rho.as_ref() }
+                    .expect("reduce only requested functions");
+                let dt = p.stride as f64 * self.cfg.sample_dt;
+                let counts = c.counts();
+                let lags = counts.iter().take_while(|&&n| n > 0).count();
+                let mut s = vec![0.0; lags];
+                let mut s2 = vec![0.0; lags];
+                let mut si = vec![0.0; lags];
+                for ch in 0..p.nv {
+                    let z = c.channel(ch);
+                    for k in 0..lags {
+                        let re = z[k][0] / nf;
+                        s[k] += re;
+                        s2[k] += re * re;
+                        si[k] += z[k][1] / nf;
+                    }
+                }
+                let nv = p.nv as f64;
+                let mean: Vec<f64> = s.iter().map(|v| v / nv).collect();
+                let im: Vec<f64> = si.iter().map(|v| v / nv).collect();
+                let se: Vec<f64> = (0..lags)
+                    .map(|k| {
+                        if p.nv < 2 {
+                            f64::NAN
+                        } else {
+                            let var = (s2[k] - nv * mean[k] * mean[k]).max(0.0) / (nv - 1.0);
+                            (var / nv).sqrt()
+                        }
+                    })
+                    .collect();
+                let t = (0..lags).map(|k| k as f64 * dt).collect();
+                (t, counts[..lags].to_vec(), mean, im, se)
+            })
+            .collect()
+    }
+
+    fn time_table(&self, meta: &RunMeta, cur: bool) -> Table {
+        let red = self.reduce(cur);
+        let (mut qt, mut qm, mut nv, mut t, mut no, mut re, mut im, mut se) =
+            (vec![], vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
+        for (sh, r) in self.grid.shells.iter().zip(&red) {
+            for k in 0..r.0.len() {
+                qt.push(sh.q_target);
+                qm.push(sh.q_mean);
+                nv.push(sh.n.len() as u64);
+                t.push(r.0[k]);
+                no.push(r.1[k]);
+                re.push(r.2[k]);
+                im.push(r.3[k]);
+                se.push(r.4[k]);
+            }
+        }
+        meta_table(meta, t.len())
+            .f64("q_target", qt)
+            .f64("q", qm)
+            .u64("n_vectors", nv)
+            .f64("t", t)
+            .u64("n_origins", no)
+            .f64("value", re)
+            .f64("im", im)
+            .f64("stderr", se)
+    }
+
+    fn spectrum_table(&self, meta: &RunMeta, cur: bool) -> Table {
+        let red = self.reduce(cur);
+        let mut windows = vec![Window::None];
+        if self.cfg.window != Window::None {
+            windows.push(self.cfg.window);
+        }
+        let (mut qt, mut qm, mut nv, mut w, mut om, mut val) =
+            (vec![], vec![], vec![], vec![], vec![], vec![]);
+        for ((sh, r), p) in self.grid.shells.iter().zip(&red).zip(&self.plans) {
+            let dt = p.stride as f64 * self.cfg.sample_dt;
+            for win in &windows {
+                let (o, s) = spectrum(&r.2, dt, *win);
+                for (oj, sj) in o.into_iter().zip(s) {
+                    qt.push(sh.q_target);
+                    qm.push(sh.q_mean);
+                    nv.push(sh.n.len() as u64);
+                    w.push(win.label());
+                    om.push(oj);
+                    val.push(sj);
+                }
+            }
+        }
+        meta_table(meta, om.len())
+            .f64("q_target", qt)
+            .f64("q", qm)
+            .u64("n_vectors", nv)
+            .str("window", w)
+            .f64("omega", om)
+            .f64("value", val)
+    }
+
+    /// F(q,t): columns (meta…, q_target, q, n_vectors, t, n_origins, value, im, stderr).
+    pub fn fqt_table(&self, meta: &RunMeta) -> Option<Table> {
+        self.want_rho.then(|| self.time_table(meta, false))
+    }
+
+    /// C_l(q,t): columns as [`CollectiveCorrelator::fqt_table`].
+    pub fn cl_table(&self, meta: &RunMeta) -> Option<Table> {
+        self.want_cur.then(|| self.time_table(meta, true))
+    }
+
+    /// S(q) = F(q,0): columns (meta…, q_target, q, n_vectors, n_samples, value, stderr).
+    pub fn sq_table(&self, meta: &RunMeta) -> Option<Table> {
+        if !self.want_rho {
+            return None;
+        }
+        let red = self.reduce(false);
+        let (mut qt, mut qm, mut nv, mut ns, mut v, mut se) =
+            (vec![], vec![], vec![], vec![], vec![], vec![]);
+        for (sh, r) in self.grid.shells.iter().zip(&red) {
+            if r.0.is_empty() {
+                continue;
+            }
+            qt.push(sh.q_target);
+            qm.push(sh.q_mean);
+            nv.push(sh.n.len() as u64);
+            ns.push(r.1[0]);
+            v.push(r.2[0]);
+            se.push(r.4[0]);
+        }
+        Some(
+            meta_table(meta, v.len())
+                .f64("q_target", qt)
+                .f64("q", qm)
+                .u64("n_vectors", nv)
+                .u64("n_samples", ns)
+                .f64("value", v)
+                .f64("stderr", se),
+        )
+    }
+
+    /// S(q,ω): columns (meta…, q_target, q, n_vectors, window, omega, value).
+    pub fn sqw_table(&self, meta: &RunMeta) -> Option<Table> {
+        self.want_rho.then(|| self.spectrum_table(meta, false))
+    }
+
+    /// C_l(q,ω): columns as [`CollectiveCorrelator::sqw_table`].
+    pub fn clw_table(&self, meta: &RunMeta) -> Option<Table> {
+        self.want_cur.then(|| self.spectrum_table(meta, true))
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &CollectiveConfig {
+        &self.cfg
+    }
+}
+
+impl Observer for CollectiveCorrelator {
+    fn next_sample_time(&self) -> Option<f64> {
+        (self.k <= self.k_last).then(|| self.k as f64 * self.cfg.sample_dt)
+    }
+
+    fn observe(&mut self, snap: &Snapshot<'_>) {
+        debug_assert_eq!(snap.t, self.k as f64 * self.cfg.sample_dt);
+        let k = self.k;
+        for (a, p) in self.active.iter_mut().zip(&self.plans) {
+            *a = k % p.stride == 0;
+        }
+        for (a, p) in self.active.iter().zip(&self.plans) {
+            if *a {
+                self.rho_tmp[p.v0..p.v0 + p.nv].fill([0.0; 2]);
+                if self.want_cur {
+                    self.cur_tmp[p.v0..p.v0 + p.nv].fill([0.0; 2]);
+                }
+            }
+        }
+        let vel = self.want_cur.then_some(snap.vel);
+        self.kernel.accumulate(
+            snap.pos,
+            vel,
+            snap.box_l,
+            &self.active,
+            &mut self.rho_tmp,
+            &mut self.cur_tmp,
+        );
+        for (a, p) in self.active.iter().zip(&mut self.plans) {
+            if !*a {
+                continue;
+            }
+            if let Some(c) = &mut p.rho {
+                c.push(&self.rho_tmp[p.v0..p.v0 + p.nv]);
+            }
+            if let Some(c) = &mut p.cur {
+                c.push(&self.cur_tmp[p.v0..p.v0 + p.nv]);
+            }
+        }
+        self.k += 1;
+    }
+}

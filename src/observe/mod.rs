@@ -1,0 +1,345 @@
+//! Correlation functions computed on the fly during production (paper, Secs. III–IV), and their
+//! conversion to tidy tables for Parquet.
+//!
+//! Nothing is dumped: the correlators are [`Observer`](crate::sim::Observer)s fed by the engine
+//! at exact sample times, and only the requested observables are computed.
+//!
+//! | name | file | what | module |
+//! |---|---|---|---|
+//! | `msd` | `msd.parquet` | ⟨Δr²(t)⟩, ⟨Δr⁴(t)⟩, α₂(t) | [`selfpart`] |
+//! | `fs` | `fs.parquet` | F_incoh(q,t) (Eq. fqtdef) | [`selfpart`] |
+//! | `fqt` | `fqt.parquet` | F(q,t) = ⟨ρ_q(t)ρ_−q(0)⟩/N | [`collective`] |
+//! | `cl` | `cl.parquet` | C_l(q,t) = ⟨j_q(t)j_−q(0)⟩/N | [`collective`] |
+//! | `sq` | `sq.parquet` | S(q) = F(q,0) | [`collective`] |
+//! | `sqw` | `sqw.parquet` | S(q,ω) = ∫dt e^{iωt} F(q,t) | [`spectrum`] |
+//! | `clw` | `clw.parquet` | C_l(q,ω) = ∫dt e^{iωt} C_l(q,t) | [`spectrum`] |
+//!
+//! Every table starts with the columns (eta, eps, n, seed, run) of [`RunMeta`]; the q tables then
+//! carry (q_target, q, n_vectors): the requested |q|, the mean |q| of the shell's lattice vectors
+//! and their number ([`qgrid`]). Units m = a = T = 1. The conventions are also written into each
+//! file's Parquet key–value metadata ([`Correlators::tables`]).
+//!
+//! Layers: [`qgrid`] (shells), [`phase`] (ρ_q, j_q by the lattice recurrence), [`correlate`]
+//! (FFT correlation over all origins), [`spectrum`] (mirrored real FFT, windows), [`selfpart`],
+//! [`collective`], and [`Correlators`], which bundles what a run asks for into one observer.
+
+pub mod collective;
+pub mod correlate;
+pub mod error;
+pub mod phase;
+pub mod qgrid;
+pub mod selfpart;
+pub mod spectrum;
+
+pub use collective::{CollectiveConfig, CollectiveCorrelator, IntervalScaling, LagScaling};
+pub use error::ObserveError;
+pub use qgrid::{QGrid, Shell};
+pub use selfpart::{SelfConfig, SelfCorrelator};
+pub use spectrum::Window;
+
+use crate::sim::{Observer, Snapshot};
+use granfluid_io::Table;
+use serde::{Deserialize, Serialize};
+
+/// Default cap on vectors per shell of the collective part.
+pub const DEFAULT_Q_CAP: usize = 48;
+/// Default cap on vectors per shell of the self part.
+pub const DEFAULT_SELF_Q_CAP: usize = 12;
+
+/// One observable a run can be asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Observable {
+    /// Mean-square displacement, ⟨Δr⁴⟩ and α₂.
+    Msd,
+    /// Incoherent intermediate scattering function.
+    Fs,
+    /// Coherent intermediate scattering function.
+    Fqt,
+    /// Longitudinal current correlation.
+    Cl,
+    /// Static structure factor.
+    Sq,
+    /// Dynamic structure factor.
+    Sqw,
+    /// Longitudinal current spectrum.
+    Clw,
+}
+
+impl Observable {
+    /// The allowed names, for messages.
+    pub const ALLOWED: &'static str = "msd, fs, fqt, cl, sq, sqw, clw, all";
+
+    /// All observables.
+    pub const ALL: [Observable; 7] = [
+        Observable::Msd,
+        Observable::Fs,
+        Observable::Fqt,
+        Observable::Cl,
+        Observable::Sq,
+        Observable::Sqw,
+        Observable::Clw,
+    ];
+
+    /// File stem and name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Observable::Msd => "msd",
+            Observable::Fs => "fs",
+            Observable::Fqt => "fqt",
+            Observable::Cl => "cl",
+            Observable::Sq => "sq",
+            Observable::Sqw => "sqw",
+            Observable::Clw => "clw",
+        }
+    }
+
+    /// Parse a comma-separated list (`all` = every observable); sorted, without duplicates.
+    pub fn parse_list(s: &str) -> Result<Vec<Observable>, ObserveError> {
+        let mut v = Vec::new();
+        for name in s.split(',').map(str::trim).filter(|x| !x.is_empty()) {
+            if name == "all" {
+                v.extend(Observable::ALL);
+                continue;
+            }
+            let o = Observable::ALL
+                .into_iter()
+                .find(|o| o.name() == name)
+                .ok_or_else(|| ObserveError::UnknownObservable(name.to_string()))?;
+            v.push(o);
+        }
+        v.sort();
+        v.dedup();
+        Ok(v)
+    }
+}
+
+/// Identity of a run, written as the first columns of every table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunMeta {
+    /// Volume fraction η.
+    pub eta: f64,
+    /// Restitution ε.
+    pub eps: f64,
+    /// Number of particles N.
+    pub n: usize,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Run index within an ensemble (0 for a single run).
+    pub run: u64,
+}
+
+/// A table with the [`RunMeta`] columns repeated over `rows` rows.
+pub fn meta_table(meta: &RunMeta, rows: usize) -> Table {
+    Table::new()
+        .f64("eta", vec![meta.eta; rows])
+        .f64("eps", vec![meta.eps; rows])
+        .u64("n", vec![meta.n as u64; rows])
+        .u64("seed", vec![meta.seed; rows])
+        .u64("run", vec![meta.run; rows])
+}
+
+/// Everything a run asks the observation layer for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObserveConfig {
+    /// Requested observables (sorted, unique).
+    pub observables: Vec<Observable>,
+    /// Requested |q| values.
+    pub q: Vec<f64>,
+    /// Shell width Δq; None = 2π/L.
+    pub dq: Option<f64>,
+    /// Vectors per shell, collective part.
+    pub q_cap: usize,
+    /// Vectors per shell, self part (F_incoh).
+    pub self_q_cap: usize,
+    /// Collective sampling.
+    pub collective: CollectiveConfig,
+    /// Self-part sampling.
+    pub self_part: SelfConfig,
+}
+
+impl ObserveConfig {
+    /// Defaults for the given observables, q values and production length.
+    pub fn new(observables: Vec<Observable>, q: Vec<f64>, t_run: f64) -> ObserveConfig {
+        ObserveConfig {
+            observables,
+            q,
+            dq: None,
+            q_cap: DEFAULT_Q_CAP,
+            self_q_cap: DEFAULT_SELF_Q_CAP,
+            collective: CollectiveConfig::for_run(t_run),
+            self_part: SelfConfig::for_run(t_run),
+        }
+    }
+
+    fn wants(&self, o: Observable) -> bool {
+        self.observables.contains(&o)
+    }
+}
+
+/// The correlators of one run, bundled into one [`Observer`].
+#[derive(Debug)]
+pub struct Correlators {
+    cfg: ObserveConfig,
+    meta: RunMeta,
+    /// Self part (msd, fs), if requested.
+    pub self_part: Option<SelfCorrelator>,
+    /// Collective part (fqt, cl, sq, sqw, clw), if requested.
+    pub collective: Option<CollectiveCorrelator>,
+    finished: bool,
+}
+
+impl Correlators {
+    /// Build the requested correlators for a box of side `box_l` (validates everything).
+    pub fn new(cfg: ObserveConfig, meta: RunMeta, box_l: f64) -> Result<Correlators, ObserveError> {
+        use Observable::*;
+        let needs_q = [Fs, Fqt, Cl, Sq, Sqw, Clw].iter().any(|o| cfg.wants(*o));
+        if needs_q && cfg.q.is_empty() {
+            return Err(ObserveError::range(
+                "q",
+                "(none)",
+                "at least one q > 0 for fs, fqt, cl, sq, sqw, clw",
+            ));
+        }
+        let self_part = if cfg.wants(Msd) || cfg.wants(Fs) {
+            let grid = if cfg.wants(Fs) {
+                Some(QGrid::new(box_l, &cfg.q, cfg.dq, cfg.self_q_cap)?)
+            } else {
+                None
+            };
+            Some(SelfCorrelator::new(cfg.self_part.clone(), meta.n, box_l, grid)?)
+        } else {
+            None
+        };
+        let want_rho = cfg.wants(Fqt) || cfg.wants(Sq) || cfg.wants(Sqw);
+        let want_cur = cfg.wants(Cl) || cfg.wants(Clw);
+        let collective = if want_rho || want_cur {
+            let grid = QGrid::new(box_l, &cfg.q, cfg.dq, cfg.q_cap)?;
+            Some(CollectiveCorrelator::new(
+                cfg.collective.clone(),
+                meta.n,
+                grid,
+                want_rho,
+                want_cur,
+            )?)
+        } else {
+            None
+        };
+        Ok(Correlators {
+            cfg,
+            meta,
+            self_part,
+            collective,
+            finished: false,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ObserveConfig {
+        &self.cfg
+    }
+
+    /// Process buffered samples (idempotent); [`Correlators::tables`] calls it.
+    pub fn finish(&mut self) {
+        if !self.finished {
+            if let Some(c) = &mut self.collective {
+                c.finish();
+            }
+            self.finished = true;
+        }
+    }
+
+    /// Bytes held by the correlators (self-part origins at their maximum, collective buffers).
+    pub fn memory_bytes(&self) -> usize {
+        self.self_part
+            .as_ref()
+            .map_or(0, |s| s.config().memory_bytes(self.meta.n))
+            + self.collective.as_ref().map_or(0, |c| c.memory_bytes())
+    }
+
+    /// One (name, table, Parquet metadata) per requested observable, in the order of
+    /// [`Observable::ALL`].
+    pub fn tables(&mut self) -> Vec<(Observable, Table, Vec<(String, String)>)> {
+        self.finish();
+        let m = &self.meta;
+        let mut out = Vec::new();
+        for o in self.cfg.observables.clone() {
+            let t = match o {
+                Observable::Msd => self.self_part.as_ref().map(|s| s.msd_table(m)),
+                Observable::Fs => self.self_part.as_ref().and_then(|s| s.fs_table(m)),
+                Observable::Fqt => self.collective.as_ref().and_then(|c| c.fqt_table(m)),
+                Observable::Cl => self.collective.as_ref().and_then(|c| c.cl_table(m)),
+                Observable::Sq => self.collective.as_ref().and_then(|c| c.sq_table(m)),
+                Observable::Sqw => self.collective.as_ref().and_then(|c| c.sqw_table(m)),
+                Observable::Clw => self.collective.as_ref().and_then(|c| c.clw_table(m)),
+            };
+            if let Some(t) = t {
+                out.push((o, t, self.metadata(o)));
+            }
+        }
+        out
+    }
+
+    fn metadata(&self, o: Observable) -> Vec<(String, String)> {
+        let def = match o {
+            Observable::Msd => {
+                "msd = <|r_i(t0+t)-r_i(t0)|^2>, r4 = <|dr|^4>, alpha2 = 3 r4/(5 msd^2) - 1; mean over particles and n_origins time origins (unwrapped positions)"
+            }
+            Observable::Fs => {
+                "value + i im = <(1/N) sum_i exp(i q.(r_i(t0+t)-r_i(t0)))>, mean over n_vectors lattice vectors and n_origins origins"
+            }
+            Observable::Fqt => {
+                "value + i im = <rho_q(t0+t) rho_q(t0)^*>/N, rho_q = sum_j exp(i q.r_j); mean over n_vectors vectors and all n_origins origins (FFT, unbiased per lag); stderr = sd over vectors/sqrt(n_vectors)"
+            }
+            Observable::Cl => {
+                "value + i im = <j_q(t0+t) j_q(t0)^*>/N, j_q = sum_j (qhat.v_j) exp(i q.r_j); mean over vectors and origins; stderr as fqt"
+            }
+            Observable::Sq => "value = F(q,0) = <|rho_q|^2>/N; stderr = sd over vectors/sqrt(n_vectors)",
+            Observable::Sqw => {
+                "value = S(q,w) = int dt exp(i w t) F(q,t) (no 1/2pi; int dw/2pi S = F(q,0)), mirrored real FFT of Re F times dt, window applied to F before the transform"
+            }
+            Observable::Clw => {
+                "value = C_l(q,w) = int dt exp(i w t) C_l(q,t) (no 1/2pi), mirrored real FFT of Re C_l times dt"
+            }
+        };
+        vec![
+            ("observable".into(), o.name().into()),
+            ("definition".into(), def.into()),
+            ("units".into(), "m = a = T = 1 (time a*sqrt(m/T))".into()),
+            ("granfluid_version".into(), env!("CARGO_PKG_VERSION").into()),
+            (
+                "observe_config".into(),
+                serde_json::to_string(&self.cfg).unwrap_or_default(),
+            ),
+            (
+                "run".into(),
+                serde_json::to_string(&self.meta).unwrap_or_default(),
+            ),
+        ]
+    }
+}
+
+impl Observer for Correlators {
+    fn next_sample_time(&self) -> Option<f64> {
+        let a = self.self_part.as_ref().and_then(|s| s.next_sample_time());
+        let b = self.collective.as_ref().and_then(|c| c.next_sample_time());
+        match (a, b) {
+            (Some(x), Some(y)) => Some(x.min(y)),
+            (x, None) => x,
+            (None, y) => y,
+        }
+    }
+
+    fn observe(&mut self, snap: &Snapshot<'_>) {
+        if let Some(s) = &mut self.self_part
+            && s.next_sample_time() == Some(snap.t)
+        {
+            s.observe(snap);
+        }
+        if let Some(c) = &mut self.collective
+            && c.next_sample_time() == Some(snap.t)
+        {
+            c.observe(snap);
+        }
+    }
+}

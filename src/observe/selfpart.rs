@@ -1,0 +1,377 @@
+//! Self part of the dynamics (paper, Sec. III): mean-square displacement, non-Gaussian parameter
+//! and incoherent intermediate scattering function, on logarithmically spaced lags averaged over
+//! many time origins.
+//!
+//! # Estimators
+//! With Δr_i(t₀, τ) = r_i(t₀ + τ) − r_i(t₀) from the *unwrapped* positions, for each lag τ of the
+//! ladder and over the n_origins(τ) origins t₀ whose partner t₀ + τ lies inside the run:
+//!
+//! - `msd`:    ⟨Δr²(τ)⟩ = mean over origins of (1/N) Σ_i |Δr_i|²  (Eq. msd)
+//! - `r4`:     ⟨Δr⁴(τ)⟩ = mean over origins of (1/N) Σ_i |Δr_i|⁴
+//! - `alpha2`: α₂(τ) = 3⟨Δr⁴⟩/(5⟨Δr²⟩²) − 1 (0 for a Gaussian displacement distribution)
+//! - `fs`:     F_incoh(q,τ) = mean over origins and over the n_vectors lattice vectors q of the
+//!   shell of (1/N) Σ_i exp(i q·Δr_i) (Eq. fqtdef); `value` is the real part, `im` the imaginary
+//!   part (zero up to noise). The vectors are those of [`super::qgrid`] with their own cap
+//!   (the self part averages over N particles, so a few vectors per shell suffice); the
+//!   phases use the lattice recurrence of [`super::phase`] applied to Δr.
+//!
+//! # Sampling plan
+//! All times are integer multiples ("ticks") of the quantum δ = `lag_min` (default 10⁻³), so
+//! samples that several origins need coincide exactly and are taken once. Origins are placed every
+//! `origin_dt` (rounded to ticks), starting at t = 0. Each origin has the same lag ladder
+//! τ_j = round(lag_min·10^{j/lags_per_decade}/δ)·δ ≤ `lag_max` (duplicates removed); an origin
+//! is dropped once its ladder is complete, so the number of origins stored at once is at most
+//! ⌊lag_max/origin_dt⌋ + 1. A sample costs O(N·(1 + n_vectors)) per (origin, lag) pair due.
+//!
+//! # Memory
+//! 24·N bytes per stored origin (the unwrapped positions, f64), i.e.
+//!
+//!   bytes ≈ 24·N·(⌊lag_max/origin_dt⌋ + 2) + 24·N (scratch) + small per-lag accumulators.
+//!
+//! N = 2·10⁵ with lag_max/origin_dt = 100 needs 24·2·10⁵·103 B ≈ 472 MiB. The constructor refuses
+//! a configuration above `mem_limit_mib` (default 1536 MiB).
+
+use super::error::ObserveError;
+use super::phase::{C64, PhaseKernel};
+use super::qgrid::QGrid;
+use super::{RunMeta, meta_table};
+use crate::sim::{Observer, Snapshot};
+use granfluid_io::Table;
+
+/// Default smallest lag and tick quantum.
+pub const DEFAULT_LAG_MIN: f64 = 1e-3;
+/// Default lags per decade.
+pub const DEFAULT_LAGS_PER_DECADE: usize = 10;
+/// Default memory limit of the stored origins, MiB.
+pub const DEFAULT_SELF_MEM_MIB: f64 = 1536.0;
+
+/// Configuration of the self part.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SelfConfig {
+    /// Smallest lag and time quantum δ (> 0).
+    pub lag_min: f64,
+    /// Largest lag (≥ lag_min).
+    pub lag_max: f64,
+    /// Lags per decade (≥ 1).
+    pub lags_per_decade: usize,
+    /// Interval between time origins (≥ lag_min).
+    pub origin_dt: f64,
+    /// Production duration: no origin is placed after it.
+    pub t_run: f64,
+    /// Memory limit of the stored origins, MiB.
+    pub mem_limit_mib: f64,
+}
+
+impl SelfConfig {
+    /// Defaults for a production of length `t_run`: lags up to t_run/2, origins every
+    /// lag_max/50 (so 51 stored origins at most).
+    pub fn for_run(t_run: f64) -> SelfConfig {
+        let lag_max = 0.5 * t_run;
+        SelfConfig {
+            lag_min: DEFAULT_LAG_MIN,
+            lag_max,
+            lags_per_decade: DEFAULT_LAGS_PER_DECADE,
+            origin_dt: (lag_max / 50.0).max(DEFAULT_LAG_MIN),
+            t_run,
+            mem_limit_mib: DEFAULT_SELF_MEM_MIB,
+        }
+    }
+
+    /// Check ranges.
+    pub fn validate(&self) -> Result<(), ObserveError> {
+        if !(self.lag_min > 0.0 && self.lag_min.is_finite()) {
+            return Err(ObserveError::range("self-lag-min", self.lag_min, "lag_min > 0"));
+        }
+        if !(self.lag_max >= self.lag_min && self.lag_max.is_finite()) {
+            return Err(ObserveError::range(
+                "self-max-lag",
+                self.lag_max,
+                format!("self-lag-min = {} ≤ self-max-lag < ∞", self.lag_min),
+            ));
+        }
+        if self.lags_per_decade == 0 {
+            return Err(ObserveError::range("lags-per-decade", 0, "≥ 1"));
+        }
+        if !(self.origin_dt >= self.lag_min && self.origin_dt.is_finite()) {
+            return Err(ObserveError::range(
+                "origin-dt",
+                self.origin_dt,
+                format!("self-lag-min = {} ≤ origin-dt < ∞", self.lag_min),
+            ));
+        }
+        if !(self.t_run > 0.0 && self.t_run.is_finite()) {
+            return Err(ObserveError::range("t-run", self.t_run, "t_run > 0"));
+        }
+        if !(self.mem_limit_mib > 0.0) {
+            return Err(ObserveError::range("self-mem-mib", self.mem_limit_mib, "> 0"));
+        }
+        Ok(())
+    }
+
+    /// Largest number of origins stored at once.
+    pub fn max_origins(&self) -> usize {
+        (self.lag_max / self.origin_dt).floor() as usize + 1
+    }
+
+    /// Bytes of the origin store and scratch for N particles: 24·N·(max_origins + 1).
+    pub fn memory_bytes(&self, n: usize) -> usize {
+        24 * n * (self.max_origins() + 1)
+    }
+}
+
+#[derive(Debug)]
+struct Origin {
+    tick0: u64,
+    next: usize,
+    pos: Vec<[f64; 3]>,
+}
+
+/// The self-part correlator (an [`Observer`]).
+#[derive(Debug)]
+pub struct SelfCorrelator {
+    cfg: SelfConfig,
+    n: usize,
+    box_l: f64,
+    lag_ticks: Vec<u64>,
+    origin_ticks: u64,
+    next_origin: u64,
+    last_origin: u64,
+    origins: Vec<Origin>,
+    pool: Vec<Vec<[f64; 3]>>,
+    scratch: Vec<[f64; 3]>,
+    fs: Option<(QGrid, PhaseKernel)>,
+    fs_tmp: Vec<C64>,
+    count: Vec<u64>,
+    r2: Vec<f64>,
+    r4: Vec<f64>,
+    /// lag-major: k * n_shells + s.
+    fs_acc: Vec<C64>,
+}
+
+impl SelfCorrelator {
+    /// A self correlator for `n` particles in a box of side `box_l`; `fs_grid` adds F_incoh for
+    /// its shells (None: MSD and α₂ only).
+    pub fn new(
+        cfg: SelfConfig,
+        n: usize,
+        box_l: f64,
+        fs_grid: Option<QGrid>,
+    ) -> Result<SelfCorrelator, ObserveError> {
+        cfg.validate()?;
+        let need = cfg.memory_bytes(n);
+        let limit = cfg.mem_limit_mib * 1024.0 * 1024.0;
+        if need as f64 > limit {
+            return Err(ObserveError::Memory {
+                need_mib: need as f64 / 1048576.0,
+                origins: cfg.max_origins(),
+                n,
+                limit_mib: cfg.mem_limit_mib,
+            });
+        }
+        let d = cfg.lag_min;
+        let max_tick = (cfg.lag_max / d).round() as u64;
+        let mut lag_ticks: Vec<u64> = Vec::new();
+        for j in 0.. {
+            let tau = cfg.lag_min * 10f64.powf(j as f64 / cfg.lags_per_decade as f64);
+            let k = (tau / d).round() as u64;
+            if k > max_tick {
+                break;
+            }
+            if lag_ticks.last() != Some(&k) {
+                lag_ticks.push(k);
+            }
+        }
+        let origin_ticks = ((cfg.origin_dt / d).round() as u64).max(1);
+        let last_origin = (cfg.t_run / d).floor() as u64;
+        let fs = fs_grid.map(|g| {
+            let sets: Vec<Vec<[i32; 3]>> = g.shells.iter().map(|s| s.n.clone()).collect();
+            let k = PhaseKernel::new(&sets);
+            (g, k)
+        });
+        let n_shells = fs.as_ref().map_or(0, |f| f.0.shells.len());
+        let n_vec = fs.as_ref().map_or(0, |f| f.1.n_vectors());
+        let nl = lag_ticks.len();
+        Ok(SelfCorrelator {
+            cfg,
+            n,
+            box_l,
+            lag_ticks,
+            origin_ticks,
+            next_origin: 0,
+            last_origin,
+            origins: Vec::new(),
+            pool: Vec::new(),
+            scratch: vec![[0.0; 3]; if n_vec > 0 { n } else { 0 }],
+            fs,
+            fs_tmp: vec![[0.0; 2]; n_vec],
+            count: vec![0; nl],
+            r2: vec![0.0; nl],
+            r4: vec![0.0; nl],
+            fs_acc: vec![[0.0; 2]; nl * n_shells],
+        })
+    }
+
+    /// The lag ladder in time units.
+    pub fn lags(&self) -> Vec<f64> {
+        self.lag_ticks
+            .iter()
+            .map(|&k| k as f64 * self.cfg.lag_min)
+            .collect()
+    }
+
+    /// Origins evaluated per lag.
+    pub fn counts(&self) -> &[u64] {
+        &self.count
+    }
+
+    fn next_tick(&self) -> Option<u64> {
+        let mut t = (self.next_origin <= self.last_origin).then_some(self.next_origin);
+        for o in &self.origins {
+            let k = o.tick0 + self.lag_ticks[o.next];
+            t = Some(t.map_or(k, |t| t.min(k)));
+        }
+        t
+    }
+
+    fn evaluate(&mut self, oi: usize, unwrapped: &[[f64; 3]]) {
+        let o = &self.origins[oi];
+        let lag = o.next;
+        let (mut s2, mut s4) = (0.0, 0.0);
+        let want_fs = self.fs.is_some();
+        for (i, (r, r0)) in unwrapped.iter().zip(&o.pos).enumerate() {
+            let d = [r[0] - r0[0], r[1] - r0[1], r[2] - r0[2]];
+            let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            s2 += d2;
+            s4 += d2 * d2;
+            if want_fs {
+                self.scratch[i] = d;
+            }
+        }
+        let nf = self.n as f64;
+        self.count[lag] += 1;
+        self.r2[lag] += s2 / nf;
+        self.r4[lag] += s4 / nf;
+        if let Some((g, k)) = &self.fs {
+            self.fs_tmp.fill([0.0; 2]);
+            let active = vec![true; g.shells.len()];
+            k.accumulate(&self.scratch, None, self.box_l, &active, &mut self.fs_tmp, &mut []);
+            let ns = g.shells.len();
+            let mut v0 = 0;
+            for (s, sh) in g.shells.iter().enumerate() {
+                let nv = sh.n.len();
+                let (mut re, mut im) = (0.0, 0.0);
+                for z in &self.fs_tmp[v0..v0 + nv] {
+                    re += z[0];
+                    im += z[1];
+                }
+                let w = 1.0 / (nf * nv as f64);
+                let a = &mut self.fs_acc[lag * ns + s];
+                a[0] += re * w;
+                a[1] += im * w;
+                v0 += nv;
+            }
+        }
+    }
+
+    /// MSD, ⟨Δr⁴⟩ and α₂ per lag: columns (meta…, t, n_origins, msd, r4, alpha2). Lags that no
+    /// origin reached are left out.
+    pub fn msd_table(&self, meta: &RunMeta) -> Table {
+        let lags = self.lags();
+        let idx: Vec<usize> = (0..lags.len()).filter(|&k| self.count[k] > 0).collect();
+        let mut t = Vec::new();
+        let (mut no, mut msd, mut r4, mut a2) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for &k in &idx {
+            let c = self.count[k] as f64;
+            let (m2, m4) = (self.r2[k] / c, self.r4[k] / c);
+            t.push(lags[k]);
+            no.push(self.count[k]);
+            msd.push(m2);
+            r4.push(m4);
+            a2.push(3.0 * m4 / (5.0 * m2 * m2) - 1.0);
+        }
+        meta_table(meta, idx.len())
+            .f64("t", t)
+            .u64("n_origins", no)
+            .f64("msd", msd)
+            .f64("r4", r4)
+            .f64("alpha2", a2)
+    }
+
+    /// F_incoh per shell and lag: columns (meta…, q_target, q, n_vectors, t, n_origins, value,
+    /// im). None without F_incoh.
+    pub fn fs_table(&self, meta: &RunMeta) -> Option<Table> {
+        let (g, _) = self.fs.as_ref()?;
+        let lags = self.lags();
+        let ns = g.shells.len();
+        let (mut qt, mut qm, mut nv, mut t, mut no, mut re, mut im) =
+            (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
+        for (s, sh) in g.shells.iter().enumerate() {
+            for k in 0..lags.len() {
+                if self.count[k] == 0 {
+                    continue;
+                }
+                let c = self.count[k] as f64;
+                qt.push(sh.q_target);
+                qm.push(sh.q_mean);
+                nv.push(sh.n.len() as u64);
+                t.push(lags[k]);
+                no.push(self.count[k]);
+                re.push(self.fs_acc[k * ns + s][0] / c);
+                im.push(self.fs_acc[k * ns + s][1] / c);
+            }
+        }
+        let rows = t.len();
+        Some(
+            meta_table(meta, rows)
+                .f64("q_target", qt)
+                .f64("q", qm)
+                .u64("n_vectors", nv)
+                .f64("t", t)
+                .u64("n_origins", no)
+                .f64("value", re)
+                .f64("im", im),
+        )
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SelfConfig {
+        &self.cfg
+    }
+}
+
+impl Observer for SelfCorrelator {
+    fn next_sample_time(&self) -> Option<f64> {
+        self.next_tick().map(|k| k as f64 * self.cfg.lag_min)
+    }
+
+    fn observe(&mut self, snap: &Snapshot<'_>) {
+        let Some(k) = self.next_tick() else { return };
+        debug_assert_eq!(snap.t, k as f64 * self.cfg.lag_min);
+        if k == self.next_origin && k <= self.last_origin {
+            let mut buf = self.pool.pop().unwrap_or_default();
+            buf.clear();
+            buf.extend_from_slice(snap.unwrapped);
+            self.origins.push(Origin {
+                tick0: k,
+                next: 0,
+                pos: buf,
+            });
+            self.next_origin += self.origin_ticks;
+        }
+        let mut oi = 0;
+        while oi < self.origins.len() {
+            let o = &self.origins[oi];
+            if o.tick0 + self.lag_ticks[o.next] == k {
+                self.evaluate(oi, snap.unwrapped);
+                let o = &mut self.origins[oi];
+                o.next += 1;
+                if o.next == self.lag_ticks.len() {
+                    let o = self.origins.remove(oi);
+                    self.pool.push(o.pos);
+                    continue;
+                }
+            }
+            oi += 1;
+        }
+    }
+}
