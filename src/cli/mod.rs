@@ -1,5 +1,6 @@
 //! Command-line interface (clap); `main.rs` only calls `main_entry`.
 
+mod observe;
 mod simulate;
 mod theory;
 
@@ -19,6 +20,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Measure engine throughput (collisions per second) on a grid of densities.
     Bench(simulate::BenchArgs),
+    /// Time the phase sums ρ_q, j_q of the correlators (ns per particle per vector per sample).
+    BenchObserve(observe::BenchObserveArgs),
     /// Print the kinetic-theory and hydrodynamic predictions for a state point (or the paper's tables).
     Theory(theory::TheoryArgs),
 }
@@ -30,5 +33,6 @@ pub fn main_entry() -> anyhow::Result<()> {
         Command::Simulate(a) => simulate::run(&a),
         Command::Bench(a) => simulate::bench(&a),
         Command::Theory(a) => theory::run(&a),
+        Command::BenchObserve(a) => observe::bench(&a),
     }
 }

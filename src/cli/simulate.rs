@@ -2,9 +2,12 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
+use granfluid::observe::{Correlators, RunMeta, Timed};
 use granfluid::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
 use granfluid::sim::{Dissipation, Phases, QueueKind, RunSummary, SimParams, run_phases};
 use granfluid::theory;
+use granfluid_io::{write_atomic, write_parquet};
+use std::time::Instant;
 
 /// Options of `granfluid simulate`. Units: m = a = T = 1, times in a√(m/T).
 #[derive(Debug, Args)]
@@ -60,6 +63,8 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of a readable summary.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub obs: super::observe::ObserveArgs,
 }
 
 fn parse_queue(s: &str) -> Result<QueueKind, String> {
@@ -87,7 +92,7 @@ impl SimulateArgs {
     }
 }
 
-/// Run one simulation and print its summary.
+/// Run one simulation, print its summary and, with --observe, write the correlators.
 pub fn run(a: &SimulateArgs) -> Result<()> {
     let params = a.params();
     let phases = Phases {
@@ -96,11 +101,86 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         t_run: a.t_run,
         calibrate: a.calibrate,
     };
-    let out = run_phases(&params, &phases, &mut []).context("simulation failed")?;
+    params.validate().context("invalid simulation parameters")?;
+    phases.validate().context("invalid phases")?;
+    let Some(cfg) = a.obs.config(a.t_run)? else {
+        let out = run_phases(&params, &phases, &mut []).context("simulation failed")?;
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&out.summary)?);
+        } else {
+            print_summary(&out.summary);
+        }
+        return Ok(());
+    };
+    let dir = a.obs.out.clone().expect("config() checks --out");
+    let meta = RunMeta {
+        eta: a.eta,
+        eps: a.eps,
+        n: a.n,
+        seed: a.seed,
+        run: a.obs.run,
+    };
+    let corr = Correlators::new(cfg.clone(), meta, params.box_side())?;
+    let memory_bytes = corr.memory_bytes();
+    let plan = corr.collective.as_ref().map(|c| c.plan());
+    let mut timed = Timed::new(corr);
+    let out = run_phases(&params, &phases, &mut [&mut timed]).context("simulation failed")?;
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let t_write = Instant::now();
+    let t_fin = Instant::now();
+    let tables = timed.inner.tables();
+    let finish_s = t_fin.elapsed().as_secs_f64();
+    let mut files = Vec::new();
+    for (o, table, md) in &tables {
+        let name = format!("{}.parquet", o.name());
+        write_parquet(&dir.join(&name), table, md)?;
+        files.push(serde_json::json!({"observable": o.name(), "file": name, "rows": table.rows()}));
+    }
+    let write_s = t_write.elapsed().as_secs_f64();
+    let s = &out.summary;
+    let observe_s = timed.seconds + finish_s;
+    let sim_s = (s.wall_s - timed.seconds).max(0.0);
+    let overhead = observe_s / sim_s;
+    let run_json = serde_json::json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "seed": a.seed,
+        "meta": meta,
+        "params": params,
+        "phases": phases,
+        "observe": cfg,
+        "collective_plan": plan.map(|p| p.iter().map(|(stride, lag)| serde_json::json!({"stride": stride, "max_lag_samples": lag})).collect::<Vec<_>>()),
+        "observe_memory_bytes": memory_bytes,
+        "files": files,
+        "summary": s,
+        "timings": {
+            "wall_total_s": s.wall_total_s,
+            "production_wall_s": s.wall_s,
+            "simulation_s": sim_s,
+            "observe_s": observe_s,
+            "observe_calls": timed.calls,
+            "observe_finish_s": finish_s,
+            "overhead_fraction": overhead,
+            "write_s": write_s,
+        },
+    });
+    write_atomic(
+        &dir.join("run.json"),
+        serde_json::to_string_pretty(&run_json)?.as_bytes(),
+    )?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&out.summary)?);
+        println!("{}", serde_json::to_string_pretty(&run_json)?);
     } else {
-        print_summary(&out.summary);
+        print_summary(s);
+        println!(
+            "observe: {} samples, {:.3} s ({:.1} % of the {:.3} s simulation), memory {:.1} MiB; wrote {} files and run.json to {}",
+            timed.calls,
+            observe_s,
+            100.0 * overhead,
+            sim_s,
+            memory_bytes as f64 / 1048576.0,
+            tables.len(),
+            dir.display()
+        );
     }
     Ok(())
 }

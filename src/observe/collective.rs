@@ -100,7 +100,11 @@ impl CollectiveConfig {
     /// Check ranges.
     pub fn validate(&self) -> Result<(), ObserveError> {
         if !(self.sample_dt > 0.0 && self.sample_dt.is_finite()) {
-            return Err(ObserveError::range("sample-dt", self.sample_dt, "sample-dt > 0"));
+            return Err(ObserveError::range(
+                "sample-dt",
+                self.sample_dt,
+                "sample-dt > 0",
+            ));
         }
         if !(self.max_lag >= self.sample_dt && self.max_lag.is_finite()) {
             return Err(ObserveError::range(
@@ -162,11 +166,7 @@ impl CollectiveCorrelator {
         cfg.validate()?;
         let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
         let kernel = PhaseKernel::new(&sets);
-        let q_ref = grid
-            .shells
-            .iter()
-            .map(|s| s.q_mean)
-            .fold(0.0f64, f64::max);
+        let q_ref = grid.shells.iter().map(|s| s.q_mean).fold(0.0f64, f64::max);
         let mut plans = Vec::new();
         let mut v0 = 0;
         for sh in &grid.shells {
@@ -229,11 +229,7 @@ impl CollectiveCorrelator {
         self.plans
             .iter()
             .map(|p| {
-                let m = p
-                    .rho
-                    .as_ref()
-                    .or(p.cur.as_ref())
-                    .map_or(0, |c| c.max_lag());
+                let m = p.rho.as_ref().or(p.cur.as_ref()).map_or(0, |c| c.max_lag());
                 (p.stride, m)
             })
             .collect()
@@ -295,8 +291,16 @@ impl CollectiveCorrelator {
 
     fn time_table(&self, meta: &RunMeta, cur: bool) -> Table {
         let red = self.reduce(cur);
-        let (mut qt, mut qm, mut nv, mut t, mut no, mut re, mut im, mut se) =
-            (vec![], vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
+        let (mut qt, mut qm, mut nv, mut t, mut no, mut re, mut im, mut se) = (
+            vec![],
+            vec![],
+            vec![],
+            vec![],
+            vec![],
+            vec![],
+            vec![],
+            vec![],
+        );
         for (sh, r) in self.grid.shells.iter().zip(&red) {
             for k in 0..r.0.len() {
                 qt.push(sh.q_target);

@@ -138,7 +138,11 @@ impl BlockCorrelator {
         let zero = Complex64::new(0.0, 0.0);
         let mut a = vec![zero; p];
         let mut d = vec![zero; p];
-        let mut scratch = vec![zero; fwd.get_inplace_scratch_len().max(inv.get_inplace_scratch_len())];
+        let mut scratch = vec![
+            zero;
+            fwd.get_inplace_scratch_len()
+                .max(inv.get_inplace_scratch_len())
+        ];
         let lags = (self.m + 1).min(n_data);
         let scale = 1.0 / p as f64;
         for ch in 0..self.n_ch {

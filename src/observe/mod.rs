@@ -207,7 +207,12 @@ impl Correlators {
             } else {
                 None
             };
-            Some(SelfCorrelator::new(cfg.self_part.clone(), meta.n, box_l, grid)?)
+            Some(SelfCorrelator::new(
+                cfg.self_part.clone(),
+                meta.n,
+                box_l,
+                grid,
+            )?)
         } else {
             None
         };
@@ -294,7 +299,9 @@ impl Correlators {
             Observable::Cl => {
                 "value + i im = <j_q(t0+t) j_q(t0)^*>/N, j_q = sum_j (qhat.v_j) exp(i q.r_j); mean over vectors and origins; stderr as fqt"
             }
-            Observable::Sq => "value = F(q,0) = <|rho_q|^2>/N; stderr = sd over vectors/sqrt(n_vectors)",
+            Observable::Sq => {
+                "value = F(q,0) = <|rho_q|^2>/N; stderr = sd over vectors/sqrt(n_vectors)"
+            }
             Observable::Sqw => {
                 "value = S(q,w) = int dt exp(i w t) F(q,t) (no 1/2pi; int dw/2pi S = F(q,0)), mirrored real FFT of Re F times dt, window applied to F before the transform"
             }
@@ -341,5 +348,40 @@ impl Observer for Correlators {
         {
             c.observe(snap);
         }
+    }
+}
+
+/// Wraps an observer and measures the wall time spent in its `observe` calls (for the overhead
+/// figures of `granfluid simulate`; timings never enter the Parquet files).
+#[derive(Debug)]
+pub struct Timed<O> {
+    /// The wrapped observer.
+    pub inner: O,
+    /// Seconds spent in `observe`.
+    pub seconds: f64,
+    /// Number of `observe` calls.
+    pub calls: u64,
+}
+
+impl<O> Timed<O> {
+    /// Wrap `inner`.
+    pub fn new(inner: O) -> Self {
+        Timed {
+            inner,
+            seconds: 0.0,
+            calls: 0,
+        }
+    }
+}
+
+impl<O: Observer> Observer for Timed<O> {
+    fn next_sample_time(&self) -> Option<f64> {
+        self.inner.next_sample_time()
+    }
+    fn observe(&mut self, snap: &Snapshot<'_>) {
+        let t0 = std::time::Instant::now();
+        self.inner.observe(snap);
+        self.seconds += t0.elapsed().as_secs_f64();
+        self.calls += 1;
     }
 }

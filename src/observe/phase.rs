@@ -286,7 +286,11 @@ mod tests {
         let pos: Vec<[f64; 3]> = (0..n_p)
             .map(|i| {
                 let f = i as f64;
-                [(f * 1.618).rem_euclid(l), (f * 2.718).rem_euclid(l), (f * 0.577).rem_euclid(l)]
+                [
+                    (f * 1.618).rem_euclid(l),
+                    (f * 2.718).rem_euclid(l),
+                    (f * 0.577).rem_euclid(l),
+                ]
             })
             .collect();
         let vel: Vec<[f64; 3]> = (0..n_p)

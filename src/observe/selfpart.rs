@@ -80,7 +80,11 @@ impl SelfConfig {
     /// Check ranges.
     pub fn validate(&self) -> Result<(), ObserveError> {
         if !(self.lag_min > 0.0 && self.lag_min.is_finite()) {
-            return Err(ObserveError::range("self-lag-min", self.lag_min, "lag_min > 0"));
+            return Err(ObserveError::range(
+                "self-lag-min",
+                self.lag_min,
+                "lag_min > 0",
+            ));
         }
         if !(self.lag_max >= self.lag_min && self.lag_max.is_finite()) {
             return Err(ObserveError::range(
@@ -103,7 +107,11 @@ impl SelfConfig {
             return Err(ObserveError::range("t-run", self.t_run, "t_run > 0"));
         }
         if !(self.mem_limit_mib > 0.0) {
-            return Err(ObserveError::range("self-mem-mib", self.mem_limit_mib, "> 0"));
+            return Err(ObserveError::range(
+                "self-mem-mib",
+                self.mem_limit_mib,
+                "> 0",
+            ));
         }
         Ok(())
     }
@@ -254,7 +262,14 @@ impl SelfCorrelator {
         if let Some((g, k)) = &self.fs {
             self.fs_tmp.fill([0.0; 2]);
             let active = vec![true; g.shells.len()];
-            k.accumulate(&self.scratch, None, self.box_l, &active, &mut self.fs_tmp, &mut []);
+            k.accumulate(
+                &self.scratch,
+                None,
+                self.box_l,
+                &active,
+                &mut self.fs_tmp,
+                &mut [],
+            );
             let ns = g.shells.len();
             let mut v0 = 0;
             for (s, sh) in g.shells.iter().enumerate() {

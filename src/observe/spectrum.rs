@@ -47,7 +47,11 @@ impl Window {
             _ => {
                 if let Some(v) = s.strip_prefix("gaussian:") {
                     let sigma: f64 = v.parse().map_err(|_| {
-                        ObserveError::range("window", s, "none, hann or gaussian:SIGMA with SIGMA > 0")
+                        ObserveError::range(
+                            "window",
+                            s,
+                            "none, hann or gaussian:SIGMA with SIGMA > 0",
+                        )
                     })?;
                     if sigma > 0.0 && sigma.is_finite() {
                         return Ok(Window::Gaussian { sigma });
@@ -99,7 +103,8 @@ pub fn spectrum(f: &[f64], dt: f64, window: Window) -> (Vec<f64>, Vec<f64>) {
     let mut planner = RealFftPlanner::<f64>::new();
     let r2c = planner.plan_fft_forward(2 * m);
     let mut out = r2c.make_output_vec();
-    r2c.process(&mut x, &mut out).expect("buffer sizes come from the plan");
+    r2c.process(&mut x, &mut out)
+        .expect("buffer sizes come from the plan");
     let omega = (0..=m).map(|j| PI * j as f64 / t_max).collect();
     let s = out.iter().map(|z| dt * z.re).collect();
     (omega, s)
@@ -159,8 +164,14 @@ mod tests {
         for m in [100, 200, 300, 400] {
             let (e_none, min_none) = max_err(m, Window::None);
             let (e_hann, min_hann) = max_err(m, Window::Hann);
-            println!("T = {}: max |error|/peak none = {e_none:.3} (min S = {min_none:.4}), hann = {e_hann:.3} (min S = {min_hann:.4})", m as f64 * dt);
-            assert!(e_none > 0.05 && e_hann > 0.05, "a short window is never exact");
+            println!(
+                "T = {}: max |error|/peak none = {e_none:.3} (min S = {min_none:.4}), hann = {e_hann:.3} (min S = {min_hann:.4})",
+                m as f64 * dt
+            );
+            assert!(
+                e_none > 0.05 && e_hann > 0.05,
+                "a short window is never exact"
+            );
             assert!(min_hann > -1e-4, "Hann must not ring (T = {m})");
         }
         // Cut at T = 1 (F(T) ≈ −0.25) the hard truncation rings below zero.

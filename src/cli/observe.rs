@@ -1,0 +1,240 @@
+//! Observation options of `granfluid simulate` and `granfluid bench-observe`.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use granfluid::observe::phase::{PhaseKernel, direct_sums};
+use granfluid::observe::selfpart::{
+    DEFAULT_LAG_MIN, DEFAULT_LAGS_PER_DECADE, DEFAULT_SELF_MEM_MIB,
+};
+use granfluid::observe::{
+    DEFAULT_Q_CAP, DEFAULT_SELF_Q_CAP, IntervalScaling, LagScaling, Observable, ObserveConfig,
+    QGrid, Window,
+};
+use std::time::Instant;
+
+/// Correlation functions computed during production (`--observe`), written with `--out`.
+#[derive(Debug, Args)]
+pub struct ObserveArgs {
+    /// Observables to compute, comma-separated: msd (⟨Δr²⟩, ⟨Δr⁴⟩, α2), fs (F_incoh(q,t)),
+    /// fqt (F(q,t)), cl (C_l(q,t)), sq (S(q) = F(q,0)), sqw (S(q,ω)), clw (C_l(q,ω)), or all.
+    /// One Parquet file per observable is written into --out, then run.json.
+    #[arg(long)]
+    pub observe: Option<String>,
+    /// Requested |q| values (comma-separated, > 0); each selects the lattice vectors
+    /// q = 2π/L·(nx,ny,nz) with |q| within ±dq/2.
+    #[arg(long, value_delimiter = ',')]
+    pub q: Vec<f64>,
+    /// Shell width Δq (default 2π/L, the lattice spacing).
+    #[arg(long)]
+    pub dq: Option<f64>,
+    /// Vectors per shell kept for the collective functions (deterministic, evenly spread subset).
+    #[arg(long = "q-cap", default_value_t = DEFAULT_Q_CAP)]
+    pub q_cap: usize,
+    /// Vectors per shell kept for F_incoh.
+    #[arg(long = "self-q-cap", default_value_t = DEFAULT_SELF_Q_CAP)]
+    pub self_q_cap: usize,
+    /// Base sample interval of the collective functions [time units]; the largest q is sampled
+    /// this often (default 0.05).
+    #[arg(long = "sample-dt")]
+    pub sample_dt: Option<f64>,
+    /// Maximum lag of F(q,t), C_l(q,t) at the largest q [time units] (default min(10, t_run/4)).
+    #[arg(long = "max-lag")]
+    pub max_lag: Option<f64>,
+    /// Upper bound of any shell's maximum lag when it grows like 1/q² (default t_run/4).
+    #[arg(long = "max-lag-cap")]
+    pub max_lag_cap: Option<f64>,
+    /// Sample interval per shell: `inv-q` (⌊q_max/q⌋·sample-dt, a fixed number of samples per
+    /// sound period) or `fixed` (every shell every sample-dt).
+    #[arg(long = "interval-scaling", default_value = "inv-q", value_parser = parse_interval)]
+    pub interval_scaling: IntervalScaling,
+    /// Maximum lag per shell: `inv-q2` (max-lag·(q_max/q)², capped by max-lag-cap) or `fixed`.
+    #[arg(long = "lag-scaling", default_value = "inv-q2", value_parser = parse_lag)]
+    pub lag_scaling: LagScaling,
+    /// Truncation window of the spectra, applied to F and C_l before the transform, written in
+    /// addition to the unwindowed spectrum: none, hann, or gaussian:SIGMA (SIGMA in time units).
+    #[arg(long, default_value = "none")]
+    pub window: String,
+    /// Largest lag of the self part (msd, fs) [time units] (default t_run/2).
+    #[arg(long = "self-max-lag")]
+    pub self_max_lag: Option<f64>,
+    /// Smallest lag and time quantum of the self part [time units].
+    #[arg(long = "self-lag-min", default_value_t = DEFAULT_LAG_MIN)]
+    pub self_lag_min: f64,
+    /// Lags per decade of the self part's logarithmic ladder.
+    #[arg(long = "lags-per-decade", default_value_t = DEFAULT_LAGS_PER_DECADE)]
+    pub lags_per_decade: usize,
+    /// Interval between time origins of the self part [time units] (default self-max-lag/50).
+    /// Memory: 24·N bytes per stored origin, ⌊self-max-lag/origin-dt⌋ + 2 of them.
+    #[arg(long = "origin-dt")]
+    pub origin_dt: Option<f64>,
+    /// Memory limit of the self part's stored origins [MiB].
+    #[arg(long = "self-mem-mib", default_value_t = DEFAULT_SELF_MEM_MIB)]
+    pub self_mem_mib: f64,
+    /// Output folder for the Parquet files and run.json (created if missing).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Run index written into every table (for ensembles).
+    #[arg(long, default_value_t = 0)]
+    pub run: u64,
+}
+
+fn parse_interval(s: &str) -> Result<IntervalScaling, String> {
+    match s {
+        "inv-q" => Ok(IntervalScaling::InvQ),
+        "fixed" => Ok(IntervalScaling::Fixed),
+        _ => Err(format!(
+            "invalid interval-scaling = {s}: allowed values are inv-q, fixed"
+        )),
+    }
+}
+
+fn parse_lag(s: &str) -> Result<LagScaling, String> {
+    match s {
+        "inv-q2" => Ok(LagScaling::InvQ2),
+        "fixed" => Ok(LagScaling::Fixed),
+        _ => Err(format!(
+            "invalid lag-scaling = {s}: allowed values are inv-q2, fixed"
+        )),
+    }
+}
+
+impl ObserveArgs {
+    /// The observation configuration for a production of length `t_run` (None without
+    /// --observe).
+    pub fn config(&self, t_run: f64) -> Result<Option<ObserveConfig>> {
+        let Some(list) = &self.observe else {
+            if self.out.is_some() {
+                bail!("--out is given but --observe is not: name the observables to write");
+            }
+            return Ok(None);
+        };
+        let obs = Observable::parse_list(list)?;
+        if obs.is_empty() {
+            bail!(
+                "invalid --observe = {list:?}: allowed values are {}",
+                Observable::ALLOWED
+            );
+        }
+        if self.out.is_none() {
+            bail!("--observe needs --out DIR, the folder the Parquet files are written to");
+        }
+        let mut c = ObserveConfig::new(obs, self.q.clone(), t_run);
+        c.dq = self.dq;
+        c.q_cap = self.q_cap;
+        c.self_q_cap = self.self_q_cap;
+        let col = &mut c.collective;
+        if let Some(v) = self.sample_dt {
+            col.sample_dt = v;
+        }
+        if let Some(v) = self.max_lag {
+            col.max_lag = v;
+            col.max_lag_cap = col.max_lag_cap.max(v);
+        }
+        if let Some(v) = self.max_lag_cap {
+            col.max_lag_cap = v;
+        }
+        col.interval_scaling = self.interval_scaling;
+        col.lag_scaling = self.lag_scaling;
+        col.window = Window::parse(&self.window)?;
+        col.validate()?;
+        let s = &mut c.self_part;
+        s.lag_min = self.self_lag_min;
+        if let Some(v) = self.self_max_lag {
+            s.lag_max = v;
+            s.origin_dt = (v / 50.0).max(s.lag_min);
+        }
+        if let Some(v) = self.origin_dt {
+            s.origin_dt = v;
+        }
+        s.lags_per_decade = self.lags_per_decade;
+        s.mem_limit_mib = self.self_mem_mib;
+        s.validate()?;
+        Ok(Some(c))
+    }
+}
+
+/// Options of `granfluid bench-observe`.
+#[derive(Debug, Args)]
+pub struct BenchObserveArgs {
+    /// Number of particles (uniform random positions and Maxwell-like velocities).
+    #[arg(long, default_value_t = 10000)]
+    pub n: usize,
+    /// Volume fraction (sets the box side L).
+    #[arg(long, default_value_t = 0.1)]
+    pub eta: f64,
+    /// Requested |q| values.
+    #[arg(long, value_delimiter = ',', default_value = "0.2,0.5,1,1.5,2,2.5,3")]
+    pub q: Vec<f64>,
+    /// Vectors per shell.
+    #[arg(long = "q-cap", default_value_t = DEFAULT_Q_CAP)]
+    pub q_cap: usize,
+    /// Samples (repetitions of the full phase sum) to time.
+    #[arg(long, default_value_t = 20)]
+    pub samples: usize,
+}
+
+/// Time the phase kernel: ns per particle per vector per sample, ρ only and ρ + j, against one
+/// sin_cos per particle per vector.
+pub fn bench(a: &BenchObserveArgs) -> Result<()> {
+    if a.n == 0 || a.samples == 0 {
+        bail!("invalid --n/--samples: both must be ≥ 1");
+    }
+    if !(a.eta > 0.0 && a.eta < 0.74) {
+        bail!("invalid --eta = {}: allowed range is 0 < eta < 0.74", a.eta);
+    }
+    let l = (a.n as f64 * std::f64::consts::PI / (6.0 * a.eta)).cbrt();
+    let grid = QGrid::new(l, &a.q, None, a.q_cap).context("q shells")?;
+    let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
+    let kern = PhaseKernel::new(&sets);
+    let nv = kern.n_vectors();
+    // Deterministic pseudo-random state (a simple LCG; the figures do not depend on it).
+    let mut x: u64 = 0x9E3779B97F4A7C15;
+    let mut u = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let pos: Vec<[f64; 3]> = (0..a.n).map(|_| [u() * l, u() * l, u() * l]).collect();
+    let vel: Vec<[f64; 3]> = (0..a.n)
+        .map(|_| [u() - 0.5, u() - 0.5, u() - 0.5])
+        .collect();
+    let active = vec![true; kern.n_sets()];
+    let mut rho = vec![[0.0; 2]; nv];
+    let mut cur = vec![[0.0; 2]; nv];
+    let per = |secs: f64, samples: usize| secs * 1e9 / (a.n as f64 * nv as f64 * samples as f64);
+    // Warm-up, then ρ + j and ρ only.
+    kern.accumulate(&pos, Some(&vel), l, &active, &mut rho, &mut cur);
+    let t0 = Instant::now();
+    for _ in 0..a.samples {
+        kern.accumulate(&pos, Some(&vel), l, &active, &mut rho, &mut cur);
+    }
+    let both = per(t0.elapsed().as_secs_f64(), a.samples);
+    let t0 = Instant::now();
+    for _ in 0..a.samples {
+        kern.accumulate(&pos, None, l, &active, &mut rho, &mut []);
+    }
+    let dens = per(t0.elapsed().as_secs_f64(), a.samples);
+    let all: Vec<[i32; 3]> = sets.concat();
+    let reps = a.samples.div_ceil(10).max(1);
+    let t0 = Instant::now();
+    let mut sink = 0.0;
+    for _ in 0..reps {
+        let (r, _) = direct_sums(&all, &pos, &vel, l);
+        sink += r[0][0];
+    }
+    let direct = per(t0.elapsed().as_secs_f64(), reps);
+    println!(
+        "N = {}, L = {l:.4}, {} shells, {nv} vectors (cap {}), {} samples",
+        a.n,
+        grid.shells.len(),
+        a.q_cap,
+        a.samples
+    );
+    println!("recurrence, rho + j_l : {both:.3} ns per particle per vector per sample");
+    println!("recurrence, rho only  : {dens:.3} ns per particle per vector per sample");
+    println!(
+        "direct sin_cos, rho+j : {direct:.3} ns per particle per vector per sample (checksum {sink:.3e})"
+    );
+    Ok(())
+}
