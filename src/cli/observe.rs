@@ -22,7 +22,7 @@ pub struct ObserveArgs {
     pub observe: Option<String>,
     /// Requested |q| values (comma-separated, > 0); each selects the lattice vectors
     /// q = 2π/L·(nx,ny,nz) with |q| within ±dq/2.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub q: Vec<f64>,
     /// Shell width Δq (default 2π/L, the lattice spacing).
     #[arg(long)]
@@ -35,13 +35,13 @@ pub struct ObserveArgs {
     pub self_q_cap: usize,
     /// Base sample interval of the collective functions [time units]; the largest q is sampled
     /// this often (default 0.05).
-    #[arg(long = "sample-dt")]
+    #[arg(long = "sample-dt", allow_negative_numbers = true)]
     pub sample_dt: Option<f64>,
     /// Maximum lag of F(q,t), C_l(q,t) at the largest q [time units] (default min(10, t_run/4)).
-    #[arg(long = "max-lag")]
+    #[arg(long = "max-lag", allow_negative_numbers = true)]
     pub max_lag: Option<f64>,
     /// Upper bound of any shell's maximum lag when it grows like 1/q² (default t_run/4).
-    #[arg(long = "max-lag-cap")]
+    #[arg(long = "max-lag-cap", allow_negative_numbers = true)]
     pub max_lag_cap: Option<f64>,
     /// Sample interval per shell: `inv-q` (⌊q_max/q⌋·sample-dt, a fixed number of samples per
     /// sound period) or `fixed` (every shell every sample-dt).
@@ -55,7 +55,7 @@ pub struct ObserveArgs {
     #[arg(long, default_value = "none")]
     pub window: String,
     /// Largest lag of the self part (msd, fs) [time units] (default t_run/2).
-    #[arg(long = "self-max-lag")]
+    #[arg(long = "self-max-lag", allow_negative_numbers = true)]
     pub self_max_lag: Option<f64>,
     /// Smallest lag and time quantum of the self part [time units].
     #[arg(long = "self-lag-min", default_value_t = DEFAULT_LAG_MIN)]
@@ -65,7 +65,7 @@ pub struct ObserveArgs {
     pub lags_per_decade: usize,
     /// Interval between time origins of the self part [time units] (default self-max-lag/50).
     /// Memory: 24·N bytes per stored origin, ⌊self-max-lag/origin-dt⌋ + 2 of them.
-    #[arg(long = "origin-dt")]
+    #[arg(long = "origin-dt", allow_negative_numbers = true)]
     pub origin_dt: Option<f64>,
     /// Memory limit of the self part's stored origins [MiB].
     #[arg(long = "self-mem-mib", default_value_t = DEFAULT_SELF_MEM_MIB)]

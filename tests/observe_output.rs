@@ -1,0 +1,121 @@
+//! End-to-end output of `granfluid simulate --observe`: one Parquet file per observable, run.json
+//! last, identical bytes for the same seed, and clear errors for bad options.
+
+use granfluid_io::read_parquet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("granfluid-obs-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn simulate(out: &Path, seed: u64, overrides: &[(&str, &str)]) -> std::process::Output {
+    let seed = seed.to_string();
+    let mut opts: Vec<(&str, &str)> = vec![
+        ("--n", "500"),
+        ("--eta", "0.1"),
+        ("--eps", "0.9"),
+        ("--seed", &seed),
+        ("--t-eq", "2"),
+        ("--t-relax", "2"),
+        ("--t-run", "6"),
+        ("--observe", "all"),
+        ("--q", "0.8,2,4"),
+        ("--sample-dt", "0.05"),
+        ("--max-lag", "1"),
+        ("--window", "hann"),
+        ("--out", out.to_str().unwrap()),
+    ];
+    for (k, v) in overrides {
+        match opts.iter_mut().find(|o| o.0 == *k) {
+            Some(o) => o.1 = v,
+            None => opts.push((k, v)),
+        }
+    }
+    let mut args = vec!["simulate"];
+    for (k, v) in &opts {
+        args.push(k);
+        args.push(v);
+    }
+    Command::new(env!("CARGO_BIN_EXE_granfluid"))
+        .args(&args)
+        .output()
+        .expect("run the binary")
+}
+
+const FILES: [&str; 7] = ["msd", "fs", "fqt", "cl", "sq", "sqw", "clw"];
+
+/// Same seed → identical Parquet bytes; another seed → different values; every file reads back
+/// with the documented columns, and run.json records the configuration and timings.
+#[test]
+fn same_seed_gives_identical_parquet_bytes() {
+    let (a, b, c) = (tmp("a"), tmp("b"), tmp("c"));
+    for (d, seed) in [(&a, 4), (&b, 4), (&c, 5)] {
+        let o = simulate(d, seed, &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for f in FILES {
+        let name = format!("{f}.parquet");
+        let (x, y, z) = (
+            std::fs::read(a.join(&name)).unwrap(),
+            std::fs::read(b.join(&name)).unwrap(),
+            std::fs::read(c.join(&name)).unwrap(),
+        );
+        assert_eq!(x, y, "{name} differs between two runs with the same seed");
+        assert_ne!(x, z, "{name} identical for different seeds");
+        let (t, meta) = read_parquet(&a.join(&name)).unwrap();
+        assert!(t.rows() > 0, "{name} is empty");
+        let value = if f == "msd" { "msd" } else { "value" };
+        for c in ["eta", "eps", "n", "seed", "run", value] {
+            assert!(t.column(c).is_some(), "{name} lacks column {c}");
+        }
+        assert!(
+            meta.iter().any(|(k, _)| k == "definition"),
+            "{name} lacks its definition"
+        );
+    }
+    let (fqt, _) = read_parquet(&a.join("fqt.parquet")).unwrap();
+    for c in [
+        "q_target",
+        "q",
+        "n_vectors",
+        "t",
+        "n_origins",
+        "im",
+        "stderr",
+    ] {
+        assert!(fqt.column(c).is_some(), "fqt lacks {c}");
+    }
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("run.json")).unwrap()).unwrap();
+    assert_eq!(j["seed"], 4);
+    assert!(j["timings"]["observe_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(j["files"].as_array().unwrap().len(), FILES.len());
+    assert!(j["observe"]["collective"]["sample_dt"].as_f64() == Some(0.05));
+    for d in [a, b, c] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+/// Bad options fail before any simulation, naming the option, the value and the allowed range,
+/// and leave no run.json behind.
+#[test]
+fn bad_options_are_refused_with_clear_messages() {
+    for (extra, needle) in [
+        (("--sample-dt", "0"), "--sample-dt = 0"),
+        (("--q", "-1"), "--q = -1"),
+        (("--window", "boxcar"), "--window = boxcar"),
+        (("--observe", "msd,nope"), "--observe = nope"),
+        (("--max-lag", "0.01"), "--max-lag = 0.01"),
+    ] {
+        let d = tmp("bad");
+        let o = simulate(&d, 1, &[extra]);
+        assert!(!o.status.success(), "{extra:?} accepted");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{extra:?}: {err}");
+        assert!(!d.join("run.json").exists());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

@@ -1,0 +1,296 @@
+//! Physics checks of the correlators against independent references: sum rules, short-time
+//! expansions, the ideal gas, the consistency C_l = −(1/q²) ∂²F/∂t², the Gaussian approximation
+//! and Percus–Yevick. Each test states its tolerance; all runs are seeded (deterministic).
+
+use granfluid::observe::{
+    Correlators, IntervalScaling, LagScaling, Observable, ObserveConfig, RunMeta,
+};
+use granfluid::sim::{Phases, RunSummary, SimParams, run_phases};
+use granfluid::theory;
+use granfluid_io::Table;
+
+struct Run {
+    summary: RunSummary,
+    tables: Vec<(Observable, Table)>,
+}
+
+impl Run {
+    fn table(&self, o: Observable) -> &Table {
+        &self.tables.iter().find(|t| t.0 == o).expect("requested").1
+    }
+}
+
+/// One elastic run without driving (T = 1 exactly conserved after the equilibration).
+fn elastic_run(
+    n: usize,
+    eta: f64,
+    seed: u64,
+    t_eq: f64,
+    t_run: f64,
+    obs: &[Observable],
+    q: &[f64],
+    adjust: impl FnOnce(&mut ObserveConfig),
+) -> Run {
+    let mut p = SimParams::new(n, eta, 1.0, seed);
+    p.drive = false;
+    let phases = Phases {
+        t_eq,
+        t_relax: 0.0,
+        t_run,
+        calibrate: false,
+    };
+    let mut cfg = ObserveConfig::new(obs.to_vec(), q.to_vec(), t_run);
+    adjust(&mut cfg);
+    let meta = RunMeta {
+        eta,
+        eps: 1.0,
+        n,
+        seed,
+        run: 0,
+    };
+    let mut c = Correlators::new(cfg, meta, p.box_side()).unwrap();
+    let out = run_phases(&p, &phases, &mut [&mut c]).unwrap();
+    let tables = c.tables().into_iter().map(|(o, t, _)| (o, t)).collect();
+    Run {
+        summary: out.summary,
+        tables,
+    }
+}
+
+fn col<'a>(t: &'a Table, name: &str) -> &'a [f64] {
+    t.f64_column(name)
+        .unwrap_or_else(|| panic!("column {name}"))
+}
+
+/// Rows of a q table for one requested q: (t, value, stderr or NaN).
+fn rows(t: &Table, q_target: f64) -> Vec<(f64, f64, f64)> {
+    let qt = col(t, "q_target");
+    let tt = col(t, "t");
+    let v = col(t, "value");
+    let se = t.f64_column("stderr");
+    (0..qt.len())
+        .filter(|&i| qt[i] == q_target)
+        .map(|i| (tt[i], v[i], se.map_or(f64::NAN, |s| s[i])))
+        .collect()
+}
+
+fn q_mean(t: &Table, q_target: f64) -> f64 {
+    let qt = col(t, "q_target");
+    let i = qt.iter().position(|&x| x == q_target).unwrap();
+    col(t, "q")[i]
+}
+
+/// Sum rules and short-time limits from one elastic run (N = 2000, η = 0.1, T = 1):
+/// - C_l(q,0) = T/m within 3 stderr (stderr from the spread over the shell's vectors);
+/// - F(q,0) = S(q) → 1 at q = 20, 30 within 3 stderr + 0.01 (the PY deviation there is < 0.01);
+/// - MSD = 3T t² for t ≤ 0.01 (mean free time ≈ 0.6) within 1 % (collisions during t change
+///   it by O(ω t) ≈ 0.6 %);
+/// - F_incoh(q,t) = exp(−q² T t²/2) for t ≤ 0.05 within 2·10⁻³ absolute;
+/// - the Gaussian approximation exp(−q²⟨Δr²⟩/6) close to F_incoh at q = 0.5 at all t: within
+///   0.27·max|α₂| + 0.005 (the size of its first non-Gaussian correction plus noise; ≈ 0.018).
+#[test]
+fn sum_rules_short_times_and_gaussian_approximation() {
+    let obs = [
+        Observable::Msd,
+        Observable::Fs,
+        Observable::Cl,
+        Observable::Sq,
+    ];
+    let r = elastic_run(
+        2000,
+        0.1,
+        3,
+        10.0,
+        20.0,
+        &obs,
+        &[0.5, 1.0, 3.0, 20.0, 30.0],
+        |c| {
+            c.collective.sample_dt = 0.1;
+            c.collective.max_lag = 0.2;
+            c.collective.max_lag_cap = 0.2;
+            c.q_cap = 64;
+            c.self_part.lag_max = 5.0;
+            c.self_part.origin_dt = 1.0;
+        },
+    );
+    let t_kin = r.summary.temperature;
+    assert!(
+        (t_kin - 1.0).abs() < 1e-9,
+        "elastic run keeps T = 1: {t_kin}"
+    );
+    let cl = r.table(Observable::Cl);
+    for q in [0.5, 1.0, 3.0, 20.0] {
+        let (_, v, se) = rows(cl, q)[0];
+        assert!(
+            (v - t_kin).abs() < 3.0 * se,
+            "C_l({q}, 0) = {v} ± {se}, T = {t_kin}"
+        );
+    }
+    let sq = r.table(Observable::Sq);
+    let (qt, v, se) = (col(sq, "q_target"), col(sq, "value"), col(sq, "stderr"));
+    for i in 0..qt.len() {
+        if qt[i] >= 20.0 {
+            assert!(
+                (v[i] - 1.0).abs() < 3.0 * se[i] + 0.01,
+                "S({}) = {} ± {}",
+                qt[i],
+                v[i],
+                se[i]
+            );
+        }
+    }
+    let msd = r.table(Observable::Msd);
+    for (t, m) in col(msd, "t").iter().zip(col(msd, "msd")) {
+        if *t <= 0.01 {
+            let ballistic = 3.0 * t_kin * t * t;
+            assert!(
+                (m / ballistic - 1.0).abs() < 0.01,
+                "MSD({t}) = {m}, 3Tt² = {ballistic}"
+            );
+        }
+    }
+    let fs = r.table(Observable::Fs);
+    for q in [0.5, 1.0, 3.0] {
+        let qm = q_mean(fs, q);
+        for (t, v, _) in rows(fs, q) {
+            if t <= 0.05 {
+                let e = (-qm * qm * t_kin * t * t / 2.0).exp();
+                assert!(
+                    (v - e).abs() < 2e-3,
+                    "F_incoh({qm}, {t}) = {v}, ballistic {e}"
+                );
+            }
+        }
+    }
+    // Gaussian approximation at small q over the whole ladder (the lags of msd and fs coincide).
+    // Its leading correction is (α₂/2) x² e^{−x}, x = q²⟨Δr²⟩/6, at most 0.27·max|α₂|.
+    let qm = q_mean(fs, 0.5);
+    let msd_v = col(msd, "msd");
+    let a2max = col(msd, "alpha2")
+        .iter()
+        .fold(0.0f64, |a, b| a.max(b.abs()));
+    assert!(a2max < 0.1, "max |α₂| = {a2max}");
+    for (k, (t, v, _)) in rows(fs, 0.5).into_iter().enumerate() {
+        let g = (-qm * qm * msd_v[k] / 6.0).exp();
+        let tol = 0.27 * a2max + 0.005;
+        assert!(
+            (v - g).abs() < tol,
+            "t = {t}: F_incoh = {v}, Gaussian = {g}, tol = {tol}"
+        );
+    }
+}
+
+/// Ideal gas (η = 10⁻⁴: a particle collides about once per 800 time units, so ≈ 2 % of them
+/// collide during the run): F_incoh(q,t) = exp(−q²Tt²/2) at all lags within 0.02, and the
+/// coherent F(q,t) = exp(−q²Tt²/2) within 4 stderr + 0.02 (positions randomised by t_eq = 200).
+#[test]
+fn ideal_gas_scattering_functions_are_gaussian_in_time() {
+    let obs = [Observable::Fs, Observable::Fqt];
+    let r = elastic_run(1000, 1e-4, 5, 200.0, 20.0, &obs, &[0.5, 1.0, 2.0], |c| {
+        c.collective.sample_dt = 0.05;
+        c.collective.max_lag = 4.0;
+        c.collective.lag_scaling = LagScaling::Fixed;
+        c.collective.interval_scaling = IntervalScaling::Fixed;
+        c.q_cap = 200;
+        c.self_q_cap = 100;
+        c.self_part.lag_max = 10.0;
+        c.self_part.origin_dt = 1.0;
+    });
+    assert!(
+        r.summary.collisions < 50,
+        "{} collisions",
+        r.summary.collisions
+    );
+    let t_kin = r.summary.temperature;
+    let fs = r.table(Observable::Fs);
+    let fqt = r.table(Observable::Fqt);
+    for q in [0.5, 1.0, 2.0] {
+        let qm = q_mean(fs, q);
+        for (t, v, _) in rows(fs, q) {
+            let e = (-qm * qm * t_kin * t * t / 2.0).exp();
+            assert!((v - e).abs() < 0.02, "F_incoh({qm}, {t}) = {v}, ideal {e}");
+        }
+        let qm = q_mean(fqt, q);
+        for (t, v, se) in rows(fqt, q) {
+            let e = (-qm * qm * t_kin * t * t / 2.0).exp();
+            assert!(
+                (v - e).abs() < 4.0 * se + 0.02,
+                "F({qm}, {t}) = {v} ± {se}, ideal {e}"
+            );
+        }
+    }
+}
+
+/// Consistency of the collective functions of one run: C_l(q,t) = −(1/q²) ∂²F(q,t)/∂t², with the
+/// second derivative by central differences of the measured F on its sample grid (δt = 0.05).
+/// Both estimates use the same vectors and origins, so their noise largely cancels; what is left
+/// is the difference between the instantaneous current and its average over δt (≈ (δt/τ)²/12),
+/// and boundary terms ~ S(q)/(n δt²) relative to q² C_l. Tolerance: 0.02·C_l(q,0) at every lag
+/// t ∈ (0, 2] for q = 2, 3 (N = 2000, η = 0.1, t_run = 100); measured 0.002–0.005.
+#[test]
+fn current_correlation_is_minus_second_derivative_of_f() {
+    let obs = [Observable::Fqt, Observable::Cl];
+    let r = elastic_run(2000, 0.1, 7, 10.0, 100.0, &obs, &[2.0, 3.0], |c| {
+        c.collective.sample_dt = 0.05;
+        c.collective.max_lag = 2.0;
+        c.collective.interval_scaling = IntervalScaling::Fixed;
+        c.collective.lag_scaling = LagScaling::Fixed;
+        c.q_cap = 48;
+    });
+    let (fqt, cl) = (r.table(Observable::Fqt), r.table(Observable::Cl));
+    for q in [2.0, 3.0] {
+        let qm = q_mean(fqt, q);
+        let f = rows(fqt, q);
+        let c = rows(cl, q);
+        let h = f[1].0 - f[0].0;
+        let c0 = c[0].1;
+        let mut worst: f64 = 0.0;
+        for k in 1..f.len() - 1 {
+            let d2 = (f[k + 1].1 - 2.0 * f[k].1 + f[k - 1].1) / (h * h);
+            let est = -d2 / (qm * qm);
+            worst = worst.max((est - c[k].1).abs() / c0);
+        }
+        println!("q = {qm:.3}: max |C_l + F''/q²| / C_l(0) = {worst:.4}");
+        assert!(worst < 0.02, "q = {qm}: {worst}");
+    }
+}
+
+/// S(q) of the elastic fluid at η = 0.2 against Percus–Yevick within 2 % for q between 2 and 10.
+/// PY is averaged over the same lattice vectors (|q| of each), so the comparison is at the same
+/// q; PY itself is good to ≈ 1 % at this density, the statistical error here is ≈ 0.3–0.6 %.
+#[test]
+fn static_structure_factor_matches_percus_yevick() {
+    let qs = [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0];
+    let eta = 0.2;
+    let n = 2000;
+    let r = elastic_run(n, eta, 11, 20.0, 150.0, &[Observable::Sq], &qs, |c| {
+        c.collective.sample_dt = 0.5;
+        c.collective.max_lag = 0.5;
+        c.collective.max_lag_cap = 0.5;
+        c.collective.interval_scaling = IntervalScaling::Fixed;
+        c.q_cap = 400;
+    });
+    let sq = r.table(Observable::Sq);
+    let (qt, v, se) = (col(sq, "q_target"), col(sq, "value"), col(sq, "stderr"));
+    let l = SimParams::new(n, eta, 1.0, 0).box_side();
+    for i in 0..qt.len() {
+        let grid = granfluid::observe::QGrid::new(l, &[qt[i]], None, 400).unwrap();
+        let norms = grid.shells[0].q_norms(l);
+        let py = norms
+            .iter()
+            .map(|&q| theory::structure::s_percus_yevick(q, eta))
+            .sum::<f64>()
+            / norms.len() as f64;
+        println!(
+            "q = {}: S = {:.4} ± {:.4}, PY = {py:.4}",
+            qt[i], v[i], se[i]
+        );
+        assert!(
+            (v[i] / py - 1.0).abs() < 0.02,
+            "q = {}: S = {} ± {}, PY = {py}",
+            qt[i],
+            v[i],
+            se[i]
+        );
+    }
+}
