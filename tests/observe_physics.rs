@@ -22,9 +22,7 @@ impl Run {
 
 /// One elastic run without driving (T = 1 exactly conserved after the equilibration).
 fn elastic_run(
-    n: usize,
-    eta: f64,
-    seed: u64,
+    (n, eta, seed): (usize, f64, u64),
     t_eq: f64,
     t_run: f64,
     obs: &[Observable],
@@ -97,9 +95,7 @@ fn sum_rules_short_times_and_gaussian_approximation() {
         Observable::Sq,
     ];
     let r = elastic_run(
-        2000,
-        0.1,
-        3,
+        (2000, 0.1, 3),
         10.0,
         20.0,
         &obs,
@@ -186,7 +182,7 @@ fn sum_rules_short_times_and_gaussian_approximation() {
 #[test]
 fn ideal_gas_scattering_functions_are_gaussian_in_time() {
     let obs = [Observable::Fs, Observable::Fqt];
-    let r = elastic_run(1000, 1e-4, 5, 200.0, 20.0, &obs, &[0.5, 1.0, 2.0], |c| {
+    let r = elastic_run((1000, 1e-4, 5), 200.0, 20.0, &obs, &[0.5, 1.0, 2.0], |c| {
         c.collective.sample_dt = 0.05;
         c.collective.max_lag = 4.0;
         c.collective.lag_scaling = LagScaling::Fixed;
@@ -230,7 +226,7 @@ fn ideal_gas_scattering_functions_are_gaussian_in_time() {
 #[test]
 fn current_correlation_is_minus_second_derivative_of_f() {
     let obs = [Observable::Fqt, Observable::Cl];
-    let r = elastic_run(2000, 0.1, 7, 10.0, 100.0, &obs, &[2.0, 3.0], |c| {
+    let r = elastic_run((2000, 0.1, 7), 10.0, 100.0, &obs, &[2.0, 3.0], |c| {
         c.collective.sample_dt = 0.05;
         c.collective.max_lag = 2.0;
         c.collective.interval_scaling = IntervalScaling::Fixed;
@@ -263,7 +259,7 @@ fn static_structure_factor_matches_percus_yevick() {
     let qs = [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0];
     let eta = 0.2;
     let n = 2000;
-    let r = elastic_run(n, eta, 11, 20.0, 150.0, &[Observable::Sq], &qs, |c| {
+    let r = elastic_run((n, eta, 11), 20.0, 150.0, &[Observable::Sq], &qs, |c| {
         c.collective.sample_dt = 0.5;
         c.collective.max_lag = 0.5;
         c.collective.max_lag_cap = 0.5;

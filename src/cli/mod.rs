@@ -17,7 +17,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run one simulation (equilibration → relaxation → production) and report its scalars.
-    Simulate(simulate::SimulateArgs),
+    Simulate(Box<simulate::SimulateArgs>),
     /// Measure engine throughput (collisions per second) on a grid of densities.
     Bench(simulate::BenchArgs),
     /// Time the phase sums ρ_q, j_q of the correlators (ns per particle per vector per sample).

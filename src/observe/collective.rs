@@ -127,6 +127,16 @@ impl CollectiveConfig {
     }
 }
 
+/// One shell's correlation after the average over vectors.
+#[derive(Debug)]
+struct Reduced {
+    t: Vec<f64>,
+    n_origins: Vec<u64>,
+    re: Vec<f64>,
+    im: Vec<f64>,
+    stderr: Vec<f64>,
+}
+
 #[derive(Debug)]
 struct ShellPlan {
     stride: u64,
@@ -247,8 +257,8 @@ impl CollectiveCorrelator {
         }
     }
 
-    /// Per shell: (lag times, n_origins, mean Re, mean Im, stderr of Re), normalised by 1/N.
-    fn reduce(&self, cur: bool) -> Vec<(Vec<f64>, Vec<u64>, Vec<f64>, Vec<f64>, Vec<f64>)> {
+    /// Per shell: lag times, n_origins, mean Re, mean Im, stderr of Re, normalised by 1/N.
+    fn reduce(&self, cur: bool) -> Vec<Reduced> {
         let nf = self.n as f64;
         self.plans
             .iter()
@@ -284,7 +294,13 @@ impl CollectiveCorrelator {
                     })
                     .collect();
                 let t = (0..lags).map(|k| k as f64 * dt).collect();
-                (t, counts[..lags].to_vec(), mean, im, se)
+                Reduced {
+                    t,
+                    n_origins: counts[..lags].to_vec(),
+                    re: mean,
+                    im,
+                    stderr: se,
+                }
             })
             .collect()
     }
@@ -302,15 +318,15 @@ impl CollectiveCorrelator {
             vec![],
         );
         for (sh, r) in self.grid.shells.iter().zip(&red) {
-            for k in 0..r.0.len() {
+            for k in 0..r.t.len() {
                 qt.push(sh.q_target);
                 qm.push(sh.q_mean);
                 nv.push(sh.n.len() as u64);
-                t.push(r.0[k]);
-                no.push(r.1[k]);
-                re.push(r.2[k]);
-                im.push(r.3[k]);
-                se.push(r.4[k]);
+                t.push(r.t[k]);
+                no.push(r.n_origins[k]);
+                re.push(r.re[k]);
+                im.push(r.im[k]);
+                se.push(r.stderr[k]);
             }
         }
         meta_table(meta, t.len())
@@ -335,7 +351,7 @@ impl CollectiveCorrelator {
         for ((sh, r), p) in self.grid.shells.iter().zip(&red).zip(&self.plans) {
             let dt = p.stride as f64 * self.cfg.sample_dt;
             for win in &windows {
-                let (o, s) = spectrum(&r.2, dt, *win);
+                let (o, s) = spectrum(&r.re, dt, *win);
                 for (oj, sj) in o.into_iter().zip(s) {
                     qt.push(sh.q_target);
                     qm.push(sh.q_mean);
@@ -374,15 +390,15 @@ impl CollectiveCorrelator {
         let (mut qt, mut qm, mut nv, mut ns, mut v, mut se) =
             (vec![], vec![], vec![], vec![], vec![], vec![]);
         for (sh, r) in self.grid.shells.iter().zip(&red) {
-            if r.0.is_empty() {
+            if r.t.is_empty() {
                 continue;
             }
             qt.push(sh.q_target);
             qm.push(sh.q_mean);
             nv.push(sh.n.len() as u64);
-            ns.push(r.1[0]);
-            v.push(r.2[0]);
-            se.push(r.4[0]);
+            ns.push(r.n_origins[0]);
+            v.push(r.re[0]);
+            se.push(r.stderr[0]);
         }
         Some(
             meta_table(meta, v.len())
@@ -413,14 +429,14 @@ impl CollectiveCorrelator {
 
 impl Observer for CollectiveCorrelator {
     fn next_sample_time(&self) -> Option<f64> {
-        (self.k <= self.k_last).then(|| self.k as f64 * self.cfg.sample_dt)
+        (self.k <= self.k_last).then_some(self.k as f64 * self.cfg.sample_dt)
     }
 
     fn observe(&mut self, snap: &Snapshot<'_>) {
         debug_assert_eq!(snap.t, self.k as f64 * self.cfg.sample_dt);
         let k = self.k;
         for (a, p) in self.active.iter_mut().zip(&self.plans) {
-            *a = k % p.stride == 0;
+            *a = k.is_multiple_of(p.stride);
         }
         for (a, p) in self.active.iter().zip(&self.plans) {
             if *a {

@@ -177,6 +177,9 @@ impl ObserveConfig {
     }
 }
 
+/// One output table: the observable, its tidy table and its Parquet key–value metadata.
+pub type ObservableTable = (Observable, Table, Vec<(String, String)>);
+
 /// The correlators of one run, bundled into one [`Observer`].
 #[derive(Debug)]
 pub struct Correlators {
@@ -264,7 +267,7 @@ impl Correlators {
 
     /// One (name, table, Parquet metadata) per requested observable, in the order of
     /// [`Observable::ALL`].
-    pub fn tables(&mut self) -> Vec<(Observable, Table, Vec<(String, String)>)> {
+    pub fn tables(&mut self) -> Vec<ObservableTable> {
         self.finish();
         let m = &self.meta;
         let mut out = Vec::new();

@@ -14,6 +14,7 @@
 //! sums are bit-for-bit reproducible.
 
 use std::f64::consts::PI;
+use wide::f64x4;
 
 /// Particles per block.
 pub const BLOCK: usize = 16;
@@ -21,6 +22,13 @@ const LANES: usize = 4;
 
 /// A complex number as (re, im).
 pub type C64 = [f64; 2];
+
+/// Four particles of a block.
+type V = f64x4;
+/// One value per particle of a block, as SIMD vectors of four.
+type Lane = [V; CHUNKS];
+const CHUNKS: usize = BLOCK / LANES;
+const ZERO: Lane = [V::ZERO; CHUNKS];
 
 #[derive(Debug, Clone)]
 struct Group {
@@ -127,6 +135,19 @@ impl PhaseKernel {
         rho: &mut [C64],
         cur: &mut [C64],
     ) {
+        self.accumulate_impl(pos, vel, box_l, active, rho, cur);
+    }
+
+    #[inline(always)]
+    fn accumulate_impl(
+        &self,
+        pos: &[[f64; 3]],
+        vel: Option<&[[f64; 3]]>,
+        box_l: f64,
+        active: &[bool],
+        rho: &mut [C64],
+        cur: &mut [C64],
+    ) {
         assert_eq!(active.len(), self.sets.len());
         assert!(rho.len() >= self.n_out);
         if vel.is_some() {
@@ -143,49 +164,52 @@ impl PhaseKernel {
         let Some(nmax) = nmax else { return };
         let np = nmax + 1;
         let k = 2.0 * PI / box_l;
-        // pw[(a*np + p)*BLOCK + lane] for axis a, power p.
-        let mut pr = vec![0.0f64; 3 * np * BLOCK];
-        let mut pi = vec![0.0f64; 3 * np * BLOCK];
-        let mut vx = [[0.0f64; BLOCK]; 3];
-        let mut xr = [0.0f64; BLOCK];
-        let mut xi = [0.0f64; BLOCK];
+        // Powers X^p of axis a for the BLOCK particles of a block: pr/pi[a * np + p].
+        let mut pr: Vec<Lane> = vec![ZERO; 3 * np];
+        let mut pi: Vec<Lane> = vec![ZERO; 3 * np];
+        let mut vx: [Lane; 3] = [ZERO; 3];
+        let mut xr: Lane = ZERO;
+        let mut xi: Lane = ZERO;
         for start in (0..pos.len()).step_by(BLOCK) {
             let nb = BLOCK.min(pos.len() - start);
             for a in 0..3 {
-                let b0 = a * np * BLOCK;
-                for l in 0..BLOCK {
-                    if l < nb {
-                        let (s, c) = (k * pos[start + l][a]).sin_cos();
-                        pr[b0 + l] = 1.0;
-                        pi[b0 + l] = 0.0;
-                        if np > 1 {
-                            pr[b0 + BLOCK + l] = c;
-                            pi[b0 + BLOCK + l] = s;
-                        }
-                    } else {
-                        // Padding lanes contribute nothing.
-                        pr[b0 + l] = 0.0;
-                        pi[b0 + l] = 0.0;
-                        if np > 1 {
-                            pr[b0 + BLOCK + l] = 0.0;
-                            pi[b0 + BLOCK + l] = 0.0;
-                        }
+                let b0 = a * np;
+                let (mut one, mut c1, mut s1) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+                for l in 0..nb {
+                    // Padding lanes keep X^0 = 0, so they contribute nothing.
+                    let (s, c) = (k * pos[start + l][a]).sin_cos();
+                    one[l] = 1.0;
+                    c1[l] = c;
+                    s1[l] = s;
+                }
+                for ch in 0..CHUNKS {
+                    let r = ch * LANES..(ch + 1) * LANES;
+                    pr[b0][ch] = V::from(<[f64; LANES]>::try_from(&one[r.clone()]).unwrap());
+                    pi[b0][ch] = V::ZERO;
+                    if np > 1 {
+                        pr[b0 + 1][ch] = V::from(<[f64; LANES]>::try_from(&c1[r.clone()]).unwrap());
+                        pi[b0 + 1][ch] = V::from(<[f64; LANES]>::try_from(&s1[r]).unwrap());
                     }
                 }
                 for p in 2..np {
-                    let (cur_o, prev_o, one_o) = (b0 + p * BLOCK, b0 + (p - 1) * BLOCK, b0 + BLOCK);
-                    for l in 0..BLOCK {
-                        let (ar, ai) = (pr[prev_o + l], pi[prev_o + l]);
-                        let (br, bi) = (pr[one_o + l], pi[one_o + l]);
-                        pr[cur_o + l] = ar * br - ai * bi;
-                        pi[cur_o + l] = ar * bi + ai * br;
+                    let (br, bi) = (pr[b0 + 1], pi[b0 + 1]);
+                    let (ar, ai) = (pr[b0 + p - 1], pi[b0 + p - 1]);
+                    for ch in 0..CHUNKS {
+                        pr[b0 + p][ch] = ar[ch] * br[ch] - ai[ch] * bi[ch];
+                        pi[b0 + p][ch] = ar[ch] * bi[ch] + ai[ch] * br[ch];
                     }
                 }
             }
             if let Some(v) = vel {
-                for l in 0..BLOCK {
-                    for a in 0..3 {
-                        vx[a][l] = if l < nb { v[start + l][a] } else { 0.0 };
+                for a in 0..3 {
+                    let mut t = [0.0; BLOCK];
+                    for l in 0..nb {
+                        t[l] = v[start + l][a];
+                    }
+                    for ch in 0..CHUNKS {
+                        vx[a][ch] = V::from(
+                            <[f64; LANES]>::try_from(&t[ch * LANES..(ch + 1) * LANES]).unwrap(),
+                        );
                     }
                 }
             }
@@ -194,60 +218,60 @@ impl PhaseKernel {
                     continue;
                 }
                 for g in &self.groups[g0..g1] {
-                    let ox = g.nx * BLOCK;
-                    let oy = (np + g.ny.unsigned_abs() as usize) * BLOCK;
-                    let sy = if g.ny < 0 { -1.0 } else { 1.0 };
-                    for l in 0..BLOCK {
-                        let (ar, ai) = (pr[ox + l], pi[ox + l]);
-                        let (br, bi) = (pr[oy + l], sy * pi[oy + l]);
-                        xr[l] = ar * br - ai * bi;
-                        xi[l] = ar * bi + ai * br;
+                    let (ar, ai) = (pr[g.nx], pi[g.nx]);
+                    let oy = np + g.ny.unsigned_abs() as usize;
+                    let (br, bi0) = (pr[oy], pi[oy]);
+                    let sy = V::splat(if g.ny < 0 { -1.0 } else { 1.0 });
+                    for ch in 0..CHUNKS {
+                        let bi = sy * bi0[ch];
+                        xr[ch] = ar[ch] * br[ch] - ai[ch] * bi;
+                        xi[ch] = ar[ch] * bi + ai[ch] * br[ch];
                     }
                     for m in &self.members[g.start..g.end] {
-                        let oz = (2 * np + m.nz.unsigned_abs() as usize) * BLOCK;
-                        let sz = if m.nz < 0 { -1.0 } else { 1.0 };
-                        let zr = &pr[oz..oz + BLOCK];
-                        let zi = &pi[oz..oz + BLOCK];
-                        let mut sr = [0.0f64; LANES];
-                        let mut si = [0.0f64; LANES];
+                        let oz = 2 * np + m.nz.unsigned_abs() as usize;
+                        let sz = V::splat(if m.nz < 0 { -1.0 } else { 1.0 });
+                        let (zr, zi) = (&pr[oz], &pi[oz]);
+                        let mut er: Lane = ZERO;
+                        let mut ei: Lane = ZERO;
+                        for ch in 0..CHUNKS {
+                            let (br, bi) = (zr[ch], sz * zi[ch]);
+                            er[ch] = xr[ch] * br - xi[ch] * bi;
+                            ei[ch] = xr[ch] * bi + xi[ch] * br;
+                        }
                         if vel.is_some() {
-                            let mut jr = [0.0f64; LANES];
-                            let mut ji = [0.0f64; LANES];
                             let q = m.qhat;
-                            for c in 0..BLOCK / LANES {
-                                for l in 0..LANES {
-                                    let p = c * LANES + l;
-                                    let (br, bi) = (zr[p], sz * zi[p]);
-                                    let er = xr[p] * br - xi[p] * bi;
-                                    let ei = xr[p] * bi + xi[p] * br;
-                                    let w = q[0] * vx[0][p] + q[1] * vx[1][p] + q[2] * vx[2][p];
-                                    sr[l] += er;
-                                    si[l] += ei;
-                                    jr[l] += w * er;
-                                    ji[l] += w * ei;
-                                }
+                            let (q0, q1, q2) = (V::splat(q[0]), V::splat(q[1]), V::splat(q[2]));
+                            let mut jr: Lane = ZERO;
+                            let mut ji: Lane = ZERO;
+                            for ch in 0..CHUNKS {
+                                let w = q0 * vx[0][ch] + q1 * vx[1][ch] + q2 * vx[2][ch];
+                                jr[ch] = w * er[ch];
+                                ji[ch] = w * ei[ch];
                             }
                             let o = &mut cur[m.out];
-                            o[0] += (jr[0] + jr[1]) + (jr[2] + jr[3]);
-                            o[1] += (ji[0] + ji[1]) + (ji[2] + ji[3]);
-                        } else {
-                            for c in 0..BLOCK / LANES {
-                                for l in 0..LANES {
-                                    let p = c * LANES + l;
-                                    let (br, bi) = (zr[p], sz * zi[p]);
-                                    sr[l] += xr[p] * br - xi[p] * bi;
-                                    si[l] += xr[p] * bi + xi[p] * br;
-                                }
-                            }
+                            o[0] += lane_sum(&jr);
+                            o[1] += lane_sum(&ji);
                         }
                         let o = &mut rho[m.out];
-                        o[0] += (sr[0] + sr[1]) + (sr[2] + sr[3]);
-                        o[1] += (si[0] + si[1]) + (si[2] + si[3]);
+                        o[0] += lane_sum(&er);
+                        o[1] += lane_sum(&ei);
                     }
                 }
             }
         }
     }
+}
+
+/// Σ over the BLOCK particles in a fixed order: the four chunks in order (lane-wise), then
+/// the four lanes as (l0 + l1) + (l2 + l3).
+#[inline(always)]
+fn lane_sum(e: &Lane) -> f64 {
+    let mut s = e[0];
+    for c in &e[1..] {
+        s += *c;
+    }
+    let a = s.to_array();
+    (a[0] + a[1]) + (a[2] + a[3])
 }
 
 /// Reference: ρ_q and j_q by one `sin_cos` per particle per vector (for tests and the benchmark).
@@ -287,8 +311,8 @@ mod tests {
             .map(|i| {
                 let f = i as f64;
                 [
-                    (f * 1.618).rem_euclid(l),
-                    (f * 2.718).rem_euclid(l),
+                    (f * 1.6).rem_euclid(l),
+                    (f * 2.7).rem_euclid(l),
                     (f * 0.577).rem_euclid(l),
                 ]
             })

@@ -106,7 +106,7 @@ impl SelfConfig {
         if !(self.t_run > 0.0 && self.t_run.is_finite()) {
             return Err(ObserveError::range("t-run", self.t_run, "t_run > 0"));
         }
-        if !(self.mem_limit_mib > 0.0) {
+        if self.mem_limit_mib.is_nan() || self.mem_limit_mib <= 0.0 {
             return Err(ObserveError::range(
                 "self-mem-mib",
                 self.mem_limit_mib,
