@@ -129,7 +129,7 @@ fn bad_input_names_option_value_and_range() {
 #[test]
 fn self_part_memory_formula() {
     let s = SelfConfig::for_run(1000.0);
-    assert_eq!(s.max_origins(), 51);
-    assert_eq!(s.memory_bytes(200_000), 24 * 200_000 * 52);
+    assert_eq!(s.max_origins(), 11);
+    assert_eq!(s.memory_bytes(200_000), 24 * 200_000 * 12);
     assert!(s.memory_bytes(200_000) < 2 << 30);
 }

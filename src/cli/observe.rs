@@ -33,21 +33,26 @@ pub struct ObserveArgs {
     /// Vectors per shell kept for F_incoh.
     #[arg(long = "self-q-cap", default_value_t = DEFAULT_SELF_Q_CAP)]
     pub self_q_cap: usize,
-    /// Base sample interval of the collective functions [time units]; the largest q is sampled
-    /// this often (default 0.05).
+    /// Base sample interval of the collective functions [time units], used at q ≥ q-ref
+    /// (default 0.1; for q > 3 choose ≲ 0.3/q).
     #[arg(long = "sample-dt", allow_negative_numbers = true)]
     pub sample_dt: Option<f64>,
-    /// Maximum lag of F(q,t), C_l(q,t) at the largest q [time units] (default min(10, t_run/4)).
+    /// Maximum lag of F(q,t), C_l(q,t) at q ≥ q-ref [time units] (default min(10, t_run/4)).
     #[arg(long = "max-lag", allow_negative_numbers = true)]
     pub max_lag: Option<f64>,
+    /// Reference |q| of the interval and lag scalings: below it the interval grows like q-ref/q
+    /// and the lag like (q-ref/q)².
+    #[arg(long = "q-ref", default_value_t = granfluid::observe::collective::DEFAULT_Q_REF)]
+    pub q_ref: f64,
     /// Upper bound of any shell's maximum lag when it grows like 1/q² (default t_run/4).
     #[arg(long = "max-lag-cap", allow_negative_numbers = true)]
     pub max_lag_cap: Option<f64>,
-    /// Sample interval per shell: `inv-q` (⌊q_max/q⌋·sample-dt, a fixed number of samples per
-    /// sound period) or `fixed` (every shell every sample-dt).
+    /// Sample interval per shell: `inv-q` (⌊q-ref/q⌋·sample-dt below q-ref, a fixed number of
+    /// samples per sound period) or `fixed` (every shell every sample-dt).
     #[arg(long = "interval-scaling", default_value = "inv-q", value_parser = parse_interval)]
     pub interval_scaling: IntervalScaling,
-    /// Maximum lag per shell: `inv-q2` (max-lag·(q_max/q)², capped by max-lag-cap) or `fixed`.
+    /// Maximum lag per shell: `inv-q2` (max-lag·(q-ref/q)² below q-ref, capped by max-lag-cap)
+    /// or `fixed`.
     #[arg(long = "lag-scaling", default_value = "inv-q2", value_parser = parse_lag)]
     pub lag_scaling: LagScaling,
     /// Truncation window of the spectra, applied to F and C_l before the transform, written in
@@ -63,7 +68,7 @@ pub struct ObserveArgs {
     /// Lags per decade of the self part's logarithmic ladder.
     #[arg(long = "lags-per-decade", default_value_t = DEFAULT_LAGS_PER_DECADE)]
     pub lags_per_decade: usize,
-    /// Interval between time origins of the self part [time units] (default self-max-lag/50).
+    /// Interval between time origins of the self part [time units] (default self-max-lag/10).
     /// Memory: 24·N bytes per stored origin, ⌊self-max-lag/origin-dt⌋ + 2 of them.
     #[arg(long = "origin-dt", allow_negative_numbers = true)]
     pub origin_dt: Option<f64>,
@@ -133,6 +138,7 @@ impl ObserveArgs {
         if let Some(v) = self.max_lag_cap {
             col.max_lag_cap = v;
         }
+        col.q_ref = self.q_ref;
         col.interval_scaling = self.interval_scaling;
         col.lag_scaling = self.lag_scaling;
         col.window = Window::parse(&self.window)?;
@@ -141,7 +147,7 @@ impl ObserveArgs {
         s.lag_min = self.self_lag_min;
         if let Some(v) = self.self_max_lag {
             s.lag_max = v;
-            s.origin_dt = (v / 50.0).max(s.lag_min);
+            s.origin_dt = (v / 10.0).max(s.lag_min);
         }
         if let Some(v) = self.origin_dt {
             s.origin_dt = v;

@@ -15,14 +15,39 @@
 //!   from Re F and Re C_l, with the window in column `window`; the unwindowed spectrum is always
 //!   written, the chosen window (if not `none`) in addition.
 //!
-//! # Sampling plan (per shell s with mean |q| = q_s, q_ref = the largest q_s)
+//! # Sampling plan (per shell s with mean |q| = q_s; r_s = max(1, q_ref/q_s), q_ref = 3 default)
 //! Samples are taken at t = k·`sample_dt`, k = 0, 1, …; shell s is sampled every
-//! stride_s = ⌊q_ref/q_s⌋ samples with `interval_scaling = inv-q` (a fixed number of samples per
-//! sound period 2π/(c q)), every sample with `fixed`. Its maximum lag is
-//! T_s = min(`max_lag`·(q_ref/q_s)², `max_lag_cap`) with `lag_scaling = inv-q2` (diffusive decay
+//! stride_s = ⌊r_s⌋ samples with `interval_scaling = inv-q` (a fixed number of samples per
+//! sound period 2π/(c q) below q_ref), every sample with `fixed`. Its maximum lag is
+//! T_s = min(`max_lag`·r_s², `max_lag_cap`) with `lag_scaling = inv-q2` (diffusive decay
 //! ∝ 1/(D q²)), `max_lag` with `fixed`; in samples M_s = max(1, round(T_s/(stride_s·sample_dt))).
+//! The plan of a shell depends only on its own q (not on the other requested q). For shells
+//! above q_ref choose sample-dt ≲ 0.3/q (F(q,t) decays in ≈ 1/(q v_th)).
 //! A sample costs O(N·Σ_{due shells} n_vectors) ([`super::phase`]) plus O(log P) per vector for the
 //! correlation.
+//!
+//! # Efficiency (how the defaults were chosen)
+//! N = 10⁴, η = 0.1, ε = 0.9, ten q bins 0.2 … 3.0, `fqt,cl`, t_run = 50, max-lag 5 at q_ref,
+//! inv-q / inv-q2 scalings; overhead = observation CPU / simulation CPU (0.75–1.1 s here);
+//! error = stderr over vectors, averaged over lags and shells; FOM = 1/(error² · total CPU),
+//! relative to the best:
+//!
+//! | cap | sample-dt | overhead % | err F | err C_l | FOM F | FOM C_l |
+//! |---|---|---|---|---|---|---|
+//! | 12 | 0.05 | 154 | 0.0199 | 0.0323 | 0.38 | 0.42 |
+//! | 12 | 0.1 | 88 | 0.0199 | 0.0329 | 0.56 | 0.61 |
+//! | 12 | 0.2 | 43 | 0.0198 | 0.0334 | 0.73 | 0.76 |
+//! | 48 | 0.05 | 313 | 0.0129 | 0.0213 | 0.51 | 0.55 |
+//! | 48 | 0.1 | 162 | 0.0129 | 0.0219 | 0.80 | 0.82 |
+//! | 48 | 0.2 | 86 | 0.0128 | 0.0220 | 1.00 | 1.00 |
+//! | 192 | 0.05 | 940 | 0.0101 | 0.0172 | 0.27 | 0.27 |
+//! | 192 | 0.1 | 513 | 0.0100 | 0.0178 | 0.48 | 0.46 |
+//! | 192 | 0.2 | 249 | 0.0099 | 0.0177 | 0.86 | 0.79 |
+//!
+//! The error hardly depends on the interval (origins closer than the correlation time are
+//! redundant) and falls more slowly than 1/√cap (the small-q shells hold fewer vectors than the
+//! cap). The best error per CPU second is cap 48 with dt 0.2; the default dt is 0.1 (FOM 0.8),
+//! which keeps ≈ 15 samples per sound period at q = 3 for the spectra.
 //!
 //! # Memory
 //! Per vector and per requested function (ρ for fqt/sq/sqw, j for cl/clw):
@@ -38,10 +63,12 @@ use super::{RunMeta, meta_table};
 use crate::sim::{Observer, Snapshot};
 use granfluid_io::Table;
 
-/// Default base sample interval.
-pub const DEFAULT_SAMPLE_DT: f64 = 0.05;
-/// Default maximum lag at the largest q.
+/// Default base sample interval (at q ≥ q_ref); see the efficiency table in the module docs.
+pub const DEFAULT_SAMPLE_DT: f64 = 0.1;
+/// Default maximum lag at q ≥ q_ref.
 pub const DEFAULT_MAX_LAG: f64 = 10.0;
+/// Default reference |q| of the interval and lag scalings.
+pub const DEFAULT_Q_REF: f64 = 3.0;
 
 /// How the sample interval of a shell depends on its |q|.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -66,10 +93,12 @@ pub enum LagScaling {
 /// Configuration of the collective part.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CollectiveConfig {
-    /// Base sample interval (> 0).
+    /// Base sample interval (> 0), used for shells with q ≥ q_ref.
     pub sample_dt: f64,
-    /// Maximum lag at the largest q (≥ sample_dt).
+    /// Maximum lag for shells with q ≥ q_ref (≥ sample_dt).
     pub max_lag: f64,
+    /// Reference |q| of the scalings (> 0).
+    pub q_ref: f64,
     /// Upper bound of any shell's maximum lag.
     pub max_lag_cap: f64,
     /// Sample interval versus q.
@@ -83,12 +112,14 @@ pub struct CollectiveConfig {
 }
 
 impl CollectiveConfig {
-    /// Defaults for a production of length `t_run`: dt = 0.05, lag 10 at the largest q growing
-    /// like 1/q² up to t_run/4, interval growing like 1/q, no window.
+    /// Defaults for a production of length `t_run`: dt = 0.1 and lag min(10, t_run/4) at
+    /// q ≥ q_ref = 3, the interval growing like 1/q and the lag like 1/q² below q_ref (lag capped
+    /// at t_run/4), no window.
     pub fn for_run(t_run: f64) -> CollectiveConfig {
         CollectiveConfig {
             sample_dt: DEFAULT_SAMPLE_DT,
             max_lag: DEFAULT_MAX_LAG.min(0.25 * t_run),
+            q_ref: DEFAULT_Q_REF,
             max_lag_cap: 0.25 * t_run,
             interval_scaling: IntervalScaling::InvQ,
             lag_scaling: LagScaling::InvQ2,
@@ -112,6 +143,9 @@ impl CollectiveConfig {
                 self.max_lag,
                 format!("sample-dt = {} ≤ max-lag < ∞", self.sample_dt),
             ));
+        }
+        if !(self.q_ref > 0.0 && self.q_ref.is_finite()) {
+            return Err(ObserveError::range("q-ref", self.q_ref, "q-ref > 0"));
         }
         if !(self.max_lag_cap >= self.max_lag && self.max_lag_cap.is_finite()) {
             return Err(ObserveError::range(
@@ -466,6 +500,10 @@ impl Observer for CollectiveCorrelator {
                 c.push(&self.cur_tmp[p.v0..p.v0 + p.nv]);
             }
         }
+        // Next sample index at which some shell is due (bounded by the smallest stride).
         self.k += 1;
+        while !self.plans.iter().any(|p| self.k.is_multiple_of(p.stride)) {
+            self.k += 1;
+        }
     }
 }

@@ -6,9 +6,15 @@
 //! builds the powers X^k, k = 0…n_max, by repeated complex multiplication (negative powers are
 //! complex conjugates). Vectors are grouped by (n_x, n_y): the partial product X^{n_x} Y^{n_y}
 //! is formed once per group and each member costs one more complex multiplication by Z^{n_z}.
-//! Particles are processed in blocks of [`BLOCK`] in structure-of-arrays form so that the
-//! per-vector work is a short fixed-length loop that the compiler vectorises. The recurrence
-//! loses about k·2⁻⁵³ relative accuracy at power k (≈ 10⁻¹⁴ for k ≤ 100).
+//! Particles are processed in blocks of [`BLOCK`] in structure-of-arrays form, as explicit SIMD
+//! vectors of four f64 (`wide::f64x4`, no fused multiply–add, so results do not depend on the
+//! instruction set). The recurrence loses about k·2⁻⁵³ relative accuracy at power k
+//! (≈ 10⁻¹⁴ for k ≤ 100).
+//!
+//! Cost (`granfluid bench-observe`, N = 10⁴, 297 vectors, this 2-core machine under load):
+//! ≈ 0.8 ns per particle per vector per sample for ρ_q and j_q together, ≈ 0.6 ns for ρ_q alone,
+//! plus three `sin_cos` per particle per sample; one `sin_cos` per particle per vector costs
+//! ≈ 23 ns.
 //!
 //! The summation order is fixed (blocks in particle order, lanes summed in a fixed tree), so the
 //! sums are bit-for-bit reproducible.

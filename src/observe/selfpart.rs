@@ -64,14 +64,15 @@ pub struct SelfConfig {
 
 impl SelfConfig {
     /// Defaults for a production of length `t_run`: lags up to t_run/2, origins every
-    /// lag_max/50 (so 51 stored origins at most).
+    /// lag_max/10 (so at most 11 stored origins, ≈ 20 origins per run; each origin's ladder
+    /// costs ≈ 45 evaluations of O(N·n_vectors), the dominant cost of `fs`).
     pub fn for_run(t_run: f64) -> SelfConfig {
         let lag_max = 0.5 * t_run;
         SelfConfig {
             lag_min: DEFAULT_LAG_MIN,
             lag_max,
             lags_per_decade: DEFAULT_LAGS_PER_DECADE,
-            origin_dt: (lag_max / 50.0).max(DEFAULT_LAG_MIN),
+            origin_dt: (lag_max / 10.0).max(DEFAULT_LAG_MIN),
             t_run,
             mem_limit_mib: DEFAULT_SELF_MEM_MIB,
         }
