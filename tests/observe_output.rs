@@ -48,7 +48,8 @@ fn simulate(out: &Path, seed: u64, overrides: &[(&str, &str)]) -> std::process::
 const FILES: [&str; 7] = ["msd", "fs", "fqt", "cl", "sq", "sqw", "clw"];
 
 /// Same seed → identical Parquet bytes; another seed → different values; every file reads back
-/// with the documented columns, and run.json records the configuration and timings.
+/// with the documented columns; the written S(q,ω) obeys ∫dω/(2π) S = S(q) to 1e-10; and
+/// run.json records the configuration and timings.
 #[test]
 fn same_seed_gives_identical_parquet_bytes() {
     let (a, b, c) = (tmp("a"), tmp("b"), tmp("c"));
@@ -87,6 +88,38 @@ fn same_seed_gives_identical_parquet_bytes() {
         "stderr",
     ] {
         assert!(fqt.column(c).is_some(), "fqt lacks {c}");
+    }
+    // Sum rule of the written spectrum (window none): δω/(2π) [S_0 + 2 Σ S_j + S_M] = F(q,0),
+    // exactly for the mirrored transform (theory.md §5 convention, no 1/2π in S).
+    let (sqw, _) = read_parquet(&a.join("sqw.parquet")).unwrap();
+    let (sq, _) = read_parquet(&a.join("sq.parquet")).unwrap();
+    let win = match sqw.column("window").unwrap() {
+        granfluid_io::ColumnData::Str(v) => v.clone(),
+        _ => panic!("window is a string column"),
+    };
+    let (qt, om, val) = (
+        sqw.f64_column("q_target").unwrap(),
+        sqw.f64_column("omega").unwrap(),
+        sqw.f64_column("value").unwrap(),
+    );
+    for (q, s0) in sq
+        .f64_column("q_target")
+        .unwrap()
+        .iter()
+        .zip(sq.f64_column("value").unwrap())
+    {
+        let idx: Vec<usize> = (0..qt.len())
+            .filter(|&i| qt[i] == *q && win[i] == "none")
+            .collect();
+        let m = idx.len() - 1;
+        let dw = om[idx[1]] - om[idx[0]];
+        let inner: f64 = idx[1..m].iter().map(|&i| val[i]).sum();
+        let integral =
+            dw / (2.0 * std::f64::consts::PI) * (val[idx[0]] + 2.0 * inner + val[idx[m]]);
+        assert!(
+            (integral - s0).abs() < 1e-10 * s0.abs(),
+            "q = {q}: ∫S dω/2π = {integral}, S(q) = {s0}"
+        );
     }
     let j: serde_json::Value =
         serde_json::from_slice(&std::fs::read(a.join("run.json")).unwrap()).unwrap();

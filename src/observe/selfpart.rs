@@ -19,7 +19,9 @@
 //! All times are integer multiples ("ticks") of the quantum δ = `lag_min` (default 10⁻³), so
 //! samples that several origins need coincide exactly and are taken once. Origins are placed every
 //! `origin_dt` (rounded to ticks), starting at t = 0. Each origin has the same lag ladder
-//! τ_j = round(lag_min·10^{j/lags_per_decade}/δ)·δ ≤ `lag_max` (duplicates removed); an origin
+//! τ_j = round(lag_min·10^{j/lags_per_decade}/δ)·δ ≤ `lag_max` (duplicates removed; lags
+//! ≥ origin_dt are rounded to multiples of origin_dt/4, so that the sample times of different
+//! origins coincide and one snapshot of the engine serves several of them); an origin
 //! is dropped once its ladder is complete, so the number of origins stored at once is at most
 //! ⌊lag_max/origin_dt⌋ + 1. A sample costs O(N·(1 + n_vectors)) per (origin, lag) pair due.
 //!
@@ -179,18 +181,24 @@ impl SelfCorrelator {
         }
         let d = cfg.lag_min;
         let max_tick = (cfg.lag_max / d).round() as u64;
+        let origin_ticks = ((cfg.origin_dt / d).round() as u64).max(1);
+        // Lags of at least one origin interval are rounded to a quarter of it, so that the sample
+        // times of different origins coincide and one snapshot serves several of them.
+        let coarse = (origin_ticks / 4).max(1);
         let mut lag_ticks: Vec<u64> = Vec::new();
         for j in 0.. {
             let tau = cfg.lag_min * 10f64.powf(j as f64 / cfg.lags_per_decade as f64);
-            let k = (tau / d).round() as u64;
+            let mut k = (tau / d).round() as u64;
             if k > max_tick {
                 break;
             }
-            if lag_ticks.last() != Some(&k) {
+            if k >= origin_ticks {
+                k = ((k + coarse / 2) / coarse * coarse).min(max_tick);
+            }
+            if lag_ticks.last().is_none_or(|&last| k > last) {
                 lag_ticks.push(k);
             }
         }
-        let origin_ticks = ((cfg.origin_dt / d).round() as u64).max(1);
         let last_origin = (cfg.t_run / d).floor() as u64;
         let fs = fs_grid.map(|g| {
             let sets: Vec<Vec<[i32; 3]>> = g.shells.iter().map(|s| s.n.clone()).collect();
