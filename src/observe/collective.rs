@@ -116,11 +116,12 @@ impl CollectiveConfig {
     /// q ≥ q_ref = 3, the interval growing like 1/q and the lag like 1/q² below q_ref (lag capped
     /// at t_run/4), no window.
     pub fn for_run(t_run: f64) -> CollectiveConfig {
+        let max_lag = DEFAULT_MAX_LAG.min(0.25 * t_run).max(DEFAULT_SAMPLE_DT);
         CollectiveConfig {
             sample_dt: DEFAULT_SAMPLE_DT,
-            max_lag: DEFAULT_MAX_LAG.min(0.25 * t_run),
+            max_lag,
             q_ref: DEFAULT_Q_REF,
-            max_lag_cap: 0.25 * t_run,
+            max_lag_cap: (0.25 * t_run).max(max_lag),
             interval_scaling: IntervalScaling::InvQ,
             lag_scaling: LagScaling::InvQ2,
             t_run,

@@ -167,7 +167,7 @@ impl BlockCorrelator {
         }
     }
 
-    /// Process what is left in the buffer; afterwards [`BlockCorrelator::result`] is final.
+    /// Process what is left in the buffer; afterwards [`BlockCorrelator::channel`] and [`BlockCorrelator::counts`] are final.
     pub fn finish(&mut self) {
         let w = self.b + self.m;
         while self.len > 0 {

@@ -1,7 +1,7 @@
 //! Correlation functions computed on the fly during production (paper, Secs. III–IV), and their
 //! conversion to tidy tables for Parquet.
 //!
-//! Nothing is dumped: the correlators are [`Observer`](crate::sim::Observer)s fed by the engine
+//! Nothing is dumped: the correlators are [`Observer`]s fed by the engine
 //! at exact sample times, and only the requested observables are computed.
 //!
 //! | name | file | what | module |
@@ -18,6 +18,13 @@
 //! carry (q_target, q, n_vectors): the requested |q|, the mean |q| of the shell's lattice vectors
 //! and their number ([`qgrid`]). Units m = a = T = 1. The conventions are also written into each
 //! file's Parquet key–value metadata ([`Correlators::tables`]).
+//!
+//! Cost: only what is requested runs (msd alone is ≈ 1 % of the simulation; `fs` evaluates
+//! O(N·n_vectors) per (origin, lag); `fqt`/`sq`/`sqw` need ρ_q, `cl`/`clw` add j_q). The
+//! measured figures and the efficiency table behind the defaults are in [`phase`] and
+//! [`collective`]; [`Timed`] measures the time spent in the observers (the engine's own cost
+//! of streaming all particles to a sample time, ≈ 6 ns per particle per sample, is not
+//! included).
 //!
 //! Layers: [`qgrid`] (shells), [`phase`] (ρ_q, j_q by the lattice recurrence), [`correlate`]
 //! (FFT correlation over all origins), [`spectrum`] (mirrored real FFT, windows), [`selfpart`],
