@@ -24,6 +24,7 @@
 //! | `t_eq`, `t_relax`, `t_run` | | durations of elastic equilibration, relaxation, production |
 //!
 //! ## Layers
+//! - [`campaign`]: ensembles of runs, the results folder, reduction and tables.
 //! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
 //! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
 //! - [`observe`]: correlation functions on the fly (MSD, F_incoh, F(q,t), C_l(q,t), S(q), spectra)
@@ -32,6 +33,7 @@
 // Index loops over the three Cartesian components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod campaign;
 pub mod observe;
 pub mod sim;
 pub mod theory;

@@ -1,5 +1,6 @@
 //! Command-line interface (clap); `main.rs` only calls `main_entry`.
 
+mod campaign;
 mod observe;
 mod simulate;
 mod theory;
@@ -18,6 +19,8 @@ pub struct Cli {
 enum Command {
     /// Run one simulation (equilibration → relaxation → production) and report its scalars.
     Simulate(Box<simulate::SimulateArgs>),
+    /// Campaigns: ensembles of runs over (η, ε), resumable, reduced with error bars.
+    Campaign(campaign::CampaignArgs),
     /// Measure engine throughput (collisions per second) on a grid of densities.
     Bench(simulate::BenchArgs),
     /// Time the phase sums ρ_q, j_q of the correlators (ns per particle per vector per sample).
@@ -32,6 +35,7 @@ pub fn main_entry() -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Bench(a) => simulate::bench(&a),
+        Command::Campaign(a) => campaign::run(&a),
         Command::Theory(a) => theory::run(&a),
         Command::BenchObserve(a) => observe::bench(&a),
     }
