@@ -133,3 +133,22 @@ fn self_part_memory_formula() {
     assert_eq!(s.memory_bytes(200_000), 24 * 200_000 * 12);
     assert!(s.memory_bytes(200_000) < 2 << 30);
 }
+
+/// Tables without the identity columns (for hive-style stores) keep every other column.
+#[test]
+fn tables_without_identity_columns() {
+    let cfg = ObserveConfig::new(vec![Observable::Msd, Observable::Sq], vec![1.0], 1.0);
+    let mut c = Correlators::new(cfg.clone(), meta(), 10.0).unwrap();
+    let with = c.tables_with(true);
+    let mut c = Correlators::new(cfg, meta(), 10.0).unwrap();
+    let without = c.tables_with(false);
+    for ((o, a, _), (_, b, _)) in with.iter().zip(&without) {
+        for id in granfluid::observe::IDENTITY_COLUMNS {
+            assert!(
+                a.column(id).is_some() && b.column(id).is_none(),
+                "{o:?} {id}"
+            );
+        }
+        assert_eq!(a.columns.len(), b.columns.len() + 5);
+    }
+}

@@ -136,6 +136,9 @@ pub struct RunMeta {
     pub run: u64,
 }
 
+/// The identity columns [`meta_table`] puts first.
+pub const IDENTITY_COLUMNS: [&str; 5] = ["eta", "eps", "n", "seed", "run"];
+
 /// A table with the [`RunMeta`] columns repeated over `rows` rows.
 pub fn meta_table(meta: &RunMeta, rows: usize) -> Table {
     Table::new()
@@ -273,8 +276,18 @@ impl Correlators {
     }
 
     /// One (name, table, Parquet metadata) per requested observable, in the order of
-    /// [`Observable::ALL`].
+    /// [`Observable::ALL`], with the identity columns of [`RunMeta`] first (the form
+    /// `granfluid simulate --out` writes).
     pub fn tables(&mut self) -> Vec<ObservableTable> {
+        self.tables_with(true)
+    }
+
+    /// As [`Correlators::tables`]; with `identity = false` the [`RunMeta`] columns
+    /// (eta, eps, n, seed, run) are left out, for stores whose hive-style folders
+    /// (`eta=…/eps=…/run=…`) already carry them. Every table's metadata names its value
+    /// columns under `granfluid.value_columns` (comma-separated; all other columns are keys that
+    /// agree between runs of the same configuration).
+    pub fn tables_with(&mut self, identity: bool) -> Vec<ObservableTable> {
         self.finish();
         let m = &self.meta;
         let mut out = Vec::new();
@@ -288,7 +301,11 @@ impl Correlators {
                 Observable::Sqw => self.collective.as_ref().and_then(|c| c.sqw_table(m)),
                 Observable::Clw => self.collective.as_ref().and_then(|c| c.clw_table(m)),
             };
-            if let Some(t) = t {
+            if let Some(mut t) = t {
+                if !identity {
+                    t.columns
+                        .retain(|c| !IDENTITY_COLUMNS.contains(&c.name.as_str()));
+                }
                 out.push((o, t, self.metadata(o)));
             }
         }
@@ -319,8 +336,16 @@ impl Correlators {
                 "value = C_l(q,w) = int dt exp(i w t) C_l(q,t) (no 1/2pi), mirrored real FFT of Re C_l times dt"
             }
         };
+        let values = match o {
+            Observable::Msd => "msd,r4,alpha2",
+            Observable::Fs => "value,im",
+            Observable::Fqt | Observable::Cl => "value,im,stderr",
+            Observable::Sq => "value,stderr",
+            Observable::Sqw | Observable::Clw => "value",
+        };
         vec![
             ("observable".into(), o.name().into()),
+            ("granfluid.value_columns".into(), values.into()),
             ("definition".into(), def.into()),
             ("units".into(), "m = a = T = 1 (time a*sqrt(m/T))".into()),
             ("granfluid_version".into(), env!("CARGO_PKG_VERSION").into()),
