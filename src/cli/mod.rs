@@ -1,6 +1,7 @@
 //! Command-line interface (clap); `main.rs` only calls `main_entry`.
 
 mod campaign;
+mod observe;
 mod simulate;
 mod theory;
 
@@ -17,11 +18,13 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run one simulation (equilibration → relaxation → production) and report its scalars.
-    Simulate(simulate::SimulateArgs),
+    Simulate(Box<simulate::SimulateArgs>),
     /// Campaigns: ensembles of runs over (η, ε), resumable, reduced with error bars.
     Campaign(campaign::CampaignArgs),
     /// Measure engine throughput (collisions per second) on a grid of densities.
     Bench(simulate::BenchArgs),
+    /// Time the phase sums ρ_q, j_q of the correlators (ns per particle per vector per sample).
+    BenchObserve(observe::BenchObserveArgs),
     /// Print the kinetic-theory and hydrodynamic predictions for a state point (or the paper's tables).
     Theory(theory::TheoryArgs),
 }
@@ -34,5 +37,6 @@ pub fn main_entry() -> anyhow::Result<()> {
         Command::Bench(a) => simulate::bench(&a),
         Command::Campaign(a) => campaign::run(&a),
         Command::Theory(a) => theory::run(&a),
+        Command::BenchObserve(a) => observe::bench(&a),
     }
 }
