@@ -74,22 +74,27 @@ fn reduced_files(root: &Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn ensemble_is_identical_for_one_and_two_workers() {
     let tmp = tempfile::tempdir().unwrap();
-    let f = write_campaign(
-        tmp.path(),
-        &toml("det", 256, "[0.1, 0.2]", "[0.8, 1.0]", 3, 10.0),
-    );
+    let observe = "[observe]\nobservables = [\"msd\", \"fs\", \"fqt\", \"cl\", \"sq\", \"sqw\"]\nq = [1.0, 2.0]\n";
+    let text = toml("det", 256, "[0.1, 0.2]", "[0.8, 1.0]", 3, 10.0) + observe;
+    let f = write_campaign(tmp.path(), &text);
     run_lib(&f, &tmp.path().join("r1"), 1);
     run_lib(&f, &tmp.path().join("r2"), 2);
     let a = reduced_files(&tmp.path().join("r1/det"));
     let b = reduced_files(&tmp.path().join("r2/det"));
-    assert_eq!(a.len(), 3);
+    // scalars, msd, fs, fqt, cl, sq, sqw + the two tables.
+    assert_eq!(
+        a.len(),
+        9,
+        "{:?}",
+        a.iter().map(|x| &x.0).collect::<Vec<_>>()
+    );
     assert_eq!(a, b);
 }
 
 #[test]
 fn sigkill_and_resume_give_the_uninterrupted_result() {
     let tmp = tempfile::tempdir().unwrap();
-    let f = write_campaign(tmp.path(), &toml("kill", 1000, "[0.1]", "[0.9]", 16, 200.0));
+    let f = write_campaign(tmp.path(), &toml("kill", 1000, "[0.1]", "[0.9]", 16, 400.0));
     let reference = tmp.path().join("ref");
     run_lib(&f, &reference, 2);
     let exe = env!("CARGO_BIN_EXE_granfluid");

@@ -47,6 +47,14 @@ pub enum CampaignError {
         /// The engine's error.
         source: SimError,
     },
+    /// An observation-settings problem.
+    #[error("{context}: {source}")]
+    Observe {
+        /// Which file / state point.
+        context: String,
+        /// The observation layer's error.
+        source: crate::observe::ObserveError,
+    },
     /// File-system error.
     #[error("{path}: {source}")]
     Io {

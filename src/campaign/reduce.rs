@@ -7,7 +7,8 @@
 //!
 //! Per-run tables other than `summary` are reduced generically: the Parquet key–value entry
 //! `granfluid.value_columns` (comma-separated) names the value columns; every other column is a
-//! key that must agree row by row across runs. Each value column `v` becomes `v_mean`, `v_sem`.
+//! key that must agree row by row across runs (except the run identity `seed`, `run`, which is
+//! dropped). Each value column `v` becomes `v_mean`, `v_sem`.
 
 use super::error::CampaignError;
 use super::plan::{Task, tasks};
@@ -163,7 +164,11 @@ fn reduce_table(
         .f64("eta", vec![eta; rows])
         .f64("eps", vec![eps; rows]);
     for col in &first.columns {
-        if value_cols.contains(&col.name) {
+        // Value columns are averaged; the run identity (seed, run) differs by construction and
+        // the state point is written anew.
+        if value_cols.contains(&col.name)
+            || ["seed", "run", "eta", "eps"].contains(&col.name.as_str())
+        {
             continue;
         }
         for t in &tables[1..] {

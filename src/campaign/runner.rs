@@ -10,6 +10,7 @@ use super::error::{CampaignError, io_err};
 use super::plan::{Shard, Task, tasks};
 use super::spec::Campaign;
 use super::store::{RunFile, Store};
+use crate::observe::{Correlators, RunMeta};
 use crate::sim::{Phase, RunSummary, SimError, run_phases_with};
 use granfluid_io::Table;
 use rayon::prelude::*;
@@ -52,21 +53,60 @@ pub struct RunReport {
     pub busy: usize,
 }
 
-/// Simulate one task and build its tables.
+/// Simulate one task and build its tables: `summary` and one per requested observable.
 pub fn execute(
     c: &Campaign,
     t: &Task,
     hook: &mut dyn FnMut(Phase, f64, f64) -> bool,
-) -> Result<(RunSummary, Vec<RunFile>), SimError> {
+) -> Result<(RunSummary, Vec<RunFile>), CampaignError> {
     let p = c.sim_params(t.eta, t.eps, t.seed);
-    let out = run_phases_with(&p, &c.phases, &mut [], hook)?;
+    let ctx = || format!("run {}", t.rel_dir());
+    let mut corr = match &c.observe {
+        None => None,
+        Some(o) => {
+            let obs_err = |e| CampaignError::Observe {
+                context: ctx(),
+                source: e,
+            };
+            let cfg = o.to_config(c.phases.t_run).map_err(obs_err)?;
+            let meta = RunMeta {
+                eta: t.eta,
+                eps: t.eps,
+                n: c.n,
+                seed: t.seed,
+                run: t.run as u64,
+            };
+            Some(Correlators::new(cfg, meta, p.box_side()).map_err(obs_err)?)
+        }
+    };
+    let out = match corr.as_mut() {
+        Some(k) => run_phases_with(&p, &c.phases, &mut [k], hook),
+        None => run_phases_with(&p, &c.phases, &mut [], hook),
+    }
+    .map_err(|e| CampaignError::Sim {
+        context: ctx(),
+        source: e,
+    })?;
     let s = out.summary;
     let meta = provenance(c, t);
-    let tables = vec![RunFile {
+    let mut tables = vec![RunFile {
         stem: "summary".into(),
         table: summary_table(t, &s),
-        meta,
+        meta: meta.clone(),
     }];
+    if let Some(k) = corr.as_mut() {
+        // The per-run files keep their identity columns (eta, eps, n, seed, run), so that a glob
+        // over the runs folder reads as one dataset; the reducer treats seed and run as identity.
+        for (o, table, m) in k.tables_with(true) {
+            let mut md = meta.clone();
+            md.extend(m);
+            tables.push(RunFile {
+                stem: o.name().into(),
+                table,
+                meta: md,
+            });
+        }
+    }
     Ok((s, tables))
 }
 
@@ -261,13 +301,13 @@ fn run_one(
             progress.task_end(worker, t, Some(&summary));
             Ok(Outcome::Ran)
         }
-        Err(SimError::Interrupted) => {
+        Err(CampaignError::Sim {
+            source: SimError::Interrupted,
+            ..
+        }) => {
             progress.task_end(worker, t, None);
             Ok(Outcome::Stopped)
         }
-        Err(e) => Err(CampaignError::Sim {
-            context: format!("run {}", t.rel_dir()),
-            source: e,
-        }),
+        Err(e) => Err(e),
     }
 }

@@ -4,6 +4,7 @@
 //! naming the key, the value, the allowed range and the line.
 
 use super::error::CampaignError;
+use crate::observe::{Correlators, ObserveSettings, RunMeta};
 use crate::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
 use crate::sim::{Dissipation, Phases, SimParams};
 use serde::{Deserialize, Serialize};
@@ -25,6 +26,7 @@ struct RawCampaign {
     driving: RawDriving,
     #[serde(default)]
     engine: RawEngine,
+    observe: Option<ObserveSettings>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -99,6 +101,8 @@ pub struct Campaign {
     pub driving: Driving,
     /// Engine settings.
     pub engine: EngineSettings,
+    /// Correlation functions measured in production (`[observe]`; none if absent).
+    pub observe: Option<ObserveSettings>,
 }
 
 fn line_of(src: &str, span: std::ops::Range<usize>) -> usize {
@@ -283,6 +287,7 @@ impl Campaign {
                 tc_time,
                 sync_dt,
             },
+            observe: raw.observe,
         };
         // Every state point must be realisable (box large enough for the cell list, lattice fits).
         for &eta in &c.eta {
@@ -295,6 +300,22 @@ impl Campaign {
                 context: format!("{file}: eta = {eta}"),
                 source: e,
             })?;
+            // The observation settings resolve and every requested q has lattice vectors.
+            if let Some(o) = &c.observe {
+                let obs_err = |e| CampaignError::Observe {
+                    context: format!("{file}: [observe] at eta = {eta}"),
+                    source: e,
+                };
+                let cfg = o.to_config(c.phases.t_run).map_err(obs_err)?;
+                let meta = RunMeta {
+                    eta,
+                    eps: c.eps[0],
+                    n: c.n,
+                    seed: 0,
+                    run: 0,
+                };
+                Correlators::new(cfg, meta, p.box_side()).map_err(obs_err)?;
+            }
         }
         Ok(c)
     }
@@ -350,6 +371,11 @@ impl Campaign {
             "engine",
             format!("{:?}", self.engine),
             format!("{:?}", old.engine),
+        )?;
+        same(
+            "observe",
+            format!("{:?}", self.observe),
+            format!("{:?}", old.observe),
         )?;
         if let Some(x) = old.eta.iter().find(|x| !self.eta.contains(x)) {
             return Err(format!(

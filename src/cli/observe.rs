@@ -8,7 +8,7 @@ use granfluid::observe::selfpart::{
 };
 use granfluid::observe::{
     DEFAULT_Q_CAP, DEFAULT_SELF_Q_CAP, IntervalScaling, LagScaling, Observable, ObserveConfig,
-    QGrid, Window,
+    ObserveSettings, QGrid,
 };
 use std::time::Instant;
 
@@ -123,38 +123,26 @@ impl ObserveArgs {
         if self.out.is_none() {
             bail!("--observe needs --out DIR, the folder the Parquet files are written to");
         }
-        let mut c = ObserveConfig::new(obs, self.q.clone(), t_run);
-        c.dq = self.dq;
-        c.q_cap = self.q_cap;
-        c.self_q_cap = self.self_q_cap;
-        let col = &mut c.collective;
-        if let Some(v) = self.sample_dt {
-            col.sample_dt = v;
-        }
-        if let Some(v) = self.max_lag {
-            col.max_lag = v;
-            col.max_lag_cap = col.max_lag_cap.max(v);
-        }
-        if let Some(v) = self.max_lag_cap {
-            col.max_lag_cap = v;
-        }
-        col.q_ref = self.q_ref;
-        col.interval_scaling = self.interval_scaling;
-        col.lag_scaling = self.lag_scaling;
-        col.window = Window::parse(&self.window)?;
-        col.validate()?;
-        let s = &mut c.self_part;
-        s.lag_min = self.self_lag_min;
-        if let Some(v) = self.self_max_lag {
-            s.lag_max = v;
-            s.origin_dt = (v / 10.0).max(s.lag_min);
-        }
-        if let Some(v) = self.origin_dt {
-            s.origin_dt = v;
-        }
-        s.lags_per_decade = self.lags_per_decade;
-        s.mem_limit_mib = self.self_mem_mib;
-        s.validate()?;
+        let settings = ObserveSettings {
+            observables: obs.iter().map(|o| o.name().to_string()).collect(),
+            q: self.q.clone(),
+            dq: self.dq,
+            q_cap: Some(self.q_cap),
+            self_q_cap: Some(self.self_q_cap),
+            sample_dt: self.sample_dt,
+            max_lag: self.max_lag,
+            q_ref: Some(self.q_ref),
+            max_lag_cap: self.max_lag_cap,
+            interval_scaling: Some(self.interval_scaling),
+            lag_scaling: Some(self.lag_scaling),
+            window: Some(self.window.clone()),
+            self_max_lag: self.self_max_lag,
+            self_lag_min: Some(self.self_lag_min),
+            lags_per_decade: Some(self.lags_per_decade),
+            origin_dt: self.origin_dt,
+            self_mem_mib: Some(self.self_mem_mib),
+        };
+        let c = settings.to_config(t_run)?;
         Ok(Some(c))
     }
 }

@@ -36,12 +36,14 @@ pub mod error;
 pub mod phase;
 pub mod qgrid;
 pub mod selfpart;
+pub mod settings;
 pub mod spectrum;
 
 pub use collective::{CollectiveConfig, CollectiveCorrelator, IntervalScaling, LagScaling};
 pub use error::ObserveError;
 pub use qgrid::{QGrid, Shell};
 pub use selfpart::{SelfConfig, SelfCorrelator};
+pub use settings::ObserveSettings;
 pub use spectrum::Window;
 
 use crate::sim::{Observer, Snapshot};
