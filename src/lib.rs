@@ -24,6 +24,7 @@
 //! | `t_eq`, `t_relax`, `t_run` | | durations of elastic equilibration, relaxation, production |
 //!
 //! ## Layers
+//! - [`analysis`]: estimators with covariance and jackknife errors (D, τ, ω_max, c, D_T, ν_l).
 //! - [`campaign`]: ensembles of runs, the results folder, reduction and tables.
 //! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
 //! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
@@ -31,6 +32,7 @@
 // Index loops over the three Cartesian components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod analysis;
 pub mod campaign;
 pub mod sim;
 pub mod theory;

@@ -1,0 +1,227 @@
+//! Self-diffusion from the mean-square displacement, the Gaussian approximation of F_incoh and
+//! the non-Gaussian parameter α2.
+//!
+//! The paper's D = lim_{t→∞} ⟨Δr²(t)⟩/(6t) is obtained "via a linear fit to ⟨Δr²(t)⟩ at long
+//! times": ⟨Δr²⟩ = 6 D t + b on a window [t_start, t_end], D = slope/6. The intercept b absorbs
+//! the ballistic offset (for a velocity autocorrelation decaying as e^{−t/τ_v},
+//! ⟨Δr²⟩ = 6D[t − τ_v(1 − e^{−t/τ_v})] → 6D(t − τ_v)), so the window only needs the local slope to
+//! have converged, not ⟨Δr²⟩/t.
+//!
+//! # Window choice ([`diffusion_window`])
+//! 1. Reference slope s_ref: weighted line fit over the last `tail_fraction` of the points.
+//! 2. Local slopes s_k = (y_{k+m} − y_k)/(t_{k+m} − t_k) (secants across m = `stencil` points,
+//!    i.e. d⟨Δr²⟩/dt; on a log grid this is (1/t) d⟨Δr²⟩/d ln t), with
+//!    σ_k = √(σ_k² + σ_{k+m}²)/(t_{k+m} − t_k).
+//! 3. t_start = t_k for the smallest k such that every later secant j ≥ k satisfies
+//!    |s_j − s_ref| ≤ `rel_tol`·|s_ref| + `n_sigma`·σ_j; t_end is the last point.
+//!
+//! For the crossover above, s(t) = 6D(1 − e^{−t/τ_v}), so the default rel_tol = 1e-2 starts the
+//! window after ≈ 4.6 τ_v.
+
+use super::ensemble::{Ensemble, Estimate, jackknife};
+use super::linear::fit_line;
+use super::{AnalysisError, check_curve};
+
+const Q_D: &str = "D";
+
+/// Parameters of the automatic window (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiffusionOptions {
+    /// Relative tolerance on the local slope (default 1e-2).
+    pub rel_tol: f64,
+    /// Allowance for statistical noise in units of the secant's standard error (default 2).
+    pub n_sigma: f64,
+    /// Points spanned by one secant (default 3).
+    pub stencil: usize,
+    /// Fraction of the points, counted from the end, for the reference slope (default 0.25).
+    pub tail_fraction: f64,
+    /// Minimum number of points in the window (default 6).
+    pub min_points: usize,
+}
+
+impl Default for DiffusionOptions {
+    fn default() -> Self {
+        DiffusionOptions {
+            rel_tol: 1e-2,
+            n_sigma: 2.0,
+            stencil: 3,
+            tail_fraction: 0.25,
+            min_points: 6,
+        }
+    }
+}
+
+/// D from a linear fit of the MSD on a window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiffusionFit {
+    /// D = slope/6.
+    pub d: f64,
+    /// Covariance error of D (pointwise σ, correlations ignored).
+    pub d_err: f64,
+    /// Intercept b of ⟨Δr²⟩ = 6Dt + b.
+    pub intercept: f64,
+    /// Index range [start, end) of the fitted points.
+    pub window: (usize, usize),
+    /// (t_start, t_end): first and last fitted time.
+    pub t_window: (f64, f64),
+    /// χ²/dof of the line fit.
+    pub chi2_per_dof: f64,
+}
+
+/// The automatic fit window [start, end) of the MSD (module docs).
+pub fn diffusion_window(
+    t: &[f64],
+    msd: &[f64],
+    sigma: &[f64],
+    opts: &DiffusionOptions,
+) -> Result<(usize, usize), AnalysisError> {
+    check_curve(Q_D, t, msd, sigma, opts.min_points.max(opts.stencil + 2))?;
+    let n = t.len();
+    let m = opts.stencil.max(1);
+    let n_tail = ((n as f64 * opts.tail_fraction).round() as usize).clamp(3, n);
+    let tail = n - n_tail;
+    let reference = fit_line(Q_D, &t[tail..], &msd[tail..], &sigma[tail..], false)?.slope;
+    if !(reference > 0.0) {
+        return Err(AnalysisError::BadInput {
+            quantity: Q_D,
+            reason: format!("long-time slope of the MSD is {reference}, not positive"),
+        });
+    }
+    // Walk back from the last secant while the slopes agree with the reference.
+    let mut start = n - m; // no secant checked yet: window would be only the tail of m points
+    for k in (0..n - m).rev() {
+        let dt = t[k + m] - t[k];
+        let s = (msd[k + m] - msd[k]) / dt;
+        let sig = (sigma[k].powi(2) + sigma[k + m].powi(2)).sqrt() / dt;
+        if (s - reference).abs() > opts.rel_tol * reference + opts.n_sigma * sig {
+            break;
+        }
+        start = k;
+    }
+    if n - start < opts.min_points {
+        return Err(AnalysisError::WindowTooShort {
+            quantity: Q_D,
+            reason: format!(
+                "local slope converged (rel_tol {}) only over the last {} points, need {}",
+                opts.rel_tol,
+                n - start,
+                opts.min_points
+            ),
+        });
+    }
+    Ok((start, n))
+}
+
+/// Weighted line fit ⟨Δr²⟩ = 6Dt + b on the given window [start, end).
+pub fn diffusion_fit_window(
+    t: &[f64],
+    msd: &[f64],
+    sigma: &[f64],
+    window: (usize, usize),
+) -> Result<DiffusionFit, AnalysisError> {
+    let (a, b) = window;
+    if !(a < b && b <= t.len()) {
+        return Err(AnalysisError::BadInput {
+            quantity: Q_D,
+            reason: format!("window {a}..{b} outside 0..{}", t.len()),
+        });
+    }
+    let f = fit_line(Q_D, &t[a..b], &msd[a..b], &sigma[a..b], false)?;
+    Ok(DiffusionFit {
+        d: f.slope / 6.0,
+        d_err: f.slope_err() / 6.0,
+        intercept: f.intercept,
+        window,
+        t_window: (t[a], t[b - 1]),
+        chi2_per_dof: if f.dof > 0 {
+            f.chi2 / f.dof as f64
+        } else {
+            f64::NAN
+        },
+    })
+}
+
+/// D from one MSD curve with its standard errors: automatic window, then the line fit.
+pub fn diffusion_from_msd(
+    t: &[f64],
+    msd: &[f64],
+    sigma: &[f64],
+    opts: &DiffusionOptions,
+) -> Result<DiffusionFit, AnalysisError> {
+    let window = diffusion_window(t, msd, sigma, opts)?;
+    diffusion_fit_window(t, msd, sigma, window)
+}
+
+/// D from an ensemble of MSD runs on times `ens.x`: the fit on the mean (window chosen there),
+/// and the jackknife over runs with that window and those weights held fixed.
+pub fn diffusion_with_errors(
+    ens: &Ensemble,
+    opts: &DiffusionOptions,
+) -> Result<(DiffusionFit, Estimate), AnalysisError> {
+    let sem = ens.sem();
+    let fit = diffusion_from_msd(&ens.x, &ens.mean(), &sem, opts)?;
+    let jk = jackknife(&[ens], |m| {
+        Ok(vec![
+            diffusion_fit_window(&ens.x, &m[0], &sem, fit.window)?.d,
+        ])
+    })?;
+    let estimate = Estimate {
+        value: fit.d,
+        sigma_cov: fit.d_err,
+        sigma_jackknife: jk.sigma[0],
+    };
+    Ok((fit, estimate))
+}
+
+/// Gaussian approximation of the incoherent scattering function, Eq. (Eq:Gaussian):
+/// F_incoh(q,t) ≈ exp(−q²⟨Δr²(t)⟩/6), for each MSD value.
+pub fn gaussian_approximation(q: f64, msd: &[f64]) -> Vec<f64> {
+    msd.iter().map(|m| (-q * q * m / 6.0).exp()).collect()
+}
+
+/// Non-Gaussian parameter in three dimensions, α2(t) = 3⟨Δr⁴⟩/(5⟨Δr²⟩²) − 1 (zero for Gaussian
+/// displacements); NaN where ⟨Δr²⟩ = 0.
+pub fn non_gaussian_alpha2(msd: &[f64], r4: &[f64]) -> Vec<f64> {
+    msd.iter()
+        .zip(r4)
+        .map(|(m2, m4)| {
+            if *m2 == 0.0 {
+                f64::NAN
+            } else {
+                3.0 * m4 / (5.0 * m2 * m2) - 1.0
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_helpers() {
+        // Gaussian displacements: ⟨Δr⁴⟩ = (5/3)⟨Δr²⟩² → α2 = 0.
+        let msd = [0.5, 2.0];
+        let r4: Vec<f64> = msd.iter().map(|m| 5.0 / 3.0 * m * m).collect();
+        for a in non_gaussian_alpha2(&msd, &r4) {
+            assert!(a.abs() < 1e-15);
+        }
+        assert!(non_gaussian_alpha2(&[0.0], &[0.0])[0].is_nan());
+        let g = gaussian_approximation(2.0, &[0.0, 1.5]);
+        assert_eq!(g[0], 1.0);
+        assert!((g[1] - (-1.0f64).exp()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn too_short_window_is_reported() {
+        // Never linear: MSD ∝ t², slopes keep growing.
+        let t: Vec<f64> = (1..=20).map(|k| k as f64).collect();
+        let y: Vec<f64> = t.iter().map(|v| v * v).collect();
+        let s = vec![1e-6; 20];
+        let e = diffusion_from_msd(&t, &y, &s, &DiffusionOptions::default()).unwrap_err();
+        assert!(
+            matches!(e, AnalysisError::WindowTooShort { quantity: "D", .. }),
+            "{e}"
+        );
+    }
+}

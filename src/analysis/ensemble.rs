@@ -1,0 +1,195 @@
+//! Ensembles of independent runs, their mean and standard error, and the leave-one-out jackknife.
+
+use super::{AnalysisError, bad};
+use serde::Serialize;
+
+/// Per-run curves y_r(x_k) of one correlation function on a shared abscissa `x` (t or ω).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ensemble {
+    /// Shared abscissa, one value per point.
+    pub x: Vec<f64>,
+    /// `runs[r][k]` = run r at `x[k]`; at least two runs, all of length `x.len()`.
+    pub runs: Vec<Vec<f64>>,
+}
+
+/// A derived quantity with both of its uncertainties.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Estimate {
+    /// Value from the ensemble mean.
+    pub value: f64,
+    /// Least-squares (covariance-matrix) error from the pointwise standard errors, treating the
+    /// points as independent; too small when they are correlated.
+    pub sigma_cov: f64,
+    /// Jackknife error over runs, √((n−1)/n Σ_i (θ_i − θ̄)²).
+    pub sigma_jackknife: f64,
+}
+
+impl Ensemble {
+    /// Validates the shape: n_runs ≥ 2, every run as long as `x`, all values finite.
+    pub fn new(x: Vec<f64>, runs: Vec<Vec<f64>>) -> Result<Self, AnalysisError> {
+        if runs.len() < 2 {
+            return Err(bad(
+                "ensemble",
+                format!("{} runs, need at least 2 for errors", runs.len()),
+            ));
+        }
+        if let Some(r) = runs.iter().position(|run| run.len() != x.len()) {
+            return Err(bad(
+                "ensemble",
+                format!("run {r} has {} points, abscissa {}", runs[r].len(), x.len()),
+            ));
+        }
+        if x.iter()
+            .chain(runs.iter().flatten())
+            .any(|v| !v.is_finite())
+        {
+            return Err(bad("ensemble", "non-finite value"));
+        }
+        Ok(Ensemble { x, runs })
+    }
+
+    pub fn n_runs(&self) -> usize {
+        self.runs.len()
+    }
+
+    pub fn n_points(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Mean over runs at every point.
+    pub fn mean(&self) -> Vec<f64> {
+        let n = self.n_runs() as f64;
+        (0..self.n_points())
+            .map(|k| self.runs.iter().map(|r| r[k]).sum::<f64>() / n)
+            .collect()
+    }
+
+    /// Standard error of the mean at every point, s/√n with s² = Σ(y_r − ȳ)²/(n − 1).
+    pub fn sem(&self) -> Vec<f64> {
+        let n = self.n_runs() as f64;
+        let mean = self.mean();
+        (0..self.n_points())
+            .map(|k| {
+                let ss: f64 = self.runs.iter().map(|r| (r[k] - mean[k]).powi(2)).sum();
+                (ss / (n - 1.0) / n).sqrt()
+            })
+            .collect()
+    }
+
+    /// Mean of all runs except run `left_out`.
+    pub fn leave_one_out_mean(&self, left_out: usize) -> Vec<f64> {
+        let n = self.n_runs() as f64;
+        let mean = self.mean();
+        (0..self.n_points())
+            .map(|k| (n * mean[k] - self.runs[left_out][k]) / (n - 1.0))
+            .collect()
+    }
+}
+
+/// Result of [`jackknife`]: the estimator on the full mean, its jackknife standard errors, and
+/// the leave-one-out values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Jackknife {
+    /// θ on the full-ensemble means.
+    pub estimate: Vec<f64>,
+    /// √((n−1)/n Σ_i (θ_i − θ̄)²) per component.
+    pub sigma: Vec<f64>,
+    /// θ_i, the estimator with run i left out.
+    pub resamples: Vec<Vec<f64>>,
+}
+
+/// Leave-one-out jackknife over runs.
+///
+/// `ensembles` are curves measured on the same runs (e.g. C_l(q,ω) at several q); run i is left
+/// out of all of them at once. `estimator` receives one mean curve per ensemble and returns a
+/// vector θ of derived quantities. It is called first on the full means and then on each of the
+/// n leave-one-out means; σ_k = √((n−1)/n Σ_i (θ_ik − θ̄_k)²).
+pub fn jackknife<F>(ensembles: &[&Ensemble], mut estimator: F) -> Result<Jackknife, AnalysisError>
+where
+    F: FnMut(&[Vec<f64>]) -> Result<Vec<f64>, AnalysisError>,
+{
+    let Some(first) = ensembles.first() else {
+        return Err(bad("jackknife", "no ensembles"));
+    };
+    let n = first.n_runs();
+    if ensembles.iter().any(|e| e.n_runs() != n) {
+        return Err(bad(
+            "jackknife",
+            "ensembles have different numbers of runs (they must share the runs)",
+        ));
+    }
+    let means: Vec<Vec<f64>> = ensembles.iter().map(|e| e.mean()).collect();
+    let estimate = estimator(&means)?;
+    let mut resamples = Vec::with_capacity(n);
+    for i in 0..n {
+        let loo: Vec<Vec<f64>> = ensembles
+            .iter()
+            .zip(&means)
+            .map(|(e, m)| {
+                m.iter()
+                    .zip(e.runs[i].iter())
+                    .map(|(mk, yk)| (n as f64 * mk - yk) / (n as f64 - 1.0))
+                    .collect()
+            })
+            .collect();
+        let theta = estimator(&loo).map_err(|e| AnalysisError::Resample {
+            resample: i,
+            source: Box::new(e),
+        })?;
+        if theta.len() != estimate.len() {
+            return Err(bad(
+                "jackknife",
+                "estimator returned a different number of values",
+            ));
+        }
+        resamples.push(theta);
+    }
+    let nf = n as f64;
+    let sigma = (0..estimate.len())
+        .map(|k| {
+            let bar = resamples.iter().map(|t| t[k]).sum::<f64>() / nf;
+            let ss: f64 = resamples.iter().map(|t| (t[k] - bar).powi(2)).sum();
+            ((nf - 1.0) / nf * ss).sqrt()
+        })
+        .collect();
+    Ok(Jackknife {
+        estimate,
+        sigma,
+        resamples,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_sem_and_leave_one_out() {
+        let e = Ensemble::new(
+            vec![0.0, 1.0],
+            vec![vec![1.0, 2.0], vec![3.0, 2.0], vec![5.0, 2.0]],
+        )
+        .unwrap();
+        assert_eq!(e.mean(), vec![3.0, 2.0]);
+        let sem = e.sem();
+        assert!((sem[0] - (4.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        assert_eq!(sem[1], 0.0);
+        assert_eq!(e.leave_one_out_mean(0), vec![4.0, 2.0]);
+        assert!(Ensemble::new(vec![0.0], vec![vec![1.0]]).is_err());
+        assert!(Ensemble::new(vec![0.0], vec![vec![1.0], vec![1.0, 2.0]]).is_err());
+    }
+
+    #[test]
+    fn jackknife_of_the_mean_is_the_standard_error() {
+        // For a linear estimator (the mean at one point) the jackknife error is exactly s/√n.
+        let runs: Vec<Vec<f64>> = [0.3, -1.2, 2.5, 0.7, 1.1, -0.4]
+            .iter()
+            .map(|&v| vec![v])
+            .collect();
+        let e = Ensemble::new(vec![1.0], runs).unwrap();
+        let jk = jackknife(&[&e], |m| Ok(vec![m[0][0]])).unwrap();
+        assert!((jk.sigma[0] - e.sem()[0]).abs() < 1e-14);
+        assert_eq!(jk.resamples.len(), 6);
+        assert!((jk.estimate[0] - e.mean()[0]).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,145 @@
+//! Estimators that turn ensembles of correlation functions into the paper's derived quantities
+//! (D, τ, ω_max, c, D_T, ν_l), each with two uncertainties: the least-squares (covariance) error
+//! from the per-point standard errors, and a jackknife error over the independent runs.
+//!
+//! # Why two error bars
+//! Neighbouring points of an MSD, F(q,t) or S(q,ω) come from the same trajectories and are
+//! strongly correlated along t (or ω). A fit weighted by the pointwise standard errors alone treats
+//! them as independent and underestimates the uncertainty (the naive covariance error). The runs
+//! of an ensemble are independent, so the leave-one-out jackknife over runs
+//! ([`ensemble::jackknife`]) — re-running the same estimator on every mean of n − 1 runs — gives
+//! an error that includes those correlations. The tests in `tests/analysis_coverage.rs` check on
+//! synthetic ensembles with correlated noise that the jackknife 1σ interval covers the truth in
+//! ≈ 68 % of trials, and print how often the naive error does.
+//!
+//! # Conventions
+//! - Data come as an [`Ensemble`]: per-run curves on a shared abscissa (t or ω). The estimators
+//!   are functions of one curve (the ensemble mean) and its pointwise standard error
+//!   (s/√n_runs); the `*_with_errors` functions run them on the mean and under the jackknife.
+//! - Choices that depend on the data (the MSD fit window, the ω range of the hydrodynamic fit)
+//!   are made once on the full ensemble and then held fixed for every jackknife resample, and the
+//!   resamples are weighted with the full ensemble's standard errors, so that the jackknife
+//!   measures the scatter of the estimate and not the jitter of a discrete choice.
+//! - S(q,ω) = ∫dt e^{iωt} F(q,t) with no 1/(2π) (as [`crate::theory::hydro`]).
+//!
+//! # Modules
+//! - [`ensemble`]: [`Ensemble`], [`Estimate`], the generic [`jackknife`].
+//! - [`linear`]: weighted straight-line fits (with or without intercept).
+//! - [`diffusion`]: D from the MSD; Gaussian approximation and α2.
+//! - [`relaxation`]: τ from F_incoh(q,τ) = 1/e; time–density superposition.
+//! - [`sound`]: ω_max(q) from C_l(q,ω); the speed of sound c from ω_max = c q.
+//! - [`hydro_fit`]: Levenberg–Marquardt fit of (D_T, ν_l) to S(q,ω).
+
+pub mod diffusion;
+pub mod ensemble;
+pub mod hydro_fit;
+pub mod linear;
+pub mod relaxation;
+pub mod sound;
+
+pub use diffusion::{
+    DiffusionFit, DiffusionOptions, diffusion_from_msd, diffusion_with_errors,
+    gaussian_approximation, non_gaussian_alpha2,
+};
+pub use ensemble::{Ensemble, Estimate, Jackknife, jackknife};
+pub use hydro_fit::{HydroFit, HydroFitOptions, hydro_fit, hydro_fit_with_errors};
+pub use linear::{LineFit, fit_line};
+pub use relaxation::{TauFit, superposition, tau_one_over_e, tau_with_errors};
+pub use sound::{
+    PeakFit, PeakOptions, SoundSpeedFit, SoundSpeedOptions, omega_max, omega_max_with_errors,
+    sound_speed, sound_speed_with_errors,
+};
+
+use thiserror::Error;
+
+/// Why an estimator could not produce a value. Every variant names the quantity (`"D"`, `"tau"`,
+/// `"omega_max"`, `"c"`, `"D_T, nu_l"`, …) and says why.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum AnalysisError {
+    /// Arrays of different lengths, non-finite values, non-positive standard errors, …
+    #[error("{quantity}: bad input: {reason}")]
+    BadInput {
+        quantity: &'static str,
+        reason: String,
+    },
+    /// Not enough points to fit (or the converged region is too short).
+    #[error("{quantity}: fit window too short: {reason}")]
+    WindowTooShort {
+        quantity: &'static str,
+        reason: String,
+    },
+    /// F never drops through 1/e on the grid.
+    #[error("{quantity}: no 1/e crossing: {reason}")]
+    NoCrossing {
+        quantity: &'static str,
+        reason: String,
+    },
+    /// The maximum lies on the edge of the grid or is not a maximum of the local fit.
+    #[error("{quantity}: peak not resolved: {reason}")]
+    PeakNotResolved {
+        quantity: &'static str,
+        reason: String,
+    },
+    /// The nonlinear fit failed or its curvature matrix is singular.
+    #[error("{quantity}: fit did not converge: {reason}")]
+    NotConverged {
+        quantity: &'static str,
+        reason: String,
+    },
+    /// An estimator failed on one leave-one-out resample.
+    #[error("jackknife resample {resample} (run {resample} left out): {source}")]
+    Resample {
+        resample: usize,
+        source: Box<AnalysisError>,
+    },
+}
+
+pub(crate) fn bad(quantity: &'static str, reason: impl Into<String>) -> AnalysisError {
+    AnalysisError::BadInput {
+        quantity,
+        reason: reason.into(),
+    }
+}
+
+/// Checks that `x`, `y`, `sigma` have equal length n ≥ `min_len`, are finite, and σ > 0.
+pub(crate) fn check_curve(
+    quantity: &'static str,
+    x: &[f64],
+    y: &[f64],
+    sigma: &[f64],
+    min_len: usize,
+) -> Result<(), AnalysisError> {
+    if x.len() != y.len() || x.len() != sigma.len() {
+        return Err(bad(
+            quantity,
+            format!(
+                "lengths differ: x {}, y {}, sigma {}",
+                x.len(),
+                y.len(),
+                sigma.len()
+            ),
+        ));
+    }
+    if x.len() < min_len {
+        return Err(AnalysisError::WindowTooShort {
+            quantity,
+            reason: format!("{} points, need at least {min_len}", x.len()),
+        });
+    }
+    if let Some(k) = (0..x.len()).find(|&k| !(x[k].is_finite() && y[k].is_finite())) {
+        return Err(bad(quantity, format!("non-finite value at index {k}")));
+    }
+    if let Some(k) = sigma.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(bad(
+            quantity,
+            format!(
+                "standard error at index {k} is {} (must be finite and > 0)",
+                sigma[k]
+            ),
+        ));
+    }
+    if x.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(bad(quantity, "abscissa is not strictly increasing"));
+    }
+    Ok(())
+}

@@ -1,0 +1,287 @@
+//! The peak position ω_max(q) of the longitudinal current correlation C_l(q,ω) and the speed of
+//! sound c from ω_max = c q (paper Sec. IV and Table cvalues).
+//!
+//! # ω_max ([`omega_max`])
+//! The largest grid value of C_l inside the search range, refined by a weighted least-squares
+//! parabola y = a + b u + c u² (u = (ω − ω_k)/Δω) through the `points` grid points centred on it
+//! (default 3: the parabola through the top three points): ω_max = ω_k − Δω b/(2c). Its
+//! covariance error follows from the covariance of (b, c) with the pointwise σ. A maximum on the
+//! first or last grid point of the range is an error (the peak is not resolved).
+//! For a smooth peak the refinement bias is O(Δω²) (see `tests/analysis_estimators.rs`).
+//!
+//! # c ([`sound_speed`])
+//! A weighted linear fit of ω_max(q) over q_min ≤ q ≤ q_max. Default: through the origin
+//! (ω_max = c q, as the dispersion must vanish at q = 0), q_max = 1.0 (a·q ≤ 1: the paper sees
+//! linear dispersion at small q and deviations at larger q, more so for denser systems);
+//! `intercept = true` fits ω_max = c q + ω_0 instead. The q range actually used is reported.
+
+use super::ensemble::{Ensemble, Estimate, jackknife};
+use super::linear::fit_line;
+use super::{AnalysisError, check_curve};
+use nalgebra::{Matrix3, Vector3};
+
+const Q_PEAK: &str = "omega_max";
+const Q_C: &str = "c";
+
+/// Options of [`omega_max`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeakOptions {
+    /// Odd number of points of the local parabola, ≥ 3 (default 3).
+    pub points: usize,
+    /// Search range [lo, hi] in ω (default [0, ∞)).
+    pub search: (f64, f64),
+}
+
+impl Default for PeakOptions {
+    fn default() -> Self {
+        PeakOptions {
+            points: 3,
+            search: (0.0, f64::INFINITY),
+        }
+    }
+}
+
+/// The refined peak of C_l(q,ω).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeakFit {
+    pub omega_max: f64,
+    /// Covariance error from the pointwise σ.
+    pub omega_max_err: f64,
+    /// Height of the parabola at its vertex.
+    pub height: f64,
+    /// Index of the largest grid value.
+    pub index: usize,
+    /// Local grid spacing Δω used to scale the parabola.
+    pub grid_spacing: f64,
+}
+
+/// Peak of a spectrum `c_l` on the grid `omega` with pointwise standard errors (module docs).
+pub fn omega_max(
+    omega: &[f64],
+    c_l: &[f64],
+    sigma: &[f64],
+    opts: &PeakOptions,
+) -> Result<PeakFit, AnalysisError> {
+    check_curve(Q_PEAK, omega, c_l, sigma, 3)?;
+    let p = opts.points;
+    if p < 3 || p % 2 == 0 {
+        return Err(AnalysisError::BadInput {
+            quantity: Q_PEAK,
+            reason: format!("points = {p}, must be odd and ≥ 3"),
+        });
+    }
+    let inside: Vec<usize> = (0..omega.len())
+        .filter(|&k| omega[k] >= opts.search.0 && omega[k] <= opts.search.1)
+        .collect();
+    let (Some(&lo), Some(&hi)) = (inside.first(), inside.last()) else {
+        return Err(AnalysisError::PeakNotResolved {
+            quantity: Q_PEAK,
+            reason: "no grid point in the search range".into(),
+        });
+    };
+    let k = (lo..=hi)
+        .max_by(|&a, &b| c_l[a].total_cmp(&c_l[b]))
+        .unwrap_or(lo);
+    if k == lo || k == hi {
+        return Err(AnalysisError::PeakNotResolved {
+            quantity: Q_PEAK,
+            reason: format!(
+                "maximum at the edge of the search range (ω = {}, range {}..{})",
+                omega[k], omega[lo], omega[hi]
+            ),
+        });
+    }
+    // Window of p points centred on k, shifted to stay inside the grid.
+    let half = p / 2;
+    let first = k.saturating_sub(half).min(omega.len().saturating_sub(p));
+    let last = (first + p).min(omega.len());
+    let dw = 0.5 * (omega[k + 1] - omega[k - 1]);
+    let mut ata = Matrix3::<f64>::zeros();
+    let mut aty = Vector3::<f64>::zeros();
+    for j in first..last {
+        let u = (omega[j] - omega[k]) / dw;
+        let row = Vector3::new(1.0, u, u * u);
+        let w = 1.0 / (sigma[j] * sigma[j]);
+        ata += row * row.transpose() * w;
+        aty += row * (w * c_l[j]);
+    }
+    let Some(cov) = ata.try_inverse() else {
+        return Err(AnalysisError::PeakNotResolved {
+            quantity: Q_PEAK,
+            reason: "singular parabola fit".into(),
+        });
+    };
+    let coef = cov * aty;
+    let (a, b, c) = (coef[0], coef[1], coef[2]);
+    if !(c < 0.0) {
+        return Err(AnalysisError::PeakNotResolved {
+            quantity: Q_PEAK,
+            reason: format!("local parabola at ω = {} is not concave", omega[k]),
+        });
+    }
+    let u_star = -b / (2.0 * c);
+    let (u_lo, u_hi) = (
+        (omega[first] - omega[k]) / dw,
+        (omega[last - 1] - omega[k]) / dw,
+    );
+    if u_star < u_lo || u_star > u_hi {
+        return Err(AnalysisError::PeakNotResolved {
+            quantity: Q_PEAK,
+            reason: format!("vertex outside the fitted points around ω = {}", omega[k]),
+        });
+    }
+    let grad = Vector3::new(0.0, -1.0 / (2.0 * c), b / (2.0 * c * c));
+    let var_u = (grad.transpose() * cov * grad)[(0, 0)];
+    Ok(PeakFit {
+        omega_max: omega[k] + dw * u_star,
+        omega_max_err: dw * var_u.max(0.0).sqrt(),
+        height: a + b * u_star + c * u_star * u_star,
+        index: k,
+        grid_spacing: dw,
+    })
+}
+
+/// ω_max from an ensemble of C_l(q,ω) runs on `ens.x` = ω, with the jackknife over runs (the
+/// peak is re-located on every resample; weights are the full ensemble's standard errors).
+pub fn omega_max_with_errors(
+    ens: &Ensemble,
+    opts: &PeakOptions,
+) -> Result<(PeakFit, Estimate), AnalysisError> {
+    let sem = ens.sem();
+    let fit = omega_max(&ens.x, &ens.mean(), &sem, opts)?;
+    let jk = jackknife(&[ens], |m| {
+        Ok(vec![omega_max(&ens.x, &m[0], &sem, opts)?.omega_max])
+    })?;
+    Ok((
+        fit,
+        Estimate {
+            value: fit.omega_max,
+            sigma_cov: fit.omega_max_err,
+            sigma_jackknife: jk.sigma[0],
+        },
+    ))
+}
+
+/// Options of [`sound_speed`] (module docs for the defaults).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoundSpeedOptions {
+    /// Smallest q used (default 0).
+    pub q_min: f64,
+    /// Largest q used (default 1.0).
+    pub q_max: f64,
+    /// Fit ω_max = c q + ω_0 instead of ω_max = c q (default false).
+    pub intercept: bool,
+}
+
+impl Default for SoundSpeedOptions {
+    fn default() -> Self {
+        SoundSpeedOptions {
+            q_min: 0.0,
+            q_max: 1.0,
+            intercept: false,
+        }
+    }
+}
+
+/// The speed of sound from ω_max(q).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoundSpeedFit {
+    pub c: f64,
+    /// Least-squares error from the given σ of ω_max.
+    pub c_err: f64,
+    /// (ω_0, its error) when fitted with an intercept.
+    pub intercept: Option<(f64, f64)>,
+    /// Smallest and largest q actually used.
+    pub q_range: (f64, f64),
+    /// Number of q used.
+    pub n_q: usize,
+    /// χ²/dof of the line fit (NaN for dof = 0).
+    pub chi2_per_dof: f64,
+}
+
+/// Weighted linear fit of ω_max(q) (module docs). `q` strictly increasing.
+pub fn sound_speed(
+    q: &[f64],
+    omega_max: &[f64],
+    sigma: &[f64],
+    opts: &SoundSpeedOptions,
+) -> Result<SoundSpeedFit, AnalysisError> {
+    check_curve(Q_C, q, omega_max, sigma, 1)?;
+    let used: Vec<usize> = (0..q.len())
+        .filter(|&k| q[k] >= opts.q_min && q[k] <= opts.q_max)
+        .collect();
+    let need = if opts.intercept { 3 } else { 2 };
+    if used.len() < need {
+        return Err(AnalysisError::WindowTooShort {
+            quantity: Q_C,
+            reason: format!(
+                "{} wave numbers in [{}, {}], need {need}",
+                used.len(),
+                opts.q_min,
+                opts.q_max
+            ),
+        });
+    }
+    let pick = |v: &[f64]| used.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    let (qs, ws, ss) = (pick(q), pick(omega_max), pick(sigma));
+    let f = fit_line(Q_C, &qs, &ws, &ss, !opts.intercept)?;
+    Ok(SoundSpeedFit {
+        c: f.slope,
+        c_err: f.slope_err(),
+        intercept: opts.intercept.then(|| (f.intercept, f.intercept_err())),
+        q_range: (qs[0], qs[qs.len() - 1]),
+        n_q: qs.len(),
+        chi2_per_dof: if f.dof > 0 {
+            f.chi2 / f.dof as f64
+        } else {
+            f64::NAN
+        },
+    })
+}
+
+/// ω_max at every q and c, all with jackknife errors, from C_l(q,ω) ensembles that share their
+/// runs (`c_l[j]` at wave number `q[j]`, abscissa ω). The line fit of c is weighted with the
+/// jackknife errors of ω_max; `c.sigma_cov` is its least-squares error with those weights
+/// (correlations between different q ignored), `c.sigma_jackknife` refits c on every
+/// leave-one-out resample of all q at once (with the same weights).
+pub fn sound_speed_with_errors(
+    q: &[f64],
+    c_l: &[Ensemble],
+    peak: &PeakOptions,
+    opts: &SoundSpeedOptions,
+) -> Result<(SoundSpeedFit, Estimate, Vec<(PeakFit, Estimate)>), AnalysisError> {
+    if q.len() != c_l.len() {
+        return Err(AnalysisError::BadInput {
+            quantity: Q_C,
+            reason: format!("{} wave numbers but {} ensembles", q.len(), c_l.len()),
+        });
+    }
+    let peaks = c_l
+        .iter()
+        .map(|e| omega_max_with_errors(e, peak))
+        .collect::<Result<Vec<_>, _>>()?;
+    let w: Vec<f64> = peaks.iter().map(|p| p.1.value).collect();
+    let s: Vec<f64> = peaks.iter().map(|p| p.1.sigma_jackknife).collect();
+    let fit = sound_speed(q, &w, &s, opts)?;
+    let used: Vec<usize> = (0..q.len())
+        .filter(|&k| q[k] >= opts.q_min && q[k] <= opts.q_max)
+        .collect();
+    let ens: Vec<&Ensemble> = used.iter().map(|&k| &c_l[k]).collect();
+    let sems: Vec<Vec<f64>> = ens.iter().map(|e| e.sem()).collect();
+    let (qu, su): (Vec<f64>, Vec<f64>) = used.iter().map(|&k| (q[k], s[k])).unzip();
+    let jk = jackknife(&ens, |means| {
+        let wm = means
+            .iter()
+            .zip(&ens)
+            .zip(&sems)
+            .map(|((m, e), sem)| omega_max(&e.x, m, sem, peak).map(|p| p.omega_max))
+            .collect::<Result<Vec<f64>, _>>()?;
+        Ok(vec![sound_speed(&qu, &wm, &su, opts)?.c])
+    })?;
+    let c = Estimate {
+        value: fit.c,
+        sigma_cov: fit.c_err,
+        sigma_jackknife: jk.sigma[0],
+    };
+    Ok((fit, c, peaks))
+}
