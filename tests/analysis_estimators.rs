@@ -100,7 +100,7 @@ fn tau_ensemble_and_errors() {
     println!("tau ensemble: {est:?}");
     assert!((est.value - tau0).abs() < 4.0 * est.sigma_jackknife);
     // No crossing on a too short time window.
-    let e = tau_one_over_e(&t[..5], &vec![0.9; 5], &[0.01; 5]).unwrap_err();
+    let e = tau_one_over_e(&t[..5], &[0.9; 5], &[0.01; 5]).unwrap_err();
     assert!(matches!(e, AnalysisError::NoCrossing { .. }));
 }
 
@@ -198,13 +198,14 @@ fn sound_speed_from_current_spectra() {
             .collect();
         ensembles.push(Ensemble::new(omega.clone(), runs).unwrap());
     }
-    let (fit, c, peaks) = sound_speed_with_errors(
+    let result = sound_speed_with_errors(
         &q,
         &ensembles,
         &PeakOptions::default(),
         &SoundSpeedOptions::default(),
     )
     .unwrap();
+    let (fit, c, peaks) = (result.fit, result.c, result.peaks);
     println!("c from spectra: {fit:?} {c:?}");
     for (p, e) in &peaks {
         println!(

@@ -12,8 +12,10 @@
 //! 2. Local slopes s_k = (y_{k+m} − y_k)/(t_{k+m} − t_k) (secants across m = `stencil` points,
 //!    i.e. d⟨Δr²⟩/dt; on a log grid this is (1/t) d⟨Δr²⟩/d ln t), with
 //!    σ_k = √(σ_k² + σ_{k+m}²)/(t_{k+m} − t_k).
-//! 3. t_start = t_k for the smallest k such that every later secant j ≥ k satisfies
-//!    |s_j − s_ref| ≤ `rel_tol`·|s_ref| + `n_sigma`·σ_j; t_end is the last point.
+//! 3. Walking back from the last secant, a secant is accepted if
+//!    |s_k − s_ref| ≤ `rel_tol`·|s_ref| + `n_sigma`·σ_k; the walk stops at two rejected secants
+//!    in a row (a single one is taken as noise). t_start = t_k of the earliest accepted secant,
+//!    t_end is the last point.
 //!
 //! For the crossover above, s(t) = 6D(1 − e^{−t/τ_v}), so the default rel_tol = 1e-2 starts the
 //! window after ≈ 4.6 τ_v.
@@ -69,10 +71,29 @@ pub struct DiffusionFit {
 }
 
 /// The automatic fit window [start, end) of the MSD (module docs).
+///
+/// The secant errors σ_k here treat the points as independent, which overstates them for
+/// positively correlated data (and so lets the window start early); [`diffusion_with_errors`]
+/// uses the standard error of the per-run secants instead.
 pub fn diffusion_window(
     t: &[f64],
     msd: &[f64],
     sigma: &[f64],
+    opts: &DiffusionOptions,
+) -> Result<(usize, usize), AnalysisError> {
+    let m = opts.stencil.max(1);
+    let secant_sigma =
+        |k: usize| (sigma[k].powi(2) + sigma[k + m].powi(2)).sqrt() / (t[k + m] - t[k]);
+    window(t, msd, sigma, &secant_sigma, opts)
+}
+
+/// [`diffusion_window`] with the secant standard error σ_k given by `secant_sigma(k)` for the
+/// secant from point k to point k + stencil.
+fn window(
+    t: &[f64],
+    msd: &[f64],
+    sigma: &[f64],
+    secant_sigma: &dyn Fn(usize) -> f64,
     opts: &DiffusionOptions,
 ) -> Result<(usize, usize), AnalysisError> {
     check_curve(Q_D, t, msd, sigma, opts.min_points.max(opts.stencil + 2))?;
@@ -81,22 +102,27 @@ pub fn diffusion_window(
     let n_tail = ((n as f64 * opts.tail_fraction).round() as usize).clamp(3, n);
     let tail = n - n_tail;
     let reference = fit_line(Q_D, &t[tail..], &msd[tail..], &sigma[tail..], false)?.slope;
-    if !(reference > 0.0) {
+    if reference.is_nan() || reference <= 0.0 {
         return Err(AnalysisError::BadInput {
             quantity: Q_D,
             reason: format!("long-time slope of the MSD is {reference}, not positive"),
         });
     }
-    // Walk back from the last secant while the slopes agree with the reference.
-    let mut start = n - m; // no secant checked yet: window would be only the tail of m points
+    // Walk back from the last secant while the slopes agree with the reference; an isolated
+    // disagreeing secant (noise) is tolerated, two in a row end the window.
+    let mut start = n - m; // no secant accepted yet: only the last m points
+    let mut misses = 0;
     for k in (0..n - m).rev() {
-        let dt = t[k + m] - t[k];
-        let s = (msd[k + m] - msd[k]) / dt;
-        let sig = (sigma[k].powi(2) + sigma[k + m].powi(2)).sqrt() / dt;
-        if (s - reference).abs() > opts.rel_tol * reference + opts.n_sigma * sig {
-            break;
+        let s = (msd[k + m] - msd[k]) / (t[k + m] - t[k]);
+        if (s - reference).abs() > opts.rel_tol * reference + opts.n_sigma * secant_sigma(k) {
+            misses += 1;
+            if misses == 2 {
+                break;
+            }
+        } else {
+            misses = 0;
+            start = k;
         }
-        start = k;
     }
     if n - start < opts.min_points {
         return Err(AnalysisError::WindowTooShort {
@@ -152,17 +178,29 @@ pub fn diffusion_from_msd(
     diffusion_fit_window(t, msd, sigma, window)
 }
 
-/// D from an ensemble of MSD runs on times `ens.x`: the fit on the mean (window chosen there),
-/// and the jackknife over runs with that window and those weights held fixed.
+/// D from an ensemble of MSD runs on times `ens.x`: the window chosen on the mean, with the
+/// secant errors σ_k taken as the standard error of the per-run secants (so that the
+/// correlation of neighbouring points is accounted for), the line fit on the mean, and the
+/// jackknife over runs with that window held fixed.
 pub fn diffusion_with_errors(
     ens: &Ensemble,
     opts: &DiffusionOptions,
 ) -> Result<(DiffusionFit, Estimate), AnalysisError> {
-    let sem = ens.sem();
-    let fit = diffusion_from_msd(&ens.x, &ens.mean(), &sem, opts)?;
-    let jk = jackknife(&[ens], |m| {
+    let (t, mean, sem) = (&ens.x, ens.mean(), ens.sem());
+    let m = opts.stencil.max(1);
+    let n_runs = ens.n_runs() as f64;
+    let secant_sigma = |k: usize| {
+        let dt = t[k + m] - t[k];
+        let secants: Vec<f64> = ens.runs.iter().map(|r| (r[k + m] - r[k]) / dt).collect();
+        let bar = secants.iter().sum::<f64>() / n_runs;
+        let ss: f64 = secants.iter().map(|s| (s - bar).powi(2)).sum();
+        (ss / (n_runs - 1.0) / n_runs).sqrt()
+    };
+    let w = window(t, &mean, &sem, &secant_sigma, opts)?;
+    let fit = diffusion_fit_window(t, &mean, &sem, w)?;
+    let jk = jackknife(&[ens], |c| {
         Ok(vec![
-            diffusion_fit_window(&ens.x, &m[0], &sem, fit.window)?.d,
+            diffusion_fit_window(&ens.x, &c[0].mean, &c[0].sem, fit.window)?.d,
         ])
     })?;
     let estimate = Estimate {

@@ -98,15 +98,61 @@ pub struct Jackknife {
     pub resamples: Vec<Vec<f64>>,
 }
 
+/// The mean curve of an ensemble (or of a leave-one-out subset) with its standard errors.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curve {
+    pub mean: Vec<f64>,
+    /// s/√n of the runs it averages.
+    pub sem: Vec<f64>,
+}
+
+impl Ensemble {
+    /// Mean and standard error of all runs.
+    pub fn curve(&self) -> Curve {
+        Curve {
+            mean: self.mean(),
+            sem: self.sem(),
+        }
+    }
+
+    /// Mean and standard error of all runs except `left_out` (n − 1 runs).
+    pub fn leave_one_out(&self, left_out: usize) -> Curve {
+        let m = (self.n_runs() - 1) as f64;
+        let kept = || {
+            self.runs
+                .iter()
+                .enumerate()
+                .filter(move |(r, _)| *r != left_out)
+                .map(|(_, run)| run)
+        };
+        let mean: Vec<f64> = (0..self.n_points())
+            .map(|k| kept().map(|r| r[k]).sum::<f64>() / m)
+            .collect();
+        let sem = (0..self.n_points())
+            .map(|k| {
+                let ss: f64 = kept().map(|r| (r[k] - mean[k]).powi(2)).sum();
+                if m > 1.0 {
+                    (ss / (m - 1.0) / m).sqrt()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Curve { mean, sem }
+    }
+}
+
 /// Leave-one-out jackknife over runs.
 ///
 /// `ensembles` are curves measured on the same runs (e.g. C_l(q,ω) at several q); run i is left
-/// out of all of them at once. `estimator` receives one mean curve per ensemble and returns a
-/// vector θ of derived quantities. It is called first on the full means and then on each of the
-/// n leave-one-out means; σ_k = √((n−1)/n Σ_i (θ_ik − θ̄_k)²).
+/// out of all of them at once. `estimator` receives one [`Curve`] (mean and standard error) per
+/// ensemble and returns a vector θ of derived quantities. It is called first on the full
+/// ensembles and then on each of the n leave-one-out subsets, whose standard errors are those of
+/// the n − 1 runs (so data-dependent weights are resampled too);
+/// σ_k = √((n−1)/n Σ_i (θ_ik − θ̄_k)²).
 pub fn jackknife<F>(ensembles: &[&Ensemble], mut estimator: F) -> Result<Jackknife, AnalysisError>
 where
-    F: FnMut(&[Vec<f64>]) -> Result<Vec<f64>, AnalysisError>,
+    F: FnMut(&[Curve]) -> Result<Vec<f64>, AnalysisError>,
 {
     let Some(first) = ensembles.first() else {
         return Err(bad("jackknife", "no ensembles"));
@@ -118,20 +164,11 @@ where
             "ensembles have different numbers of runs (they must share the runs)",
         ));
     }
-    let means: Vec<Vec<f64>> = ensembles.iter().map(|e| e.mean()).collect();
-    let estimate = estimator(&means)?;
+    let full: Vec<Curve> = ensembles.iter().map(|e| e.curve()).collect();
+    let estimate = estimator(&full)?;
     let mut resamples = Vec::with_capacity(n);
     for i in 0..n {
-        let loo: Vec<Vec<f64>> = ensembles
-            .iter()
-            .zip(&means)
-            .map(|(e, m)| {
-                m.iter()
-                    .zip(e.runs[i].iter())
-                    .map(|(mk, yk)| (n as f64 * mk - yk) / (n as f64 - 1.0))
-                    .collect()
-            })
-            .collect();
+        let loo: Vec<Curve> = ensembles.iter().map(|e| e.leave_one_out(i)).collect();
         let theta = estimator(&loo).map_err(|e| AnalysisError::Resample {
             resample: i,
             source: Box::new(e),
@@ -175,6 +212,9 @@ mod tests {
         assert!((sem[0] - (4.0f64 / 3.0).sqrt()).abs() < 1e-15);
         assert_eq!(sem[1], 0.0);
         assert_eq!(e.leave_one_out_mean(0), vec![4.0, 2.0]);
+        let loo = e.leave_one_out(0);
+        assert_eq!(loo.mean, vec![4.0, 2.0]);
+        assert!((loo.sem[0] - 1.0).abs() < 1e-15);
         assert!(Ensemble::new(vec![0.0], vec![vec![1.0]]).is_err());
         assert!(Ensemble::new(vec![0.0], vec![vec![1.0], vec![1.0, 2.0]]).is_err());
     }
@@ -187,7 +227,7 @@ mod tests {
             .map(|&v| vec![v])
             .collect();
         let e = Ensemble::new(vec![1.0], runs).unwrap();
-        let jk = jackknife(&[&e], |m| Ok(vec![m[0][0]])).unwrap();
+        let jk = jackknife(&[&e], |c| Ok(vec![c[0].mean[0]])).unwrap();
         assert!((jk.sigma[0] - e.sem()[0]).abs() < 1e-14);
         assert_eq!(jk.resamples.len(), 6);
         assert!((jk.estimate[0] - e.mean()[0]).abs() < 1e-15);

@@ -16,8 +16,9 @@
 //!   drops the far tail where S is small and dominated by noise; it needs no theory input.
 //! - Covariance of (D_T, ν_l): (J^T W J)^{-1} with the Jacobian converted to the linear
 //!   parameters at the optimum, unscaled (σ taken as known). χ²/dof with dof = n − 2.
-//! - Jackknife ([`hydro_fit_with_errors`]): the ω range and the weights of the full-ensemble fit
-//!   are held fixed, each leave-one-out mean is refitted starting from the full fit.
+//! - Jackknife ([`hydro_fit_with_errors`]): the ω range of the full-ensemble fit is held fixed;
+//!   each leave-one-out mean is refitted, weighted with its own standard errors, starting from the
+//!   full fit.
 
 use super::ensemble::{Ensemble, Estimate, jackknife};
 use super::{AnalysisError, check_curve};
@@ -253,15 +254,14 @@ pub fn hydro_fit(
 }
 
 /// (D_T, ν_l) from an ensemble of S(q,ω) runs on `ens.x` = ω, with the jackknife over runs
-/// (ω range and weights of the full fit held fixed; resamples start from the full fit).
+/// (ω range of the full fit held fixed; resamples start from the full fit).
 pub fn hydro_fit_with_errors(
     model: &HydroModel,
     q: f64,
     ens: &Ensemble,
     opts: &HydroFitOptions,
 ) -> Result<(HydroFit, Estimate, Estimate), AnalysisError> {
-    let sem = ens.sem();
-    let fit = hydro_fit(model, q, &ens.x, &ens.mean(), &sem, opts)?;
+    let fit = hydro_fit(model, q, &ens.x, &ens.mean(), &ens.sem(), opts)?;
     let resample_opts = HydroFitOptions {
         initial: (fit.d_t, fit.nu_l),
         scan: false,
@@ -269,8 +269,8 @@ pub fn hydro_fit_with_errors(
         omega_fit_max: Some(fit.omega_range.1),
         ..*opts
     };
-    let jk = jackknife(&[ens], |m| {
-        let f = hydro_fit(model, q, &ens.x, &m[0], &sem, &resample_opts)?;
+    let jk = jackknife(&[ens], |c| {
+        let f = hydro_fit(model, q, &ens.x, &c[0].mean, &c[0].sem, &resample_opts)?;
         Ok(vec![f.d_t, f.nu_l])
     })?;
     let d_t = Estimate {

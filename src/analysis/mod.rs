@@ -17,9 +17,11 @@
 //!   are functions of one curve (the ensemble mean) and its pointwise standard error
 //!   (s/√n_runs); the `*_with_errors` functions run them on the mean and under the jackknife.
 //! - Choices that depend on the data (the MSD fit window, the ω range of the hydrodynamic fit)
-//!   are made once on the full ensemble and then held fixed for every jackknife resample, and the
-//!   resamples are weighted with the full ensemble's standard errors, so that the jackknife
-//!   measures the scatter of the estimate and not the jitter of a discrete choice.
+//!   are made once on the full ensemble and then held fixed for every jackknife resample, so that
+//!   the jackknife measures the scatter of the estimate and not the jitter of a discrete choice.
+//!   Weights 1/σ² are recomputed from each resample's own standard errors (the n − 1 runs): the
+//!   estimator is a function of the runs, weights included. (Holding the full-ensemble weights
+//!   fixed instead under-covered for D_T: pull sd 1.10 instead of ≈ 1.04 in 1000 trials.)
 //! - S(q,ω) = ∫dt e^{iωt} F(q,t) with no 1/(2π) (as [`crate::theory::hydro`]).
 //!
 //! # Modules
@@ -38,16 +40,18 @@ pub mod relaxation;
 pub mod sound;
 
 pub use diffusion::{
-    DiffusionFit, DiffusionOptions, diffusion_from_msd, diffusion_with_errors,
-    gaussian_approximation, non_gaussian_alpha2,
+    DiffusionFit, DiffusionOptions, diffusion_fit_window, diffusion_from_msd, diffusion_window,
+    diffusion_with_errors, gaussian_approximation, non_gaussian_alpha2,
 };
-pub use ensemble::{Ensemble, Estimate, Jackknife, jackknife};
-pub use hydro_fit::{HydroFit, HydroFitOptions, hydro_fit, hydro_fit_with_errors};
+pub use ensemble::{Curve, Ensemble, Estimate, Jackknife, jackknife};
+pub use hydro_fit::{
+    HydroFit, HydroFitOptions, default_omega_fit_max, hydro_fit, hydro_fit_with_errors,
+};
 pub use linear::{LineFit, fit_line};
 pub use relaxation::{TauFit, superposition, tau_one_over_e, tau_with_errors};
 pub use sound::{
-    PeakFit, PeakOptions, SoundSpeedFit, SoundSpeedOptions, omega_max, omega_max_with_errors,
-    sound_speed, sound_speed_with_errors,
+    PeakFit, PeakOptions, SoundSpeedFit, SoundSpeedOptions, SoundSpeedResult, omega_max,
+    omega_max_with_errors, sound_speed, sound_speed_with_errors,
 };
 
 use thiserror::Error;

@@ -64,7 +64,7 @@ pub fn omega_max(
 ) -> Result<PeakFit, AnalysisError> {
     check_curve(Q_PEAK, omega, c_l, sigma, 3)?;
     let p = opts.points;
-    if p < 3 || p % 2 == 0 {
+    if p < 3 || p.is_multiple_of(2) {
         return Err(AnalysisError::BadInput {
             quantity: Q_PEAK,
             reason: format!("points = {p}, must be odd and ≥ 3"),
@@ -113,7 +113,7 @@ pub fn omega_max(
     };
     let coef = cov * aty;
     let (a, b, c) = (coef[0], coef[1], coef[2]);
-    if !(c < 0.0) {
+    if c.is_nan() || c >= 0.0 {
         return Err(AnalysisError::PeakNotResolved {
             quantity: Q_PEAK,
             reason: format!("local parabola at ω = {} is not concave", omega[k]),
@@ -142,15 +142,17 @@ pub fn omega_max(
 }
 
 /// ω_max from an ensemble of C_l(q,ω) runs on `ens.x` = ω, with the jackknife over runs (the
-/// peak is re-located on every resample; weights are the full ensemble's standard errors).
+/// peak is re-located on every resample, with the resample's standard errors).
 pub fn omega_max_with_errors(
     ens: &Ensemble,
     opts: &PeakOptions,
 ) -> Result<(PeakFit, Estimate), AnalysisError> {
     let sem = ens.sem();
     let fit = omega_max(&ens.x, &ens.mean(), &sem, opts)?;
-    let jk = jackknife(&[ens], |m| {
-        Ok(vec![omega_max(&ens.x, &m[0], &sem, opts)?.omega_max])
+    let jk = jackknife(&[ens], |c| {
+        Ok(vec![
+            omega_max(&ens.x, &c[0].mean, &c[0].sem, opts)?.omega_max,
+        ])
     })?;
     Ok((
         fit,
@@ -239,6 +241,17 @@ pub fn sound_speed(
     })
 }
 
+/// Result of [`sound_speed_with_errors`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SoundSpeedResult {
+    /// The line fit (q range used, χ²/dof, optional intercept).
+    pub fit: SoundSpeedFit,
+    /// c with its least-squares and jackknife errors.
+    pub c: Estimate,
+    /// ω_max at every q (all of them, also outside the fitted range).
+    pub peaks: Vec<(PeakFit, Estimate)>,
+}
+
 /// ω_max at every q and c, all with jackknife errors, from C_l(q,ω) ensembles that share their
 /// runs (`c_l[j]` at wave number `q[j]`, abscissa ω). The line fit of c is weighted with the
 /// jackknife errors of ω_max; `c.sigma_cov` is its least-squares error with those weights
@@ -249,7 +262,7 @@ pub fn sound_speed_with_errors(
     c_l: &[Ensemble],
     peak: &PeakOptions,
     opts: &SoundSpeedOptions,
-) -> Result<(SoundSpeedFit, Estimate, Vec<(PeakFit, Estimate)>), AnalysisError> {
+) -> Result<SoundSpeedResult, AnalysisError> {
     if q.len() != c_l.len() {
         return Err(AnalysisError::BadInput {
             quantity: Q_C,
@@ -267,14 +280,12 @@ pub fn sound_speed_with_errors(
         .filter(|&k| q[k] >= opts.q_min && q[k] <= opts.q_max)
         .collect();
     let ens: Vec<&Ensemble> = used.iter().map(|&k| &c_l[k]).collect();
-    let sems: Vec<Vec<f64>> = ens.iter().map(|e| e.sem()).collect();
     let (qu, su): (Vec<f64>, Vec<f64>) = used.iter().map(|&k| (q[k], s[k])).unzip();
-    let jk = jackknife(&ens, |means| {
-        let wm = means
+    let jk = jackknife(&ens, |curves| {
+        let wm = curves
             .iter()
             .zip(&ens)
-            .zip(&sems)
-            .map(|((m, e), sem)| omega_max(&e.x, m, sem, peak).map(|p| p.omega_max))
+            .map(|(c, e)| omega_max(&e.x, &c.mean, &c.sem, peak).map(|p| p.omega_max))
             .collect::<Result<Vec<f64>, _>>()?;
         Ok(vec![sound_speed(&qu, &wm, &su, opts)?.c])
     })?;
@@ -283,5 +294,5 @@ pub fn sound_speed_with_errors(
         sigma_cov: fit.c_err,
         sigma_jackknife: jk.sigma[0],
     };
-    Ok((fit, c, peaks))
+    Ok(SoundSpeedResult { fit, c, peaks })
 }
