@@ -10,18 +10,19 @@
 //! (Student t: 67.0 % for n = 20, 67.4 % for n = 30).
 //!
 //! The naive covariance error (pointwise standard errors, points treated as independent) is
-//! expected to under-cover; its coverage is printed and asserted to be below the jackknife's.
+//! expected to under-cover for fits over many correlated points (D, D_T, ν_l); its coverage is
+//! printed, and for those asserted to be below the jackknife's.
 //! The mean pull (value − truth)/σ_jackknife is printed and asserted below 0.5 in magnitude.
-//! Measured (1000 trials): D_T jackknife 0.67 / covariance 0.46, ν_l 0.70 / 0.37,
-//! D 0.67 / 0.22, D with a mean pull of −0.24 (the automatic window starts where the remaining
+//! Measured (1000 trials), jackknife / covariance coverage: D_T 0.67 / 0.46, ν_l 0.70 / 0.37,
+//! D 0.67 / 0.22, τ 0.67 / 0.68, ω_max 0.67 / 0.97; D with a mean pull of −0.24 (the automatic window starts where the remaining
 //! curvature of the MSD is below the noise of the local slope, but the weighted line fit leans on
 //! the precise early points of the window).
 //! Print the statistics with
 //! `cargo test --profile test-opt --test analysis_coverage -- --nocapture`.
 
 use granfluid::analysis::{
-    DiffusionOptions, Ensemble, Estimate, HydroFitOptions, diffusion_with_errors,
-    hydro_fit_with_errors,
+    DiffusionOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions, diffusion_with_errors,
+    hydro_fit_with_errors, omega_max_with_errors, tau_with_errors,
 };
 use granfluid::theory::{HydroModel, TransportTheory};
 use rand::SeedableRng;
@@ -82,7 +83,7 @@ impl Coverage {
         let rms = (self.pulls.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / n).sqrt();
         println!("  pulls (value − truth)/σ_jackknife: mean {mean:.3}, sd {rms:.3}");
     }
-    fn assert_calibrated(&self, name: &str, band: (f64, f64)) {
+    fn assert_calibrated(&self, name: &str, band: (f64, f64), expect_under_cover: bool) {
         assert!(
             self.jk() >= band.0 && self.jk() <= band.1,
             "{name}: jackknife coverage {} outside {band:?}",
@@ -95,7 +96,7 @@ impl Coverage {
             "{name}: bias {mean_pull} σ_jackknife"
         );
         assert!(
-            self.cov() < self.jk(),
+            !expect_under_cover || self.cov() < self.jk(),
             "{name}: covariance coverage {} not below the jackknife's {}",
             self.cov(),
             self.jk()
@@ -113,6 +114,16 @@ fn diffusion_jackknife_is_calibrated() {
     diffusion_coverage(TRIALS).assert_calibrated(BAND);
 }
 
+#[test]
+fn tau_jackknife_is_calibrated() {
+    tau_coverage(TRIALS).assert_calibrated(BAND);
+}
+
+#[test]
+fn omega_max_jackknife_is_calibrated() {
+    omega_max_coverage(TRIALS).assert_calibrated(BAND);
+}
+
 /// The same with 1000 trials (binomial σ = 1.5 %, band 68 ± 5 % ≈ ±3.4σ); ≈ 1 s in test-opt.
 /// Run with `-- --ignored --nocapture` for precise coverage statistics.
 #[test]
@@ -120,6 +131,8 @@ fn diffusion_jackknife_is_calibrated() {
 fn coverage_statistics_1000_trials() {
     hydro_fit_coverage(1000).assert_calibrated((0.63, 0.73));
     diffusion_coverage(1000).assert_calibrated((0.63, 0.73));
+    tau_coverage(1000).assert_calibrated((0.63, 0.73));
+    omega_max_coverage(1000).assert_calibrated((0.63, 0.73));
 }
 
 /// Coverage of the hydrodynamic fit over `trials` seeded ensembles.
@@ -204,13 +217,87 @@ fn diffusion_coverage(trials: usize) -> Pair {
     Pair(vec![("D", cov)])
 }
 
+/// Coverage of τ (F_incoh = 1/e) over `trials` seeded ensembles: F = e^{−t/τ0} on a log grid
+/// (20 points per decade), 20 runs, each with additive noise 0.03 g, g an AR(1) along the grid
+/// (ρ = 0.9).
+fn tau_coverage(trials: usize) -> Pair {
+    let tau0 = 1.7;
+    let t: Vec<f64> = (0..=50)
+        .map(|k| 10f64.powf(-1.0 + 0.05 * k as f64))
+        .collect();
+    let mut cov = Coverage::default();
+    for trial in 0..trials {
+        let mut rng = ChaCha8Rng::seed_from_u64(9000 + trial as u64);
+        let runs: Vec<Vec<f64>> = (0..20)
+            .map(|_| {
+                let g = ar1(&mut rng, t.len(), 0.9);
+                t.iter()
+                    .zip(&g)
+                    .map(|(v, g)| (-v / tau0).exp() + 0.03 * g)
+                    .collect()
+            })
+            .collect();
+        let ens = Ensemble::new(t.clone(), runs).unwrap();
+        let (_, est) = tau_with_errors(&ens).unwrap();
+        cov.add(&est, tau0);
+    }
+    println!("tau: truth {tau0}");
+    cov.report("tau");
+    Pair(vec![("tau", cov)])
+}
+
+/// Coverage of ω_max over `trials` seeded ensembles: C_l = damped-oscillator velocity spectrum
+/// ω²Γ/((ω0² − ω²)² + ω²Γ²) (peak exactly at ω0 = 0.8, Γ = 0.5) on a grid of spacing Γ/10,
+/// 20 runs, each multiplied by (1 + 0.05 g), g an AR(1) along ω (ρ = 0.9); cubic through 5
+/// points. (A 5-point parabola is biased by ≈ 11 % of Δω here, several σ: its jackknife
+/// coverage was 3 %.)
+fn omega_max_coverage(trials: usize) -> Pair {
+    let (w0, gamma) = (0.8, 0.5);
+    let omega: Vec<f64> = (0..50).map(|k| 0.05 * k as f64).collect();
+    let exact: Vec<f64> = omega
+        .iter()
+        .map(|&w| w * w * gamma / ((w0 * w0 - w * w).powi(2) + w * w * gamma * gamma))
+        .collect();
+    let opts = PeakOptions {
+        points: 5,
+        cubic: true,
+        ..Default::default()
+    };
+    let mut cov = Coverage::default();
+    for trial in 0..trials {
+        let mut rng = ChaCha8Rng::seed_from_u64(13000 + trial as u64);
+        let runs: Vec<Vec<f64>> = (0..20)
+            .map(|_| {
+                let g = ar1(&mut rng, omega.len(), 0.9);
+                exact
+                    .iter()
+                    .zip(&g)
+                    .map(|(c, g)| c * (1.0 + 0.05 * g))
+                    .collect()
+            })
+            .collect();
+        let ens = Ensemble::new(omega.clone(), runs).unwrap();
+        let (_, est) = omega_max_with_errors(&ens, &opts).unwrap();
+        cov.add(&est, w0);
+    }
+    println!("omega_max: truth {w0}");
+    cov.report("omega_max");
+    Pair(vec![("omega_max", cov)])
+}
+
 /// Coverage counts of one or two quantities of a test.
 struct Pair(Vec<(&'static str, Coverage)>);
+
+/// Quantities whose naive covariance error is not expected to under-cover: τ is interpolated
+/// between two neighbouring points, so correlations along t hardly matter (both ≈ 68 %); for
+/// ω_max, noise that is smooth along ω mostly rescales the peak without moving it, so the naive
+/// error is too large (it over-covers, ≈ 97 %). Both are printed, neither is asserted.
+const NOT_UNDER_COVERED: [&str; 2] = ["tau", "omega_max"];
 
 impl Pair {
     fn assert_calibrated(&self, band: (f64, f64)) {
         for (name, c) in &self.0 {
-            c.assert_calibrated(name, band);
+            c.assert_calibrated(name, band, !NOT_UNDER_COVERED.contains(name));
         }
     }
 }

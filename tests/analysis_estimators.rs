@@ -114,9 +114,20 @@ fn omega_max_of_damped_oscillator() {
     // Peak at ω0 = 1.3 with width Γ = 0.6, on grids shifted by tenths of a spacing relative to
     // the peak. The bias of the 3-point parabola is O(Δω²) (the peak is asymmetric), so
     // |error|/Δω grows ∝ Δω: observed ≈ 2.6 % of Δω at Δω = Γ/10 and ≈ 0.65 % at Δω = Γ/40.
-    // Asserted: < 3 % of Δω at Γ/10 and < 1 % of Δω at Γ/40.
+    // Asserted: < 3 % of Δω at Γ/10 and < 1 % of Δω at Γ/40. The cubic through 5 points has no
+    // systematic shift (its error changes sign with the grid offset, mean ≈ 1 % of Δω at Γ/10)
+    // but a worst case of ≈ 7 % of Δω at Γ/10 and 0.46 % at Γ/40; asserted < 1 % at Γ/40.
     let (w0, gamma) = (1.3, 0.6);
-    for (per_width, tol) in [(10.0, 0.03), (40.0, 0.01)] {
+    let cubic = PeakOptions {
+        points: 5,
+        cubic: true,
+        ..Default::default()
+    };
+    for (per_width, tol, opts) in [
+        (10.0, 0.03, PeakOptions::default()),
+        (40.0, 0.01, PeakOptions::default()),
+        (40.0, 0.01, cubic),
+    ] {
         let dw = gamma / per_width;
         let mut worst: f64 = 0.0;
         for shift in 0..10 {
@@ -125,10 +136,13 @@ fn omega_max_of_damped_oscillator() {
             let omega: Vec<f64> = (0..n).map(|k| offset + dw * k as f64).collect();
             let c: Vec<f64> = omega.iter().map(|&w| oscillator(w, w0, gamma)).collect();
             let sigma = vec![1e-3; omega.len()];
-            let fit = omega_max(&omega, &c, &sigma, &PeakOptions::default()).unwrap();
+            let fit = omega_max(&omega, &c, &sigma, &opts).unwrap();
             worst = worst.max((fit.omega_max - w0).abs() / dw);
         }
-        println!("omega_max, grid spacing Γ/{per_width}: worst |error| / spacing = {worst:.2e}");
+        println!(
+            "omega_max, grid spacing Γ/{per_width}, cubic {}: worst |error| / spacing = {worst:.2e}",
+            opts.cubic
+        );
         assert!(worst < tol);
     }
     // A peak beyond the grid is reported, not guessed.

@@ -21,7 +21,7 @@
 //!   full fit.
 
 use super::ensemble::{Ensemble, Estimate, jackknife};
-use super::{AnalysisError, check_curve};
+use super::{AnalysisError, check_shape, check_sigma};
 use crate::theory::hydro::HydroModel;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::storage::Owned;
@@ -156,7 +156,7 @@ pub fn hydro_fit(
     sigma: &[f64],
     opts: &HydroFitOptions,
 ) -> Result<HydroFit, AnalysisError> {
-    check_curve(Q_FIT, omega, s, sigma, 3)?;
+    check_shape(Q_FIT, omega, s, sigma, 3)?;
     let (d0, n0) = opts.initial;
     if !(q > 0.0 && d0 > 0.0 && n0 > 0.0) {
         return Err(AnalysisError::BadInput {
@@ -181,6 +181,7 @@ pub fn hydro_fit(
         });
     }
     let (a, b) = (used[0], used[used.len() - 1] + 1);
+    check_sigma(Q_FIT, &sigma[a..b], a)?;
     let mut problem = Problem {
         model,
         q,

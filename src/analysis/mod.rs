@@ -113,6 +113,18 @@ pub(crate) fn check_curve(
     sigma: &[f64],
     min_len: usize,
 ) -> Result<(), AnalysisError> {
+    check_shape(quantity, x, y, sigma, min_len)?;
+    check_sigma(quantity, sigma, 0)
+}
+
+/// Checks equal lengths n ≥ `min_len`, finite x and y, x strictly increasing (not the σ).
+pub(crate) fn check_shape(
+    quantity: &'static str,
+    x: &[f64],
+    y: &[f64],
+    sigma: &[f64],
+    min_len: usize,
+) -> Result<(), AnalysisError> {
     if x.len() != y.len() || x.len() != sigma.len() {
         return Err(bad(
             quantity,
@@ -133,17 +145,27 @@ pub(crate) fn check_curve(
     if let Some(k) = (0..x.len()).find(|&k| !(x[k].is_finite() && y[k].is_finite())) {
         return Err(bad(quantity, format!("non-finite value at index {k}")));
     }
+    if x.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(bad(quantity, "abscissa is not strictly increasing"));
+    }
+    Ok(())
+}
+
+/// Checks that every σ is finite and > 0; `offset` is added to the index in the message.
+pub(crate) fn check_sigma(
+    quantity: &'static str,
+    sigma: &[f64],
+    offset: usize,
+) -> Result<(), AnalysisError> {
     if let Some(k) = sigma.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
         return Err(bad(
             quantity,
             format!(
-                "standard error at index {k} is {} (must be finite and > 0)",
+                "standard error at index {} is {} (must be finite and > 0)",
+                k + offset,
                 sigma[k]
             ),
         ));
-    }
-    if x.windows(2).any(|w| w[1] <= w[0]) {
-        return Err(bad(quantity, "abscissa is not strictly increasing"));
     }
     Ok(())
 }

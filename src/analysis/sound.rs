@@ -3,11 +3,20 @@
 //!
 //! # ω_max ([`omega_max`])
 //! The largest grid value of C_l inside the search range, refined by a weighted least-squares
-//! parabola y = a + b u + c u² (u = (ω − ω_k)/Δω) through the `points` grid points centred on it
-//! (default 3: the parabola through the top three points): ω_max = ω_k − Δω b/(2c). Its
-//! covariance error follows from the covariance of (b, c) with the pointwise σ. A maximum on the
-//! first or last grid point of the range is an error (the peak is not resolved).
-//! For a smooth peak the refinement bias is O(Δω²) (see `tests/analysis_estimators.rs`).
+//! polynomial in u = (ω − ω_k)/Δω through the `points` grid points centred on it: by default the
+//! parabola y = p0 + p1 u + p2 u² through the top three points, ω_max = ω_k − Δω p1/(2p2); with
+//! `cubic` a cubic through ≥ 5 points, whose maximum is the root of p1 + 2p2 u + 3p3 u² = 0 with
+//! negative curvature. The covariance error follows from the covariance of the coefficients
+//! with the pointwise σ (implicit differentiation of that root). A maximum on the first or last
+//! grid point of the range is an error (the peak is not resolved).
+//!
+//! Bias (measured on the damped-oscillator spectrum ω²Γ/((ω0² − ω²)² + ω²Γ²) over grid
+//! offsets, `tests/analysis_estimators.rs`): a parabola cannot follow the asymmetry of the peak,
+//! which shifts its vertex systematically by O(Δω²): at Δω = Γ/10 by 2–3 % of Δω with 3 points,
+//! 9–11 % with 5 points; at Γ/40 by < 1 % with 3 points. The cubic on 5 points has no systematic
+//! shift (mean over grid offsets ≈ 1 % of Δω at Γ/10) but a worst case of 7 % of Δω at Γ/10,
+//! < 0.5 % at Γ/40. With precise data (statistical error of a few % of Δω) a 5-point parabola
+//! is biased by several σ; use 3 points, the cubic, or a finer grid (`tests/analysis_coverage.rs`).
 //!
 //! # c ([`sound_speed`])
 //! A weighted linear fit of ω_max(q) over q_min ≤ q ≤ q_max. Default: through the origin
@@ -17,8 +26,8 @@
 
 use super::ensemble::{Ensemble, Estimate, jackknife};
 use super::linear::fit_line;
-use super::{AnalysisError, check_curve};
-use nalgebra::{Matrix3, Vector3};
+use super::{AnalysisError, check_curve, check_shape, check_sigma};
+use nalgebra::{Matrix4, Vector4};
 
 const Q_PEAK: &str = "omega_max";
 const Q_C: &str = "c";
@@ -30,6 +39,8 @@ pub struct PeakOptions {
     pub points: usize,
     /// Search range [lo, hi] in ω (default [0, ∞)).
     pub search: (f64, f64),
+    /// Fit a cubic instead of a parabola (needs `points` ≥ 5; default false).
+    pub cubic: bool,
 }
 
 impl Default for PeakOptions {
@@ -37,6 +48,7 @@ impl Default for PeakOptions {
         PeakOptions {
             points: 3,
             search: (0.0, f64::INFINITY),
+            cubic: false,
         }
     }
 }
@@ -62,7 +74,8 @@ pub fn omega_max(
     sigma: &[f64],
     opts: &PeakOptions,
 ) -> Result<PeakFit, AnalysisError> {
-    check_curve(Q_PEAK, omega, c_l, sigma, 3)?;
+    // σ is checked only where it is used (C_l(q, 0) = 0 exactly, with zero error).
+    check_shape(Q_PEAK, omega, c_l, sigma, 3)?;
     let p = opts.points;
     if p < 3 || p.is_multiple_of(2) {
         return Err(AnalysisError::BadInput {
@@ -95,47 +108,80 @@ pub fn omega_max(
     let half = p / 2;
     let first = k.saturating_sub(half).min(omega.len().saturating_sub(p));
     let last = (first + p).min(omega.len());
+    check_sigma(Q_PEAK, &sigma[first..last], first)?;
     let dw = 0.5 * (omega[k + 1] - omega[k - 1]);
-    let mut ata = Matrix3::<f64>::zeros();
-    let mut aty = Vector3::<f64>::zeros();
+    if opts.cubic && p < 5 {
+        return Err(AnalysisError::BadInput {
+            quantity: Q_PEAK,
+            reason: format!("a cubic needs at least 5 points, got {p}"),
+        });
+    }
+    let mut ata = Matrix4::<f64>::zeros();
+    let mut aty = Vector4::<f64>::zeros();
     for j in first..last {
         let u = (omega[j] - omega[k]) / dw;
-        let row = Vector3::new(1.0, u, u * u);
+        let row = Vector4::new(1.0, u, u * u, if opts.cubic { u * u * u } else { 0.0 });
         let w = 1.0 / (sigma[j] * sigma[j]);
         ata += row * row.transpose() * w;
         aty += row * (w * c_l[j]);
     }
+    if !opts.cubic {
+        ata[(3, 3)] = 1.0; // the cubic coefficient is fixed at 0
+    }
     let Some(cov) = ata.try_inverse() else {
         return Err(AnalysisError::PeakNotResolved {
             quantity: Q_PEAK,
-            reason: "singular parabola fit".into(),
+            reason: "singular local polynomial fit".into(),
         });
     };
-    let coef = cov * aty;
-    let (a, b, c) = (coef[0], coef[1], coef[2]);
-    if c.is_nan() || c >= 0.0 {
-        return Err(AnalysisError::PeakNotResolved {
-            quantity: Q_PEAK,
-            reason: format!("local parabola at ω = {} is not concave", omega[k]),
-        });
+    let mut coef = cov * aty;
+    let mut cov = cov;
+    if !opts.cubic {
+        coef[3] = 0.0;
+        for i in 0..4 {
+            cov[(3, i)] = 0.0;
+            cov[(i, 3)] = 0.0;
+        }
     }
-    let u_star = -b / (2.0 * c);
     let (u_lo, u_hi) = (
         (omega[first] - omega[k]) / dw,
         (omega[last - 1] - omega[k]) / dw,
     );
-    if u_star < u_lo || u_star > u_hi {
+    // Stationary points: p1 + 2 p2 u + 3 p3 u² = 0; the maximum has p'' = 2 p2 + 6 p3 u < 0.
+    let (p1, p2, p3) = (coef[1], coef[2], coef[3]);
+    let roots: Vec<f64> = if p3 == 0.0 {
+        vec![-p1 / (2.0 * p2)]
+    } else {
+        let disc = 4.0 * p2 * p2 - 12.0 * p3 * p1;
+        if disc < 0.0 {
+            vec![]
+        } else {
+            let sq = disc.sqrt();
+            vec![(-2.0 * p2 + sq) / (6.0 * p3), (-2.0 * p2 - sq) / (6.0 * p3)]
+        }
+    };
+    let Some(u_star) = roots
+        .into_iter()
+        .filter(|&u| u.is_finite() && 2.0 * p2 + 6.0 * p3 * u < 0.0)
+        .filter(|&u| u >= u_lo && u <= u_hi)
+        .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+    else {
         return Err(AnalysisError::PeakNotResolved {
             quantity: Q_PEAK,
-            reason: format!("vertex outside the fitted points around ω = {}", omega[k]),
+            reason: format!(
+                "local fit around ω = {} has no maximum inside the fitted points",
+                omega[k]
+            ),
         });
-    }
-    let grad = Vector3::new(0.0, -1.0 / (2.0 * c), b / (2.0 * c * c));
+    };
+    // Implicit differentiation of g(u; p) = p1 + 2 p2 u + 3 p3 u² = 0.
+    let dg_du = 2.0 * p2 + 6.0 * p3 * u_star;
+    let grad = -Vector4::new(0.0, 1.0, 2.0 * u_star, 3.0 * u_star * u_star) / dg_du;
     let var_u = (grad.transpose() * cov * grad)[(0, 0)];
     Ok(PeakFit {
         omega_max: omega[k] + dw * u_star,
         omega_max_err: dw * var_u.max(0.0).sqrt(),
-        height: a + b * u_star + c * u_star * u_star,
+        height: coef[0] + u_star * (p1 + u_star * (p2 + u_star * p3)),
         index: k,
         grid_spacing: dw,
     })
