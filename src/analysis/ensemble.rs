@@ -232,4 +232,22 @@ mod tests {
         assert_eq!(jk.resamples.len(), 6);
         assert!((jk.estimate[0] - e.mean()[0]).abs() < 1e-15);
     }
+
+    #[test]
+    fn failing_resample_is_reported() {
+        let e = Ensemble::new(vec![0.0], vec![vec![1.0], vec![2.0], vec![-3.0]]).unwrap();
+        let err = jackknife(&[&e], |c| {
+            if c[0].mean[0] > 1.0 {
+                Err(super::super::bad("test", "too large"))
+            } else {
+                Ok(vec![c[0].mean[0]])
+            }
+        })
+        .unwrap_err();
+        // Leaving out run 2 (−3) gives mean 1.5 > 1.
+        assert!(
+            matches!(err, AnalysisError::Resample { resample: 2, .. }),
+            "{err}"
+        );
+    }
 }

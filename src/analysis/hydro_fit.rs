@@ -307,4 +307,41 @@ mod tests {
         assert!(fit.chi2_per_dof < 1e-8);
         assert!(fit.d_t_err > 0.0 && fit.nu_l_err > 0.0);
     }
+
+    #[test]
+    fn errors_name_the_quantity() {
+        let model = HydroModel::new(0.1, 0.9, 1.0).unwrap();
+        let omega: Vec<f64> = (0..20).map(|k| 0.1 * k as f64).collect();
+        let s: Vec<f64> = omega
+            .iter()
+            .map(|&w| model.s_closed(0.5, w, 1.0, 1.0))
+            .collect();
+        let sigma = vec![1e-3; 20];
+        let narrow = HydroFitOptions {
+            omega_fit_max: Some(0.15),
+            ..Default::default()
+        };
+        let e = hydro_fit(&model, 0.5, &omega, &s, &sigma, &narrow).unwrap_err();
+        assert!(matches!(e, AnalysisError::WindowTooShort { .. }));
+        assert!(
+            e.to_string().starts_with("D_T, nu_l: fit window too short"),
+            "{e}"
+        );
+        let e = hydro_fit(&model, 0.0, &omega, &s, &sigma, &Default::default()).unwrap_err();
+        assert!(matches!(e, AnalysisError::BadInput { .. }), "{e}");
+        // A zero standard error inside the fitted range is rejected, with its index.
+        let mut bad_sigma = sigma.clone();
+        bad_sigma[3] = 0.0;
+        let e = hydro_fit(&model, 0.5, &omega, &s, &bad_sigma, &Default::default()).unwrap_err();
+        assert!(e.to_string().contains("index 3"), "{e}");
+    }
+
+    #[test]
+    fn default_omega_range_follows_the_peak_fraction() {
+        let omega = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let s = [1.0, 0.5, 0.03, 0.01, 0.025];
+        // Largest ω with S ≥ 0.02 × max: ω = 4 (the tail point 0.025 counts).
+        assert_eq!(default_omega_fit_max(&omega, &s, 0.02), 4.0);
+        assert_eq!(default_omega_fit_max(&omega, &s, 0.1), 1.0);
+    }
 }

@@ -24,13 +24,28 @@
 //!   fixed instead under-covered for D_T: pull sd 1.10 instead of ≈ 1.04 in 1000 trials.)
 //! - S(q,ω) = ∫dt e^{iωt} F(q,t) with no 1/(2π) (as [`crate::theory::hydro`]).
 //!
+//! # Entry points for the campaign layer
+//! Build one [`Ensemble`] per correlation function and state point (per q where it applies),
+//! runs in the same order in every ensemble, then call:
+//! - [`diffusion_with_errors`]`(&msd, &DiffusionOptions::default())` → (fit with window, D);
+//! - [`tau_with_errors`]`(&f_incoh_q)` → (fit, τ);
+//! - [`omega_max_with_errors`]`(&c_l_q, &PeakOptions::default())` → (fit, ω_max);
+//! - [`sound_speed_with_errors`]`(&q, &c_l_per_q, &PeakOptions::default(),
+//!   &SoundSpeedOptions::default())` → c, its q range and every ω_max;
+//! - [`hydro_fit_with_errors`]`(&HydroModel::new(eta, eps, 1.0)?, q, &s_q,
+//!   &HydroFitOptions { initial: (theory.d_t, theory.nu_l), ..Default::default() })` →
+//!   (fit with ω range and χ²/dof, D_T, ν_l).
+//!
+//! Each [`Estimate`] carries `value`, `sigma_cov` and `sigma_jackknife`; every function returns
+//! [`AnalysisError`] instead of a meaningless number.
+//!
 //! # Modules
 //! - [`ensemble`]: [`Ensemble`], [`Estimate`], the generic [`jackknife`].
 //! - [`linear`]: weighted straight-line fits (with or without intercept).
 //! - [`diffusion`]: D from the MSD; Gaussian approximation and α2.
 //! - [`relaxation`]: τ from F_incoh(q,τ) = 1/e; time–density superposition.
 //! - [`sound`]: ω_max(q) from C_l(q,ω); the speed of sound c from ω_max = c q.
-//! - [`hydro_fit`]: Levenberg–Marquardt fit of (D_T, ν_l) to S(q,ω).
+//! - [`hydro_fit`](mod@hydro_fit): Levenberg–Marquardt fit of (D_T, ν_l) to S(q,ω).
 
 pub mod diffusion;
 pub mod ensemble;
