@@ -14,15 +14,16 @@
 //! printed, and for those asserted to be below the jackknife's.
 //! The mean pull (value − truth)/σ_jackknife is printed and asserted below 0.5 in magnitude.
 //! Measured (1000 trials), jackknife / covariance coverage: D_T 0.67 / 0.46, ν_l 0.70 / 0.37,
-//! D 0.67 / 0.22, τ 0.67 / 0.68, ω_max 0.67 / 0.97; D with a mean pull of −0.24 (the automatic window starts where the remaining
+//! D 0.67 / 0.22, τ 0.67 / 0.68, ω_max 0.67 / 0.97, c 0.69 / 0.40; D with a mean pull of −0.24 (the automatic window starts where the remaining
 //! curvature of the MSD is below the noise of the local slope, but the weighted line fit leans on
 //! the precise early points of the window).
 //! Print the statistics with
 //! `cargo test --profile test-opt --test analysis_coverage -- --nocapture`.
 
 use granfluid::analysis::{
-    DiffusionOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions, diffusion_with_errors,
-    hydro_fit_with_errors, omega_max_with_errors, tau_with_errors,
+    DiffusionOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions, SoundSpeedOptions,
+    diffusion_with_errors, hydro_fit_with_errors, omega_max_with_errors, sound_speed_with_errors,
+    tau_with_errors,
 };
 use granfluid::theory::{HydroModel, TransportTheory};
 use rand::SeedableRng;
@@ -124,6 +125,11 @@ fn omega_max_jackknife_is_calibrated() {
     omega_max_coverage(TRIALS).assert_calibrated(BAND);
 }
 
+#[test]
+fn sound_speed_jackknife_is_calibrated() {
+    sound_speed_coverage(TRIALS).assert_calibrated(BAND);
+}
+
 /// The same with 1000 trials (binomial σ = 1.5 %, band 68 ± 5 % ≈ ±3.4σ); ≈ 1 s in test-opt.
 /// Run with `-- --ignored --nocapture` for precise coverage statistics.
 #[test]
@@ -133,6 +139,7 @@ fn coverage_statistics_1000_trials() {
     diffusion_coverage(1000).assert_calibrated((0.63, 0.73));
     tau_coverage(1000).assert_calibrated((0.63, 0.73));
     omega_max_coverage(1000).assert_calibrated((0.63, 0.73));
+    sound_speed_coverage(1000).assert_calibrated((0.63, 0.73));
 }
 
 /// Coverage of the hydrodynamic fit over `trials` seeded ensembles.
@@ -285,13 +292,61 @@ fn omega_max_coverage(trials: usize) -> Pair {
     Pair(vec![("omega_max", cov)])
 }
 
+/// Coverage of c over `trials` seeded campaigns: C_l(q,ω) at q = 0.2, 0.4, …, 1.0 as
+/// damped-oscillator spectra peaked exactly at ω0 = c q (Γ = 0.5 q; grid spacing 0.01 ≤ Γ/10),
+/// 20 runs shared by all q, each run's spectrum multiplied by (1 + 0.05 g), g an AR(1) along ω
+/// (ρ = 0.9), independent between q; ω_max by the cubic on the top of each peak
+/// (C_l ≥ 0.9 × max, at least 5 points), c through the origin.
+fn sound_speed_coverage(trials: usize) -> Pair {
+    let c0 = 1.1;
+    let q = [0.2, 0.4, 0.6, 0.8, 1.0];
+    let omega: Vec<f64> = (0..400).map(|k| 0.005 * k as f64).collect();
+    let peak = PeakOptions {
+        points: 5,
+        cubic: true,
+        top_fraction: Some(0.9),
+        ..Default::default()
+    };
+    let mut cov = Coverage::default();
+    for trial in 0..trials {
+        let mut rng = ChaCha8Rng::seed_from_u64(17000 + trial as u64);
+        let ensembles: Vec<Ensemble> = q
+            .iter()
+            .map(|&qv| {
+                let (w0, gamma) = (c0 * qv, 0.5 * qv);
+                let runs = (0..20)
+                    .map(|_| {
+                        let g = ar1(&mut rng, omega.len(), 0.9);
+                        omega
+                            .iter()
+                            .zip(&g)
+                            .map(|(&w, g)| {
+                                let c = w * w * gamma
+                                    / ((w0 * w0 - w * w).powi(2) + w * w * gamma * gamma);
+                                c * (1.0 + 0.05 * g)
+                            })
+                            .collect()
+                    })
+                    .collect();
+                Ensemble::new(omega.clone(), runs).unwrap()
+            })
+            .collect();
+        let r =
+            sound_speed_with_errors(&q, &ensembles, &peak, &SoundSpeedOptions::default()).unwrap();
+        cov.add(&r.c, c0);
+    }
+    println!("c: truth {c0}");
+    cov.report("c");
+    Pair(vec![("c", cov)])
+}
+
 /// Coverage counts of one or two quantities of a test.
 struct Pair(Vec<(&'static str, Coverage)>);
 
 /// Quantities whose naive covariance error is not expected to under-cover: τ is interpolated
 /// between two neighbouring points, so correlations along t hardly matter (both ≈ 68 %); for
 /// ω_max, noise that is smooth along ω mostly rescales the peak without moving it, so the naive
-/// error is too large (it over-covers, ≈ 97 %). Both are printed, neither is asserted.
+/// error is too large (it over-covers, ≈ 97 %). Printed, not asserted.
 const NOT_UNDER_COVERED: [&str; 2] = ["tau", "omega_max"];
 
 impl Pair {

@@ -16,7 +16,8 @@
 //! - Data come as an [`Ensemble`]: per-run curves on a shared abscissa (t or ω). The estimators
 //!   are functions of one curve (the ensemble mean) and its pointwise standard error
 //!   (s/√n_runs); the `*_with_errors` functions run them on the mean and under the jackknife.
-//! - Choices that depend on the data (the MSD fit window, the ω range of the hydrodynamic fit)
+//! - Choices that depend on the data (the MSD fit window, the ω range of the hydrodynamic fit,
+//!   the grid maximum and fit window of ω_max)
 //!   are made once on the full ensemble and then held fixed for every jackknife resample, so that
 //!   the jackknife measures the scatter of the estimate and not the jitter of a discrete choice.
 //!   Weights 1/σ² are recomputed from each resample's own standard errors (the n − 1 runs): the
@@ -66,7 +67,7 @@ pub use linear::{LineFit, fit_line};
 pub use relaxation::{TauFit, superposition, tau_one_over_e, tau_with_errors};
 pub use sound::{
     PeakFit, PeakOptions, SoundSpeedFit, SoundSpeedOptions, SoundSpeedResult, omega_max,
-    omega_max_with_errors, sound_speed, sound_speed_with_errors,
+    omega_max_fixed, omega_max_with_errors, peak_window, sound_speed, sound_speed_with_errors,
 };
 
 use thiserror::Error;

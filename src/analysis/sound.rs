@@ -6,7 +6,9 @@
 //! polynomial in u = (ω − ω_k)/Δω through the `points` grid points centred on it: by default the
 //! parabola y = p0 + p1 u + p2 u² through the top three points, ω_max = ω_k − Δω p1/(2p2); with
 //! `cubic` a cubic through ≥ 5 points, whose maximum is the root of p1 + 2p2 u + 3p3 u² = 0 with
-//! negative curvature. The covariance error follows from the covariance of the coefficients
+//! negative curvature. With `top_fraction` = f the window grows to all contiguous points with
+//! C_l ≥ f × max (for peaks much wider than the grid spacing, where a fixed handful of points sees
+//! only noise). The covariance error follows from the covariance of the coefficients
 //! with the pointwise σ (implicit differentiation of that root). A maximum on the first or last
 //! grid point of the range is an error (the peak is not resolved).
 //!
@@ -41,6 +43,9 @@ pub struct PeakOptions {
     pub search: (f64, f64),
     /// Fit a cubic instead of a parabola (needs `points` ≥ 5; default false).
     pub cubic: bool,
+    /// Widen the window to all contiguous points with C_l ≥ `top_fraction` × the grid maximum
+    /// (`points` is then the minimum), so that it adapts to the width of the peak; default None.
+    pub top_fraction: Option<f64>,
 }
 
 impl Default for PeakOptions {
@@ -49,6 +54,7 @@ impl Default for PeakOptions {
             points: 3,
             search: (0.0, f64::INFINITY),
             cubic: false,
+            top_fraction: None,
         }
     }
 }
@@ -65,6 +71,8 @@ pub struct PeakFit {
     pub index: usize,
     /// Local grid spacing Δω used to scale the parabola.
     pub grid_spacing: f64,
+    /// The fitted points: index range [first, last).
+    pub window: (usize, usize),
 }
 
 /// Peak of a spectrum `c_l` on the grid `omega` with pointwise standard errors (module docs).
@@ -74,6 +82,29 @@ pub fn omega_max(
     sigma: &[f64],
     opts: &PeakOptions,
 ) -> Result<PeakFit, AnalysisError> {
+    let (k, window) = peak_window(omega, c_l, sigma, opts)?;
+    let fit = omega_max_fixed(omega, c_l, sigma, k, window, opts.cubic)?;
+    if fit.omega_max < omega[window.0] || fit.omega_max > omega[window.1 - 1] {
+        return Err(AnalysisError::PeakNotResolved {
+            quantity: Q_PEAK,
+            reason: format!(
+                "maximum of the local fit at ω = {} outside the fitted points {}..{}",
+                fit.omega_max,
+                omega[window.0],
+                omega[window.1 - 1]
+            ),
+        });
+    }
+    Ok(fit)
+}
+
+/// The grid maximum k and the window [first, last) of the local fit (module docs).
+pub fn peak_window(
+    omega: &[f64],
+    c_l: &[f64],
+    sigma: &[f64],
+    opts: &PeakOptions,
+) -> Result<(usize, (usize, usize)), AnalysisError> {
     // σ is checked only where it is used (C_l(q, 0) = 0 exactly, with zero error).
     check_shape(Q_PEAK, omega, c_l, sigma, 3)?;
     let p = opts.points;
@@ -104,28 +135,62 @@ pub fn omega_max(
             ),
         });
     }
-    // Window of p points centred on k, shifted to stay inside the grid.
+    // Window of p points centred on k, shifted to stay inside the grid ...
     let half = p / 2;
-    let first = k.saturating_sub(half).min(omega.len().saturating_sub(p));
-    let last = (first + p).min(omega.len());
-    check_sigma(Q_PEAK, &sigma[first..last], first)?;
-    let dw = 0.5 * (omega[k + 1] - omega[k - 1]);
+    let mut first = k.saturating_sub(half).min(omega.len().saturating_sub(p));
+    let mut last = (first + p).min(omega.len());
+    // ... widened to the contiguous top of the peak, C_l ≥ top_fraction × C_l(ω_k).
+    if let Some(f) = opts.top_fraction {
+        let level = f * c_l[k];
+        while first > lo && c_l[first - 1] >= level {
+            first -= 1;
+        }
+        while last <= hi && c_l[last] >= level {
+            last += 1;
+        }
+    }
     if opts.cubic && p < 5 {
         return Err(AnalysisError::BadInput {
             quantity: Q_PEAK,
             reason: format!("a cubic needs at least 5 points, got {p}"),
         });
     }
+    Ok((k, (first, last)))
+}
+
+/// The local polynomial fit (parabola, or cubic with `cubic`) on the fixed window
+/// [first, last) around the grid point k, scaled by the grid spacing at k. Accepts a maximum up to
+/// one grid spacing outside the window (a jackknife resample may move it there; [`omega_max`]
+/// itself requires it inside).
+pub fn omega_max_fixed(
+    omega: &[f64],
+    c_l: &[f64],
+    sigma: &[f64],
+    k: usize,
+    window: (usize, usize),
+    cubic: bool,
+) -> Result<PeakFit, AnalysisError> {
+    check_shape(Q_PEAK, omega, c_l, sigma, 3)?;
+    let (first, last) = window;
+    let n_coef = if cubic { 4 } else { 3 };
+    if !(first < k && k + 1 < last && last <= omega.len() && last - first >= n_coef) {
+        return Err(AnalysisError::BadInput {
+            quantity: Q_PEAK,
+            reason: format!("window {first}..{last} around index {k} unusable"),
+        });
+    }
+    check_sigma(Q_PEAK, &sigma[first..last], first)?;
+    let dw = 0.5 * (omega[k + 1] - omega[k - 1]);
     let mut ata = Matrix4::<f64>::zeros();
     let mut aty = Vector4::<f64>::zeros();
     for j in first..last {
         let u = (omega[j] - omega[k]) / dw;
-        let row = Vector4::new(1.0, u, u * u, if opts.cubic { u * u * u } else { 0.0 });
+        let row = Vector4::new(1.0, u, u * u, if cubic { u * u * u } else { 0.0 });
         let w = 1.0 / (sigma[j] * sigma[j]);
         ata += row * row.transpose() * w;
         aty += row * (w * c_l[j]);
     }
-    if !opts.cubic {
+    if !cubic {
         ata[(3, 3)] = 1.0; // the cubic coefficient is fixed at 0
     }
     let Some(cov) = ata.try_inverse() else {
@@ -136,7 +201,7 @@ pub fn omega_max(
     };
     let mut coef = cov * aty;
     let mut cov = cov;
-    if !opts.cubic {
+    if !cubic {
         coef[3] = 0.0;
         for i in 0..4 {
             cov[(3, i)] = 0.0;
@@ -163,7 +228,7 @@ pub fn omega_max(
     let Some(u_star) = roots
         .into_iter()
         .filter(|&u| u.is_finite() && 2.0 * p2 + 6.0 * p3 * u < 0.0)
-        .filter(|&u| u >= u_lo && u <= u_hi)
+        .filter(|&u| u >= u_lo - 1.0 && u <= u_hi + 1.0)
         .min_by(|a, b| a.abs().total_cmp(&b.abs()))
     else {
         return Err(AnalysisError::PeakNotResolved {
@@ -184,11 +249,14 @@ pub fn omega_max(
         height: coef[0] + u_star * (p1 + u_star * (p2 + u_star * p3)),
         index: k,
         grid_spacing: dw,
+        window,
     })
 }
 
-/// ω_max from an ensemble of C_l(q,ω) runs on `ens.x` = ω, with the jackknife over runs (the
-/// peak is re-located on every resample, with the resample's standard errors).
+/// ω_max from an ensemble of C_l(q,ω) runs on `ens.x` = ω, with the jackknife over runs: the
+/// grid maximum and the window of the full-ensemble fit are held fixed, each resample is refitted
+/// there with its own standard errors (re-locating the grid maximum per resample would make the
+/// estimate jump between grid points, which the jackknife does not handle).
 pub fn omega_max_with_errors(
     ens: &Ensemble,
     opts: &PeakOptions,
@@ -196,9 +264,10 @@ pub fn omega_max_with_errors(
     let sem = ens.sem();
     let fit = omega_max(&ens.x, &ens.mean(), &sem, opts)?;
     let jk = jackknife(&[ens], |c| {
-        Ok(vec![
-            omega_max(&ens.x, &c[0].mean, &c[0].sem, opts)?.omega_max,
-        ])
+        let f = omega_max_fixed(
+            &ens.x, &c[0].mean, &c[0].sem, fit.index, fit.window, opts.cubic,
+        )?;
+        Ok(vec![f.omega_max])
     })?;
     Ok((
         fit,
@@ -300,9 +369,11 @@ pub struct SoundSpeedResult {
 
 /// ω_max at every q and c, all with jackknife errors, from C_l(q,ω) ensembles that share their
 /// runs (`c_l[j]` at wave number `q[j]`, abscissa ω). The line fit of c is weighted with the
-/// jackknife errors of ω_max; `c.sigma_cov` is its least-squares error with those weights
-/// (correlations between different q ignored), `c.sigma_jackknife` refits c on every
-/// leave-one-out resample of all q at once (with the same weights).
+/// covariance errors of ω_max; `c.sigma_cov` is its least-squares error with those weights
+/// (correlations along ω and between different q ignored), `c.sigma_jackknife` refits every
+/// ω_max (in its fixed window, see [`omega_max_with_errors`]) and c on every leave-one-out
+/// resample of all q at once, with the weights recomputed from the resample. (Weighting with the
+/// jackknife errors of ω_max instead, held fixed in the resamples, under-covered: pull sd 1.2.)
 pub fn sound_speed_with_errors(
     q: &[f64],
     c_l: &[Ensemble],
@@ -320,20 +391,26 @@ pub fn sound_speed_with_errors(
         .map(|e| omega_max_with_errors(e, peak))
         .collect::<Result<Vec<_>, _>>()?;
     let w: Vec<f64> = peaks.iter().map(|p| p.1.value).collect();
-    let s: Vec<f64> = peaks.iter().map(|p| p.1.sigma_jackknife).collect();
+    let s: Vec<f64> = peaks.iter().map(|p| p.1.sigma_cov).collect();
     let fit = sound_speed(q, &w, &s, opts)?;
     let used: Vec<usize> = (0..q.len())
         .filter(|&k| q[k] >= opts.q_min && q[k] <= opts.q_max)
         .collect();
     let ens: Vec<&Ensemble> = used.iter().map(|&k| &c_l[k]).collect();
-    let (qu, su): (Vec<f64>, Vec<f64>) = used.iter().map(|&k| (q[k], s[k])).unzip();
+    let qu: Vec<f64> = used.iter().map(|&k| q[k]).collect();
+    let fixed: Vec<&PeakFit> = used.iter().map(|&k| &peaks[k].0).collect();
     let jk = jackknife(&ens, |curves| {
-        let wm = curves
+        let refits = curves
             .iter()
             .zip(&ens)
-            .map(|(c, e)| omega_max(&e.x, &c.mean, &c.sem, peak).map(|p| p.omega_max))
-            .collect::<Result<Vec<f64>, _>>()?;
-        Ok(vec![sound_speed(&qu, &wm, &su, opts)?.c])
+            .zip(&fixed)
+            .map(|((c, e), f)| {
+                omega_max_fixed(&e.x, &c.mean, &c.sem, f.index, f.window, peak.cubic)
+            })
+            .collect::<Result<Vec<PeakFit>, _>>()?;
+        let wm: Vec<f64> = refits.iter().map(|p| p.omega_max).collect();
+        let sm: Vec<f64> = refits.iter().map(|p| p.omega_max_err).collect();
+        Ok(vec![sound_speed(&qu, &wm, &sm, opts)?.c])
     })?;
     let c = Estimate {
         value: fit.c,
