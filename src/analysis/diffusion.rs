@@ -11,14 +11,19 @@
 //! 1. Reference slope s_ref: weighted line fit over the last `tail_fraction` of the points.
 //! 2. Local slopes s_k = (y_{k+m} − y_k)/(t_{k+m} − t_k) (secants across m = `stencil` points,
 //!    i.e. d⟨Δr²⟩/dt; on a log grid this is (1/t) d⟨Δr²⟩/d ln t), with
-//!    σ_k = √(σ_k² + σ_{k+m}²)/(t_{k+m} − t_k).
+//!    σ_k = √(σ_k² + σ_{k+m}²)/(t_{k+m} − t_k) for a single curve, and for an ensemble
+//!    ([`diffusion_with_errors`]) the standard error of the per-run secants, which accounts for
+//!    the correlation of neighbouring points.
 //! 3. Walking back from the last secant, a secant is accepted if
 //!    |s_k − s_ref| ≤ `rel_tol`·|s_ref| + `n_sigma`·σ_k; the walk stops at two rejected secants
 //!    in a row (a single one is taken as noise). t_start = t_k of the earliest accepted secant,
 //!    t_end is the last point.
 //!
-//! For the crossover above, s(t) = 6D(1 − e^{−t/τ_v}), so the default rel_tol = 1e-2 starts the
-//! window after ≈ 4.6 τ_v.
+//! For the crossover above, s(t) = 6D(1 − e^{−t/τ_v}), so with exact data the default
+//! rel_tol = 1e-2 starts the window at ≈ 4 τ_v. With noisy data it starts where the remaining
+//! curvature drops below the noise of the local slope; the weighted fit leans on the precise early
+//! points of the window, which leaves a small bias (−0.24 σ in the calibration test,
+//! `tests/analysis_coverage.rs`). Smaller `n_sigma` reduces it at the price of shorter windows.
 
 use super::ensemble::{Ensemble, Estimate, jackknife};
 use super::linear::fit_line;

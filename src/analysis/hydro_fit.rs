@@ -1,7 +1,9 @@
 //! Weighted nonlinear least-squares fit of the thermal diffusivity D_T and the longitudinal
 //! viscosity ν_l to the dynamic structure factor S(q,ω) at one q (paper Sec. VI), with the model
 //! of Eqs. (S8fitnumerator, S8fitdenominator), [`HydroModel::s_closed`]; everything else (EOS,
-//! ω_E, γ0, ξ0²) is fixed by theory.
+//! ω_E, γ0, ξ0²) is fixed by theory. The data must follow the model's convention
+//! S(q,ω) = ∫dt e^{iωt} F(q,t) with no 1/(2π) and F(q,0) = S(q) per particle
+//! ([`crate::theory::hydro`]).
 //!
 //! # Method
 //! - Minimise χ² = Σ_i [(S_model(q, ω_i; D_T, ν_l) − S_i)/σ_i]² over the points with
@@ -36,7 +38,8 @@ pub struct HydroFitOptions {
     pub initial: (f64, f64),
     /// Search a 9 × 9 log grid around `initial` first (default true).
     pub scan: bool,
-    /// Lowest ω used (default 0).
+    /// Lowest ω used (default 0: negative ω, which repeat the positive ones as S is even, are
+    /// left out so that no point counts twice).
     pub omega_min: f64,
     /// Highest ω used; `None` (default) for the `peak_fraction` rule.
     pub omega_fit_max: Option<f64>,

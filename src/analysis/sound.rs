@@ -19,12 +19,20 @@
 //! shift (mean over grid offsets ≈ 1 % of Δω at Γ/10) but a worst case of 7 % of Δω at Γ/10,
 //! < 0.5 % at Γ/40. With precise data (statistical error of a few % of Δω) a 5-point parabola
 //! is biased by several σ; use 3 points, the cubic, or a finer grid (`tests/analysis_coverage.rs`).
+//! For noisy spectra on a common ω grid whose peaks are much wider than the spacing,
+//! `PeakOptions { points: 5, cubic: true, top_fraction: Some(0.9), .. }` is what the calibration
+//! test of c uses.
+//!
+//! Errors: in [`omega_max_with_errors`] the grid maximum and the window are those of the full
+//! ensemble and are held fixed for the jackknife resamples.
 //!
 //! # c ([`sound_speed`])
 //! A weighted linear fit of ω_max(q) over q_min ≤ q ≤ q_max. Default: through the origin
 //! (ω_max = c q, as the dispersion must vanish at q = 0), q_max = 1.0 (a·q ≤ 1: the paper sees
 //! linear dispersion at small q and deviations at larger q, more so for denser systems);
 //! `intercept = true` fits ω_max = c q + ω_0 instead. The q range actually used is reported.
+//! [`sound_speed_with_errors`] weights the fit with the covariance errors of ω_max and refits
+//! everything (every ω_max and c) on each leave-one-out resample of all q at once.
 
 use super::ensemble::{Ensemble, Estimate, jackknife};
 use super::linear::fit_line;
@@ -37,7 +45,7 @@ const Q_C: &str = "c";
 /// Options of [`omega_max`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeakOptions {
-    /// Odd number of points of the local parabola, ≥ 3 (default 3).
+    /// Odd number of points of the local fit, ≥ 3 (default 3; the minimum with `top_fraction`).
     pub points: usize,
     /// Search range [lo, hi] in ω (default [0, ∞)).
     pub search: (f64, f64),
@@ -65,11 +73,11 @@ pub struct PeakFit {
     pub omega_max: f64,
     /// Covariance error from the pointwise σ.
     pub omega_max_err: f64,
-    /// Height of the parabola at its vertex.
+    /// Height of the local fit at its maximum.
     pub height: f64,
     /// Index of the largest grid value.
     pub index: usize,
-    /// Local grid spacing Δω used to scale the parabola.
+    /// Local grid spacing Δω used to scale the local fit.
     pub grid_spacing: f64,
     /// The fitted points: index range [first, last).
     pub window: (usize, usize),
