@@ -1,0 +1,270 @@
+//! Self-diffusion from the mean-square displacement, the Gaussian approximation of F_incoh and
+//! the non-Gaussian parameter α2.
+//!
+//! The paper's D = lim_{t→∞} ⟨Δr²(t)⟩/(6t) is obtained "via a linear fit to ⟨Δr²(t)⟩ at long
+//! times": ⟨Δr²⟩ = 6 D t + b on a window [t_start, t_end], D = slope/6. The intercept b absorbs
+//! the ballistic offset (for a velocity autocorrelation decaying as e^{−t/τ_v},
+//! ⟨Δr²⟩ = 6D[t − τ_v(1 − e^{−t/τ_v})] → 6D(t − τ_v)), so the window only needs the local slope to
+//! have converged, not ⟨Δr²⟩/t.
+//!
+//! # Window choice ([`diffusion_window`])
+//! 1. Reference slope s_ref: weighted line fit over the last `tail_fraction` of the points.
+//! 2. Local slopes s_k = (y_{k+m} − y_k)/(t_{k+m} − t_k) (secants across m = `stencil` points,
+//!    i.e. d⟨Δr²⟩/dt; on a log grid this is (1/t) d⟨Δr²⟩/d ln t), with
+//!    σ_k = √(σ_k² + σ_{k+m}²)/(t_{k+m} − t_k) for a single curve, and for an ensemble
+//!    ([`diffusion_with_errors`]) the standard error of the per-run secants, which accounts for
+//!    the correlation of neighbouring points.
+//! 3. Walking back from the last secant, a secant is accepted if
+//!    |s_k − s_ref| ≤ `rel_tol`·|s_ref| + `n_sigma`·σ_k; the walk stops at two rejected secants
+//!    in a row (a single one is taken as noise). t_start = t_k of the earliest accepted secant,
+//!    t_end is the last point.
+//!
+//! For the crossover above, s(t) = 6D(1 − e^{−t/τ_v}), so with exact data the default
+//! rel_tol = 1e-2 starts the window at ≈ 4 τ_v. With noisy data it starts where the remaining
+//! curvature drops below the noise of the local slope; the weighted fit leans on the precise early
+//! points of the window, which leaves a small bias (−0.24 σ in the calibration test,
+//! `tests/analysis_coverage.rs`). Smaller `n_sigma` reduces it at the price of shorter windows.
+
+use super::ensemble::{Ensemble, Estimate, jackknife};
+use super::linear::fit_line;
+use super::{AnalysisError, check_curve};
+
+const Q_D: &str = "D";
+
+/// Parameters of the automatic window (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiffusionOptions {
+    /// Relative tolerance on the local slope (default 1e-2).
+    pub rel_tol: f64,
+    /// Allowance for statistical noise in units of the secant's standard error (default 2).
+    pub n_sigma: f64,
+    /// Points spanned by one secant (default 3).
+    pub stencil: usize,
+    /// Fraction of the points, counted from the end, for the reference slope (default 0.25).
+    pub tail_fraction: f64,
+    /// Minimum number of points in the window (default 6).
+    pub min_points: usize,
+}
+
+impl Default for DiffusionOptions {
+    fn default() -> Self {
+        DiffusionOptions {
+            rel_tol: 1e-2,
+            n_sigma: 2.0,
+            stencil: 3,
+            tail_fraction: 0.25,
+            min_points: 6,
+        }
+    }
+}
+
+/// D from a linear fit of the MSD on a window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiffusionFit {
+    /// D = slope/6.
+    pub d: f64,
+    /// Covariance error of D (pointwise σ, correlations ignored).
+    pub d_err: f64,
+    /// Intercept b of ⟨Δr²⟩ = 6Dt + b.
+    pub intercept: f64,
+    /// Index range [start, end) of the fitted points.
+    pub window: (usize, usize),
+    /// (t_start, t_end): first and last fitted time.
+    pub t_window: (f64, f64),
+    /// χ²/dof of the line fit.
+    pub chi2_per_dof: f64,
+}
+
+/// The automatic fit window [start, end) of the MSD (module docs).
+///
+/// The secant errors σ_k here treat the points as independent, which overstates them for
+/// positively correlated data (and so lets the window start early); [`diffusion_with_errors`]
+/// uses the standard error of the per-run secants instead.
+pub fn diffusion_window(
+    t: &[f64],
+    msd: &[f64],
+    sigma: &[f64],
+    opts: &DiffusionOptions,
+) -> Result<(usize, usize), AnalysisError> {
+    let m = opts.stencil.max(1);
+    let secant_sigma =
+        |k: usize| (sigma[k].powi(2) + sigma[k + m].powi(2)).sqrt() / (t[k + m] - t[k]);
+    window(t, msd, sigma, &secant_sigma, opts)
+}
+
+/// [`diffusion_window`] with the secant standard error σ_k given by `secant_sigma(k)` for the
+/// secant from point k to point k + stencil.
+fn window(
+    t: &[f64],
+    msd: &[f64],
+    sigma: &[f64],
+    secant_sigma: &dyn Fn(usize) -> f64,
+    opts: &DiffusionOptions,
+) -> Result<(usize, usize), AnalysisError> {
+    check_curve(Q_D, t, msd, sigma, opts.min_points.max(opts.stencil + 2))?;
+    let n = t.len();
+    let m = opts.stencil.max(1);
+    let n_tail = ((n as f64 * opts.tail_fraction).round() as usize).clamp(3, n);
+    let tail = n - n_tail;
+    let reference = fit_line(Q_D, &t[tail..], &msd[tail..], &sigma[tail..], false)?.slope;
+    if reference.is_nan() || reference <= 0.0 {
+        return Err(AnalysisError::BadInput {
+            quantity: Q_D,
+            reason: format!("long-time slope of the MSD is {reference}, not positive"),
+        });
+    }
+    // Walk back from the last secant while the slopes agree with the reference; an isolated
+    // disagreeing secant (noise) is tolerated, two in a row end the window.
+    let mut start = n - m; // no secant accepted yet: only the last m points
+    let mut misses = 0;
+    for k in (0..n - m).rev() {
+        let s = (msd[k + m] - msd[k]) / (t[k + m] - t[k]);
+        if (s - reference).abs() > opts.rel_tol * reference + opts.n_sigma * secant_sigma(k) {
+            misses += 1;
+            if misses == 2 {
+                break;
+            }
+        } else {
+            misses = 0;
+            start = k;
+        }
+    }
+    if n - start < opts.min_points {
+        return Err(AnalysisError::WindowTooShort {
+            quantity: Q_D,
+            reason: format!(
+                "local slope converged (rel_tol {}) only over the last {} points, need {}",
+                opts.rel_tol,
+                n - start,
+                opts.min_points
+            ),
+        });
+    }
+    Ok((start, n))
+}
+
+/// Weighted line fit ⟨Δr²⟩ = 6Dt + b on the given window [start, end).
+pub fn diffusion_fit_window(
+    t: &[f64],
+    msd: &[f64],
+    sigma: &[f64],
+    window: (usize, usize),
+) -> Result<DiffusionFit, AnalysisError> {
+    let (a, b) = window;
+    if !(a < b && b <= t.len()) {
+        return Err(AnalysisError::BadInput {
+            quantity: Q_D,
+            reason: format!("window {a}..{b} outside 0..{}", t.len()),
+        });
+    }
+    let f = fit_line(Q_D, &t[a..b], &msd[a..b], &sigma[a..b], false)?;
+    Ok(DiffusionFit {
+        d: f.slope / 6.0,
+        d_err: f.slope_err() / 6.0,
+        intercept: f.intercept,
+        window,
+        t_window: (t[a], t[b - 1]),
+        chi2_per_dof: if f.dof > 0 {
+            f.chi2 / f.dof as f64
+        } else {
+            f64::NAN
+        },
+    })
+}
+
+/// D from one MSD curve with its standard errors: automatic window, then the line fit.
+pub fn diffusion_from_msd(
+    t: &[f64],
+    msd: &[f64],
+    sigma: &[f64],
+    opts: &DiffusionOptions,
+) -> Result<DiffusionFit, AnalysisError> {
+    let window = diffusion_window(t, msd, sigma, opts)?;
+    diffusion_fit_window(t, msd, sigma, window)
+}
+
+/// D from an ensemble of MSD runs on times `ens.x`: the window chosen on the mean, with the
+/// secant errors σ_k taken as the standard error of the per-run secants (so that the
+/// correlation of neighbouring points is accounted for), the line fit on the mean, and the
+/// jackknife over runs with that window held fixed.
+pub fn diffusion_with_errors(
+    ens: &Ensemble,
+    opts: &DiffusionOptions,
+) -> Result<(DiffusionFit, Estimate), AnalysisError> {
+    let (t, mean, sem) = (&ens.x, ens.mean(), ens.sem());
+    let m = opts.stencil.max(1);
+    let n_runs = ens.n_runs() as f64;
+    let secant_sigma = |k: usize| {
+        let dt = t[k + m] - t[k];
+        let secants: Vec<f64> = ens.runs.iter().map(|r| (r[k + m] - r[k]) / dt).collect();
+        let bar = secants.iter().sum::<f64>() / n_runs;
+        let ss: f64 = secants.iter().map(|s| (s - bar).powi(2)).sum();
+        (ss / (n_runs - 1.0) / n_runs).sqrt()
+    };
+    let w = window(t, &mean, &sem, &secant_sigma, opts)?;
+    let fit = diffusion_fit_window(t, &mean, &sem, w)?;
+    let jk = jackknife(&[ens], |c| {
+        Ok(vec![
+            diffusion_fit_window(&ens.x, &c[0].mean, &c[0].sem, fit.window)?.d,
+        ])
+    })?;
+    let estimate = Estimate {
+        value: fit.d,
+        sigma_cov: fit.d_err,
+        sigma_jackknife: jk.sigma[0],
+    };
+    Ok((fit, estimate))
+}
+
+/// Gaussian approximation of the incoherent scattering function, Eq. (Eq:Gaussian):
+/// F_incoh(q,t) ≈ exp(−q²⟨Δr²(t)⟩/6), for each MSD value.
+pub fn gaussian_approximation(q: f64, msd: &[f64]) -> Vec<f64> {
+    msd.iter().map(|m| (-q * q * m / 6.0).exp()).collect()
+}
+
+/// Non-Gaussian parameter in three dimensions, α2(t) = 3⟨Δr⁴⟩/(5⟨Δr²⟩²) − 1 (zero for Gaussian
+/// displacements); NaN where ⟨Δr²⟩ = 0.
+pub fn non_gaussian_alpha2(msd: &[f64], r4: &[f64]) -> Vec<f64> {
+    msd.iter()
+        .zip(r4)
+        .map(|(m2, m4)| {
+            if *m2 == 0.0 {
+                f64::NAN
+            } else {
+                3.0 * m4 / (5.0 * m2 * m2) - 1.0
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_helpers() {
+        // Gaussian displacements: ⟨Δr⁴⟩ = (5/3)⟨Δr²⟩² → α2 = 0.
+        let msd = [0.5, 2.0];
+        let r4: Vec<f64> = msd.iter().map(|m| 5.0 / 3.0 * m * m).collect();
+        for a in non_gaussian_alpha2(&msd, &r4) {
+            assert!(a.abs() < 1e-15);
+        }
+        assert!(non_gaussian_alpha2(&[0.0], &[0.0])[0].is_nan());
+        let g = gaussian_approximation(2.0, &[0.0, 1.5]);
+        assert_eq!(g[0], 1.0);
+        assert!((g[1] - (-1.0f64).exp()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn too_short_window_is_reported() {
+        // Never linear: MSD ∝ t², slopes keep growing.
+        let t: Vec<f64> = (1..=20).map(|k| k as f64).collect();
+        let y: Vec<f64> = t.iter().map(|v| v * v).collect();
+        let s = vec![1e-6; 20];
+        let e = diffusion_from_msd(&t, &y, &s, &DiffusionOptions::default()).unwrap_err();
+        assert!(
+            matches!(e, AnalysisError::WindowTooShort { quantity: "D", .. }),
+            "{e}"
+        );
+    }
+}
