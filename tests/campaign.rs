@@ -49,6 +49,7 @@ fn run_lib(file: &Path, results: &Path, jobs: usize) {
     .unwrap();
     reduce(&c, results).unwrap();
     write_tables(&c, results).unwrap();
+    granfluid::campaign::derived::write_derived(&c, results).unwrap();
 }
 
 /// All files under `dir/NAME/{ensemble,tables}` with their bytes.
@@ -84,7 +85,7 @@ fn ensemble_is_identical_for_one_and_two_workers() {
     // scalars, msd, fs, fqt, cl, sq, sqw + the two tables.
     assert_eq!(
         a.len(),
-        9,
+        11,
         "{:?}",
         a.iter().map(|x| &x.0).collect::<Vec<_>>()
     );

@@ -6,6 +6,7 @@
 //! [`tables`] (scalar tables); [`status`] reports progress; [`slurm`] writes job-array scripts. This is the only layer that touches
 //! the file system and threads.
 
+pub mod derived;
 pub mod error;
 pub mod plan;
 pub mod reduce;

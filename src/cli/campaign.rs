@@ -105,6 +105,9 @@ pub fn run(a: &CampaignArgs) -> Result<()> {
             for f in write_tables(&camp, &c.results)? {
                 println!("wrote {}", f.display());
             }
+            for f in granfluid::campaign::derived::write_derived(&camp, &c.results)? {
+                println!("wrote {}", f.display());
+            }
             Ok(())
         }
     }
