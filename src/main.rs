@@ -2,6 +2,11 @@
 
 mod cli;
 
-fn main() -> anyhow::Result<()> {
-    cli::main_entry()
+fn main() {
+    if let Err(e) = cli::main_entry() {
+        // The whole chain of causes, one line, without a backtrace: errors here are the user's
+        // input or environment, and their messages name what to fix.
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
 }

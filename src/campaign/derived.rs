@@ -116,14 +116,25 @@ fn q_curves(paths: &[PathBuf], x: &str) -> Result<QCurves, CampaignError> {
 
 /// Compute every derived quantity the campaign's observables allow.
 pub fn derive(c: &Campaign, results: &Path) -> Result<Vec<Derived>, CampaignError> {
-    let store = Store::new(results, c);
     let mut rows = Vec::new();
     for &eta in &c.eta {
         for &eps in &c.eps {
+            rows.extend(derive_point(c, results, eta, eps)?);
+        }
+    }
+    Ok(rows)
+}
+
+/// The derived quantities of one state point (empty with fewer than two complete runs).
+pub fn derive_point(c: &Campaign, results: &Path, eta: f64, eps: f64) -> Result<Vec<Derived>, CampaignError> {
+    let store = Store::new(results, c);
+    let mut rows = Vec::new();
+    {
+        {
             let runs = complete_runs(&store, c, eta, eps);
             let n = runs.len();
             if n < 2 {
-                continue;
+                return Ok(rows);
             }
             let has = |stem: &str| {
                 runs[0]

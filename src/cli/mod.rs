@@ -1,6 +1,7 @@
 //! Command-line interface (clap); `main.rs` only calls `main_entry`.
 
 mod campaign;
+mod fit;
 mod observe;
 mod simulate;
 mod theory;
@@ -19,6 +20,8 @@ pub struct Cli {
 enum Command {
     /// Run one simulation (equilibration → relaxation → production) and report its scalars.
     Simulate(Box<simulate::SimulateArgs>),
+    /// Derived quantities (D, τ, ω_max, c, D_T, ν_l with errors) of one state point of a campaign.
+    Fit(fit::FitArgs),
     /// Campaigns: ensembles of runs over (η, ε), resumable, reduced with error bars.
     Campaign(campaign::CampaignArgs),
     /// Measure engine throughput (collisions per second) on a grid of densities.
@@ -36,6 +39,7 @@ pub fn main_entry() -> anyhow::Result<()> {
         Command::Simulate(a) => simulate::run(&a),
         Command::Bench(a) => simulate::bench(&a),
         Command::Campaign(a) => campaign::run(&a),
+        Command::Fit(a) => fit::run(&a),
         Command::Theory(a) => theory::run(&a),
         Command::BenchObserve(a) => observe::bench(&a),
     }
