@@ -126,7 +126,12 @@ pub fn derive(c: &Campaign, results: &Path) -> Result<Vec<Derived>, CampaignErro
 }
 
 /// The derived quantities of one state point (empty with fewer than two complete runs).
-pub fn derive_point(c: &Campaign, results: &Path, eta: f64, eps: f64) -> Result<Vec<Derived>, CampaignError> {
+pub fn derive_point(
+    c: &Campaign,
+    results: &Path,
+    eta: f64,
+    eps: f64,
+) -> Result<Vec<Derived>, CampaignError> {
     let store = Store::new(results, c);
     let mut rows = Vec::new();
     {

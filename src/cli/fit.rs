@@ -44,17 +44,30 @@ pub fn run(a: &FitArgs) -> Result<()> {
     if let Some(q) = &a.quantity
         && !known.contains(&q.as_str())
     {
-        bail!("invalid --quantity = {q}: allowed values are {}", known.join(", "));
+        bail!(
+            "invalid --quantity = {q}: allowed values are {}",
+            known.join(", ")
+        );
     }
     let rows = derive_point(&c, &a.results, a.eta, a.eps)?;
     if rows.is_empty() {
-        bail!("no derived quantities: fewer than 2 complete runs at eta = {}, eps = {} in {}", a.eta, a.eps, a.results.display());
+        bail!(
+            "no derived quantities: fewer than 2 complete runs at eta = {}, eps = {} in {}",
+            a.eta,
+            a.eps,
+            a.results.display()
+        );
     }
     if !a.json {
-        println!("| quantity | q bin | q | value | jackknife error | covariance error | runs | note |");
+        println!(
+            "| quantity | q bin | q | value | jackknife error | covariance error | runs | note |"
+        );
         println!("|---|---|---|---|---|---|---|---|");
     }
-    for r in rows.iter().filter(|r| a.quantity.as_ref().is_none_or(|q| *q == r.quantity)) {
+    for r in rows
+        .iter()
+        .filter(|r| a.quantity.as_ref().is_none_or(|q| *q == r.quantity))
+    {
         if a.json {
             println!(
                 "{}",
@@ -65,7 +78,14 @@ pub fn run(a: &FitArgs) -> Result<()> {
         } else {
             println!(
                 "| {} | {} | {:.4} | {:.5} | {:.5} | {:.5} | {} | {} |",
-                r.quantity, r.q_target, r.q, r.est.value, r.est.sigma_jackknife, r.est.sigma_cov, r.n_runs, r.note
+                r.quantity,
+                r.q_target,
+                r.q,
+                r.est.value,
+                r.est.sigma_jackknife,
+                r.est.sigma_cov,
+                r.n_runs,
+                r.note
             );
         }
     }

@@ -478,16 +478,7 @@ impl Engine {
         let ri = self.pos_at(i, t);
         let vi = self.p[i].v;
         let ncand = self.cells.gather27(self.p[i].cell, &mut self.cand);
-        let (dt, j) = self.kernel.scan(
-            &self.p,
-            &self.cand[..ncand],
-            i as u32,
-            ri,
-            vi,
-            t,
-            self.l,
-            self.inv_l,
-        );
+        let (dt, j) = self.scan_candidates(i, ncand, ri, vi, t);
         let mut best = dt;
         let mut partner = j;
         let mut kind = if dt.is_finite() { KIND_CORE } else { KIND_NONE };
@@ -511,6 +502,29 @@ impl Engine {
             e.partner_counter = self.p[partner as usize].counter;
             e.kind = kind;
         }
+    }
+
+    /// Earliest core collision of i (at `ri`, `vi`, time `t`) with the first `ncand` gathered
+    /// candidates: (time from now, partner).
+    #[inline(always)]
+    fn scan_candidates(
+        &self,
+        i: usize,
+        ncand: usize,
+        ri: [f64; 3],
+        vi: [f64; 3],
+        t: f64,
+    ) -> (f64, u32) {
+        self.kernel.scan(
+            &self.p,
+            &self.cand[..ncand],
+            i as u32,
+            ri,
+            vi,
+            t,
+            self.l,
+            self.inv_l,
+        )
     }
 
     /// Time until the pending pair (i, k) leaves the hull: the larger root of |r + g t| = (1+δ)a,
@@ -590,16 +604,7 @@ impl Engine {
         let ri = self.pos_at(i, t);
         let vi = self.p[i].v;
         let ncand = self.cells.gather9(new, axis, sign, &mut self.cand);
-        let (dt, j) = self.kernel.scan(
-            &self.p,
-            &self.cand[..ncand],
-            i as u32,
-            ri,
-            vi,
-            t,
-            self.l,
-            self.inv_l,
-        );
+        let (dt, j) = self.scan_candidates(i, ncand, ri, vi, t);
         if t + dt < self.ev[i].t_pair {
             let ev = &mut self.ev[i];
             ev.t_pair = t + dt;
