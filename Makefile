@@ -18,7 +18,7 @@ build:
 	$(CARGO) build --release
 
 test:
-	$(CARGO) test --workspace $(PROFILE_TEST)
+	$(CARGO) test --workspace --all-targets $(PROFILE_TEST)
 
 test-long:
 	$(CARGO) test --workspace $(PROFILE_TEST) -- --ignored

@@ -137,7 +137,7 @@ for _ in $(seq 1 120); do
     sleep 0.5
 done
 [ "$st" = "RUNNING" ] || { echo "task 1 never ran (state '$st')"; exit 1; }
-sleep 2
+sleep 1
 scancel --signal=KILL "${array}_1"
 log "killed task ${array}_1"
 # Wait for the array to drain; the reduce job must be cancelled (dependency never satisfied).
