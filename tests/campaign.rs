@@ -413,3 +413,21 @@ fn dataset_reads_with_pyarrow() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("rows 6"));
 }
+
+/// Runs whose summary has non-finite values (calibration leaves no relaxation temperature; a
+/// production shorter than sync_dt has no a2) are recorded complete and not redone.
+#[test]
+fn runs_with_nan_scalars_are_complete() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = toml("nan", 256, "[0.2]", "[0.8]", 2, 0.5)
+        .replace("t_run = 0.5", "t_run = 0.5\ncalibrate = true");
+    let f = write_campaign(tmp.path(), &text);
+    let c = Campaign::load(&f).unwrap();
+    let res = tmp.path().join("res");
+    let r1 = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    assert_eq!(r1.ran, 2);
+    let r2 = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    assert_eq!((r2.skipped, r2.ran), (2, 0));
+    let rep = reduce(&c, &res).unwrap();
+    assert_eq!(rep.points, vec![(0.2, 0.8, 2)]);
+}

@@ -139,6 +139,26 @@ fn same_seed_same_run_and_queues_agree() {
     assert_ne!(a.collisions, c.collisions);
 }
 
+/// The queues also agree when the first run starts before the earliest event of the lattice
+/// (t_eq = 0, short first chunk), where the calendar's current day lies after the present.
+#[test]
+fn queues_agree_from_the_first_event() {
+    for (n, eta, t_eq) in [(1000, 0.2, 0.0), (32, 0.3, 3.0)] {
+        let phases = Phases {
+            t_eq,
+            t_relax: 2.0,
+            t_run: 3.0,
+            calibrate: false,
+        };
+        let mut p = SimParams::new(n, eta, 0.5, 9);
+        p.queue = QueueKind::Tree;
+        let a = summary(&p, phases);
+        p.queue = QueueKind::Calendar;
+        let b = summary(&p, phases);
+        assert_eq!(physics_json(&a), physics_json(&b), "n = {n}, t_eq = {t_eq}");
+    }
+}
+
 /// The AVX-512 and scalar kernels give bit-identical trajectories (driven, inelastic, dense).
 #[test]
 fn kernels_give_identical_trajectories() {

@@ -189,6 +189,13 @@ impl Store {
             files,
         };
         let json = serde_json::to_string_pretty(&rec).expect("record serialises");
+        // A record that cannot be read back would make the run look unfinished forever.
+        if let Err(e) = serde_json::from_str::<RunRecord>(&json) {
+            return Err(CampaignError::Json {
+                path: dir.join("run.json"),
+                msg: format!("record does not read back: {e}"),
+            });
+        }
         granfluid_io::write_atomic(&dir.join("run.json"), json.as_bytes())?;
         Ok(())
     }

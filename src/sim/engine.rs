@@ -362,6 +362,11 @@ impl Engine {
         self.update_global();
         loop {
             let (t, i) = self.queue.min();
+            debug_assert!(
+                t >= self.t_now,
+                "event time {t} before the clock {}",
+                self.t_now
+            );
             if i == self.n {
                 if self.next_sample <= t {
                     self.take_sample(observers);
@@ -787,8 +792,10 @@ impl Engine {
         self.flush_energy(t);
         self.ekin += gain;
         self.stats.e_kick += gain;
+        // Both counters first, so that neither prediction records a stale counter of the other.
+        self.p[a].counter = self.p[a].counter.wrapping_add(1);
+        self.p[b].counter = self.p[b].counter.wrapping_add(1);
         for k in [a, b] {
-            self.p[k].counter = self.p[k].counter.wrapping_add(1);
             self.predict_pair(k);
             self.predict_cross(k);
             self.schedule(k);

@@ -117,7 +117,10 @@ impl CalendarQueue {
 
     #[inline(always)]
     fn link(&mut self, i: usize) {
-        let d = self.day(self.keys[i]);
+        // A key before the current day (possible right after a rebuild, whose current day is
+        // that of the earliest key, not of the present) joins the current bucket, which is
+        // scanned for its true minimum anyway.
+        let d = self.day(self.keys[i]).max(self.cur);
         let b = if d < self.year_end {
             (d & self.mask) as usize
         } else {
@@ -146,9 +149,9 @@ impl CalendarQueue {
         }
     }
 
-    /// Set the key of particle `i`. The key must not be earlier than the last key returned by
-    /// [`CalendarQueue::min`] (the engine only schedules into the future of its current time,
-    /// which is always a popped key, since even global events live in the queue).
+    /// Set the key of particle `i`. Keys earlier than the current day are filed in the current
+    /// bucket, so any key not earlier than the last one returned by [`CalendarQueue::min`] is
+    /// found in order.
     #[inline]
     pub fn update(&mut self, i: usize, key: f64) {
         self.unlink(i);
@@ -280,7 +283,8 @@ mod tests {
     fn queues_agree_with_a_reference_sort() {
         let n = 1000;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let mut keys: Vec<f64> = (0..n).map(|_| rng.random::<f64>() * 10.0).collect();
+        // All keys ≥ 1, so that a key at half the earliest lies many days before the current one.
+        let mut keys: Vec<f64> = (0..n).map(|_| 1.0 + rng.random::<f64>() * 10.0).collect();
         // Some exact ties and some infinities.
         keys[5] = keys[6];
         keys[7] = f64::INFINITY;
@@ -289,6 +293,12 @@ mod tests {
         tree.rebuild(keys.iter().copied());
         cal.rebuild_with_width(keys.iter().copied(), 0.02);
         let mut now = 0.0;
+        // After a rebuild the current day is that of the earliest key; a later update may still
+        // fall before it (the engine's global slot right after set-up).
+        let early = 0.5 * keys.iter().copied().fold(f64::INFINITY, f64::min);
+        keys[11] = early;
+        tree.update(11, early);
+        cal.update(11, early);
         for step in 0..20000 {
             let reference = keys
                 .iter()

@@ -14,7 +14,26 @@ use std::time::Instant;
 /// Number of windows the relaxation is cut into when calibrating ξ0².
 pub const CALIBRATION_WINDOWS: usize = 10;
 
-/// Everything a run reports (the `granfluid simulate --json` object).
+/// Serde for f64 fields that may be NaN (e.g. no relaxation, no sync point): JSON has no NaN,
+/// so non-finite values are written as `null` and read back as NaN.
+mod nan_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// Everything a run reports (the `granfluid simulate --json` object; non-finite values are
+/// `null`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
     /// Crate version that produced the run.
@@ -22,34 +41,45 @@ pub struct RunSummary {
     /// Number of spheres.
     pub n: usize,
     /// Volume fraction.
+    #[serde(with = "nan_as_null")]
     pub eta: f64,
     /// Restitution of relaxation and production.
+    #[serde(with = "nan_as_null")]
     pub eps: f64,
     /// Seed of all random streams.
     pub seed: u64,
     /// Box side L.
+    #[serde(with = "nan_as_null")]
     pub box_l: f64,
     /// Relative hull width δ.
+    #[serde(with = "nan_as_null")]
     pub delta: f64,
     /// Dissipation rule.
     pub dissipation: Dissipation,
     /// TC time (used only with the TC rule).
+    #[serde(with = "nan_as_null")]
     pub tc_time: f64,
     /// Driving on during relaxation and production.
     pub drive: bool,
     /// Kick rate per particle f_Dr (0 without driving).
+    #[serde(with = "nan_as_null")]
     pub f_dr: f64,
     /// ξ0² used in production (calibrated if `calibrated`; 0 without driving).
+    #[serde(with = "nan_as_null")]
     pub xi0_sq: f64,
     /// The Enskog ξ0² = (1 − ε²) ω_E/3 for comparison.
+    #[serde(with = "nan_as_null")]
     pub xi0_sq_enskog: f64,
     /// Whether ξ0² was calibrated during relaxation.
     pub calibrated: bool,
     /// Phase durations.
+    #[serde(with = "nan_as_null")]
     pub t_eq: f64,
     /// Relaxation duration.
+    #[serde(with = "nan_as_null")]
     pub t_relax: f64,
     /// Production duration.
+    #[serde(with = "nan_as_null")]
     pub t_run: f64,
     /// Core collisions in production.
     pub collisions: u64,
@@ -64,34 +94,49 @@ pub struct RunSummary {
     /// Stale predictions popped in production.
     pub invalid: u64,
     /// Wall-clock seconds of production.
+    #[serde(with = "nan_as_null")]
     pub wall_s: f64,
     /// Wall-clock seconds of the whole run (set-up and all phases).
+    #[serde(with = "nan_as_null")]
     pub wall_total_s: f64,
     /// Core collisions per wall second in production.
+    #[serde(with = "nan_as_null")]
     pub collisions_per_s: f64,
     /// Events per wall second in production.
+    #[serde(with = "nan_as_null")]
     pub events_per_s: f64,
     /// Time-averaged kinetic temperature over production.
+    #[serde(with = "nan_as_null")]
     pub temperature: f64,
     /// Temperature at the end of the elastic equilibration (exactly 1 up to round-off).
+    #[serde(with = "nan_as_null")]
     pub temperature_eq: f64,
     /// Time-averaged temperature over the relaxation.
+    #[serde(with = "nan_as_null")]
     pub temperature_relax: f64,
     /// Compressibility factor Z = p/(nT) from the collisional virial.
+    #[serde(with = "nan_as_null")]
     pub z_pressure: f64,
     /// Collisions per particle per unit time.
+    #[serde(with = "nan_as_null")]
     pub collision_rate: f64,
     /// Enskog collision frequency ω_E(η, T = measured temperature).
+    #[serde(with = "nan_as_null")]
     pub omega_e: f64,
     /// Largest |total momentum component| at any synchronisation or sample time.
+    #[serde(with = "nan_as_null")]
     pub momentum_max_abs: f64,
     /// Largest overlap 1 − min r_ij found at the end of production (0 if none).
+    #[serde(with = "nan_as_null")]
     pub max_overlap: f64,
     /// |ΔE_kin − (E_kick − E_lost)| / E_kin over production.
+    #[serde(with = "nan_as_null")]
     pub energy_books_error: f64,
     /// Energy put in by kicks in production.
+    #[serde(with = "nan_as_null")]
     pub e_kick: f64,
     /// Energy lost in dissipative events in production.
+    #[serde(with = "nan_as_null")]
     pub e_lost: f64,
     /// Core hits of already pending pairs in production.
     pub pending_core_hits: u64,
@@ -100,6 +145,7 @@ pub struct RunSummary {
     /// Collisions made elastic by the TC rule in production.
     pub tc_elastic: u64,
     /// Mean Sonine coefficient a2 over production.
+    #[serde(with = "nan_as_null")]
     pub a2: f64,
     /// Synchronisation points in production.
     pub syncs: u64,
