@@ -431,3 +431,19 @@ fn runs_with_nan_scalars_are_complete() {
     let rep = reduce(&c, &res).unwrap();
     assert_eq!(rep.points, vec![(0.2, 0.8, 2)]);
 }
+
+/// Runs made under other physics settings are not taken for complete, even if the folder's
+/// campaign.json was removed by hand to force the new settings in.
+#[test]
+fn runs_of_other_settings_are_redone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let res = tmp.path().join("res");
+    let f1 = write_campaign(tmp.path(), &toml("other", 256, "[0.1]", "[0.9]", 2, 5.0));
+    let c1 = Campaign::load(&f1).unwrap();
+    run_campaign(&c1, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    fs::remove_file(res.join("other/campaign.json")).unwrap();
+    let f2 = write_campaign(tmp.path(), &toml("other", 256, "[0.1]", "[0.9]", 2, 6.0));
+    let c2 = Campaign::load(&f2).unwrap();
+    let r = run_campaign(&c2, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    assert_eq!((r.skipped, r.ran), (0, 2));
+}

@@ -9,7 +9,8 @@
 //! results/NAME/tables/*.parquet, tables/*.md        scalar tables
 //! ```
 //!
-//! A run counts as complete only if its `run.json` parses and every file it lists exists with the
+//! A run counts as complete only if its `run.json` parses, belongs to this campaign's task and
+//! physics settings (N, phase durations, δ, dissipation rule, driving), and every file it lists exists with the
 //! recorded size and checksum; anything else in a run folder is debris of an interrupted run and
 //! is cleared before the run is redone.
 
@@ -69,6 +70,32 @@ pub fn fnv64(bytes: &[u8]) -> u64 {
 pub struct Store {
     /// `results/NAME`.
     pub root: PathBuf,
+    /// The campaign's physics settings a complete run must have been made with.
+    expect: Expect,
+}
+
+/// What a run's summary must agree with to count as a run of this campaign.
+#[derive(Debug, Clone, PartialEq)]
+struct Expect {
+    n: usize,
+    t_eq: f64,
+    t_relax: f64,
+    t_run: f64,
+    delta: f64,
+    dissipation: crate::sim::Dissipation,
+    drive: bool,
+}
+
+impl Expect {
+    fn matches(&self, s: &RunSummary) -> bool {
+        s.n == self.n
+            && s.t_eq == self.t_eq
+            && s.t_relax == self.t_relax
+            && s.t_run == self.t_run
+            && s.delta == self.delta
+            && s.dissipation == self.dissipation
+            && s.drive == self.drive
+    }
 }
 
 impl Store {
@@ -76,6 +103,15 @@ impl Store {
     pub fn new(results: &Path, c: &Campaign) -> Store {
         Store {
             root: results.join(&c.name),
+            expect: Expect {
+                n: c.n,
+                t_eq: c.phases.t_eq,
+                t_relax: c.phases.t_relax,
+                t_run: c.phases.t_run,
+                delta: c.engine.delta,
+                dissipation: c.engine.dissipation,
+                drive: c.driving.drive,
+            },
         }
     }
 
@@ -141,7 +177,9 @@ impl Store {
         let dir = self.run_dir(t);
         let s = fs::read_to_string(dir.join("run.json")).ok()?;
         let rec: RunRecord = serde_json::from_str(&s).ok()?;
-        if rec.task != *t {
+        // The task (seed, η, ε, run) and the physics settings must be this campaign's: a run
+        // made under other settings (e.g. after campaign.json was replaced by hand) is redone.
+        if rec.task != *t || !self.expect.matches(&rec.summary) {
             return None;
         }
         for f in &rec.files {
