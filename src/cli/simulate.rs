@@ -59,6 +59,19 @@ pub struct SimulateArgs {
     /// Interval between synchronisation points (time rebasing, scalar samples) [time units].
     #[arg(long = "sync-dt", default_value_t = DEFAULT_SYNC_DT)]
     pub sync_dt: f64,
+    #[command(flatten)]
+    pub engine: EngineKinds,
+    /// Print one JSON object instead of a readable summary.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub obs: super::observe::ObserveArgs,
+}
+
+/// The engine's implementation choices (they never change a trajectory), shared by `simulate`
+/// and `bench`.
+#[derive(Debug, Args)]
+pub struct EngineKinds {
     /// Event queue: `calendar` (default) or `tree` (reference); trajectories are identical.
     #[arg(long, default_value = "calendar", value_parser = parse_queue)]
     pub queue: QueueKind,
@@ -66,11 +79,6 @@ pub struct SimulateArgs {
     /// trajectories are identical.
     #[arg(long, default_value = "auto")]
     pub kernel: KernelKind,
-    /// Print one JSON object instead of a readable summary.
-    #[arg(long)]
-    pub json: bool,
-    #[command(flatten)]
-    pub obs: super::observe::ObserveArgs,
 }
 
 fn parse_queue(s: &str) -> Result<QueueKind, String> {
@@ -93,8 +101,8 @@ impl SimulateArgs {
         p.dissipation = self.dissipation;
         p.tc_time = self.tc_time;
         p.sync_dt = self.sync_dt;
-        p.queue = self.queue;
-        p.kernel = self.kernel;
+        p.queue = self.engine.queue;
+        p.kernel = self.engine.kernel;
         p
     }
 }
@@ -262,12 +270,8 @@ pub struct BenchArgs {
     /// Also measure N = 10⁵ and 10⁶ at η = 0.2 (elastic).
     #[arg(long)]
     pub large: bool,
-    /// Event queue.
-    #[arg(long, default_value = "calendar", value_parser = parse_queue)]
-    pub queue: QueueKind,
-    /// Pair-prediction kernel: `auto`, `scalar` or `avx512`.
-    #[arg(long, default_value = "auto")]
-    pub kernel: KernelKind,
+    #[command(flatten)]
+    pub engine: EngineKinds,
     /// Print JSON lines instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -304,8 +308,8 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         let mut last = None;
         for r in 0..a.repeats {
             let mut p = SimParams::new(n, eta, eps, 1000 + r as u64);
-            p.queue = a.queue;
-            p.kernel = a.kernel;
+            p.queue = a.engine.queue;
+            p.kernel = a.engine.kernel;
             p.drive = eps < 1.0;
             let omega = theory::omega_e(eta, 1.0);
             let t_run = a.collisions as f64 / (0.5 * n as f64 * omega);

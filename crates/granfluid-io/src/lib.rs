@@ -255,6 +255,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     result
 }
 
+/// The column `arr` as its concrete Arrow array type, or a type-mismatch error naming `name`.
+fn downcast<'a, A: Array + 'static>(arr: &'a ArrayRef, name: &str) -> Result<&'a A, IoError> {
+    arr.as_any()
+        .downcast_ref::<A>()
+        .ok_or_else(|| IoError::Shape(format!("column {name}: type mismatch")))
+}
+
 /// Read a table written by [`write_parquet`] (or any flat Parquet file of the supported types),
 /// with its key–value metadata (Arrow's own schema entry left out). A truncated or corrupted file is an error.
 pub fn read_parquet(path: &Path) -> Result<(Table, Vec<(String, String)>), IoError> {
@@ -301,31 +308,18 @@ pub fn read_parquet(path: &Path) -> Result<(Table, Vec<(String, String)>), IoErr
     for batch in reader {
         let batch = batch.map_err(|e| perr(e.to_string()))?;
         for (c, arr) in cols.iter_mut().zip(batch.columns()) {
-            let bad = || IoError::Shape(format!("column {}: type mismatch", c.name));
             match &mut c.data {
-                ColumnData::F64(v) => v.extend(
-                    arr.as_any()
-                        .downcast_ref::<Float64Array>()
-                        .ok_or_else(bad)?
-                        .values()
-                        .iter(),
-                ),
-                ColumnData::I64(v) => v.extend(
-                    arr.as_any()
-                        .downcast_ref::<Int64Array>()
-                        .ok_or_else(bad)?
-                        .values()
-                        .iter(),
-                ),
-                ColumnData::U64(v) => v.extend(
-                    arr.as_any()
-                        .downcast_ref::<UInt64Array>()
-                        .ok_or_else(bad)?
-                        .values()
-                        .iter(),
-                ),
+                ColumnData::F64(v) => {
+                    v.extend(downcast::<Float64Array>(arr, &c.name)?.values().iter())
+                }
+                ColumnData::I64(v) => {
+                    v.extend(downcast::<Int64Array>(arr, &c.name)?.values().iter())
+                }
+                ColumnData::U64(v) => {
+                    v.extend(downcast::<UInt64Array>(arr, &c.name)?.values().iter())
+                }
                 ColumnData::Str(v) => {
-                    let a = arr.as_any().downcast_ref::<StringArray>().ok_or_else(bad)?;
+                    let a = downcast::<StringArray>(arr, &c.name)?;
                     v.extend((0..a.len()).map(|k| a.value(k).to_string()));
                 }
             }
