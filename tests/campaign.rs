@@ -447,3 +447,38 @@ fn runs_of_other_settings_are_redone() {
     let r = run_campaign(&c2, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
     assert_eq!((r.skipped, r.ran), (0, 2));
 }
+
+#[test]
+fn point_tables_set_phases_and_runs_per_state_point() {
+    let base = toml("pts", 256, "[0.1, 0.2]", "[0.8, 1.0]", 2, 5.0);
+    let text = format!(
+        "{base}\n[[point]]\neta = 0.2\nt_run = 3.0\n[[point]]\neps = 1.0\nt_relax = 0.0\n\
+         [[point]]\neta = 0.1\neps = 0.8\nruns = 3\n"
+    );
+    let c = Campaign::from_toml(&text, "c.toml").unwrap();
+    assert_eq!(c.phases_at(0.1, 0.8).t_run, 5.0);
+    assert_eq!(c.phases_at(0.2, 0.8).t_run, 3.0);
+    assert_eq!(c.phases_at(0.2, 1.0).t_relax, 0.0);
+    assert_eq!(c.phases_at(0.2, 1.0).t_run, 3.0);
+    assert_eq!(c.phases_at(0.1, 0.8).t_relax, 5.0);
+    assert_eq!((c.runs_at(0.1, 0.8), c.runs_at(0.1, 1.0)), (3, 2));
+    assert_eq!(c.total_runs(), 9);
+    // The runs carry their own phases; resuming accepts them, another t_run does not.
+    let tmp = tempfile::tempdir().unwrap();
+    let res = tmp.path().join("res");
+    let r = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    assert_eq!(r.ran, 9);
+    let r = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    assert_eq!((r.skipped, r.ran), (9, 0));
+    // A point naming a value that is not in the campaign is refused with its key and range.
+    let e = load_err(&format!("{base}\n[[point]]\neta = 0.3\nt_run = 1.0\n"));
+    assert!(
+        e.contains("point[0].eta = 0.3") && e.contains("one of eta"),
+        "{e}"
+    );
+    let e = load_err(&format!("{base}\n[[point]]\neta = 0.1\nt_run = -1.0\n"));
+    assert!(
+        e.contains("point[0].t_run = -1") && e.contains("t_run > 0"),
+        "{e}"
+    );
+}

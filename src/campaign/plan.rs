@@ -61,7 +61,7 @@ pub fn tasks(c: &Campaign) -> Vec<Task> {
     let mut v = Vec::new();
     for &eta in &c.eta {
         for &eps in &c.eps {
-            for run in 0..c.runs {
+            for run in 0..c.runs_at(eta, eps) {
                 v.push(Task::new(c.seed, eta, eps, run));
             }
         }

@@ -60,6 +60,7 @@ pub fn execute(
     hook: &mut dyn FnMut(Phase, f64, f64) -> bool,
 ) -> Result<(RunSummary, Vec<RunFile>), CampaignError> {
     let p = c.sim_params(t.eta, t.eps, t.seed);
+    let phases = c.phases_at(t.eta, t.eps);
     let ctx = || format!("run {}", t.rel_dir());
     let mut corr = match &c.observe {
         None => None,
@@ -68,7 +69,7 @@ pub fn execute(
                 context: ctx(),
                 source: e,
             };
-            let cfg = o.to_config(c.phases.t_run).map_err(obs_err)?;
+            let cfg = o.to_config(phases.t_run).map_err(obs_err)?;
             let meta = RunMeta {
                 eta: t.eta,
                 eps: t.eps,
@@ -80,8 +81,8 @@ pub fn execute(
         }
     };
     let out = match corr.as_mut() {
-        Some(k) => run_phases_with(&p, &c.phases, &mut [k], hook),
-        None => run_phases_with(&p, &c.phases, &mut [], hook),
+        Some(k) => run_phases_with(&p, &phases, &mut [k], hook),
+        None => run_phases_with(&p, &phases, &mut [], hook),
     }
     .map_err(|e| CampaignError::Sim {
         context: ctx(),

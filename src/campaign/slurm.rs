@@ -73,7 +73,7 @@ pub fn script(
     let _ = writeln!(
         s,
         "# Array task I of {k} runs shard I/{k}: the runs whose stable id mod {k} is I ({} runs in all).",
-        c.eta.len() * c.eps.len() * c.runs as usize
+        c.total_runs()
     );
     let _ = writeln!(
         s,

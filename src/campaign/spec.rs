@@ -27,6 +27,20 @@ struct RawCampaign {
     #[serde(default)]
     engine: RawEngine,
     observe: Option<ObserveSettings>,
+    #[serde(default)]
+    point: Vec<RawPoint>,
+}
+
+/// A `[[point]]` table: other phase lengths or run counts for one η (optionally one ε).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPoint {
+    eta: Option<Spanned<f64>>,
+    eps: Option<Spanned<f64>>,
+    runs: Option<Spanned<i64>>,
+    t_eq: Option<Spanned<f64>>,
+    t_relax: Option<Spanned<f64>>,
+    t_run: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -103,6 +117,35 @@ pub struct Campaign {
     pub engine: EngineSettings,
     /// Correlation functions measured in production (`[observe]`; none if absent).
     pub observe: Option<ObserveSettings>,
+    /// Per-state-point overrides (`[[point]]` tables), in file order; a later table wins.
+    #[serde(default)]
+    pub points: Vec<PointOverride>,
+}
+
+/// Other phase lengths or run counts at one η or every η, and one ε or every ε:
+/// a `[[point]]` table of a campaign file. Lets a campaign spend its time where the physics
+/// needs it (long productions at low η, where the mean free time is long; more runs where an
+/// ensemble must be larger).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointOverride {
+    /// The volume fraction it applies to (one of the campaign's; `None`: every η).
+    pub eta: Option<f64>,
+    /// The restitution it applies to (`None`: every ε).
+    pub eps: Option<f64>,
+    /// Independent runs at this point.
+    pub runs: Option<u32>,
+    /// Elastic equilibration.
+    pub t_eq: Option<f64>,
+    /// Relaxation.
+    pub t_relax: Option<f64>,
+    /// Production.
+    pub t_run: Option<f64>,
+}
+
+impl PointOverride {
+    fn applies(&self, eta: f64, eps: f64) -> bool {
+        self.eta.is_none_or(|x| x == eta) && self.eps.is_none_or(|e| e == eps)
+    }
 }
 
 fn line_of(src: &str, span: std::ops::Range<usize>) -> usize {
@@ -268,6 +311,58 @@ impl Campaign {
             .map(|v| ck.f64_in("engine.sync_dt", v, |x| x > 0.0, "sync_dt > 0"))
             .transpose()?
             .unwrap_or(DEFAULT_SYNC_DT);
+        let mut points = Vec::new();
+        for (k, pt) in raw.point.iter().enumerate() {
+            let key = |f: &str| format!("point[{k}].{f}");
+            let p_eta = pt
+                .eta
+                .as_ref()
+                .map(|v| {
+                    ck.f64_in(
+                        &key("eta"),
+                        v,
+                        |x| eta.contains(&x),
+                        &format!("one of eta = {eta:?}"),
+                    )
+                })
+                .transpose()?;
+            let p_eps = pt
+                .eps
+                .as_ref()
+                .map(|v| {
+                    ck.f64_in(
+                        &key("eps"),
+                        v,
+                        |x| eps.contains(&x),
+                        &format!("one of eps = {eps:?}"),
+                    )
+                })
+                .transpose()?;
+            let p_runs = match &pt.runs {
+                None => None,
+                Some(v) if (1..=1_000_000).contains(v.get_ref()) => Some(*v.get_ref() as u32),
+                Some(v) => return Err(ck.err(&key("runs"), v, "1 ≤ runs ≤ 10^6")),
+            };
+            let dur = |f: &str, v: &Option<Spanned<f64>>, pos: bool| {
+                v.as_ref()
+                    .map(|v| {
+                        if pos {
+                            ck.f64_in(&key(f), v, |x| x > 0.0, &format!("{f} > 0"))
+                        } else {
+                            ck.f64_in(&key(f), v, nonneg, &format!("{f} ≥ 0"))
+                        }
+                    })
+                    .transpose()
+            };
+            points.push(PointOverride {
+                eta: p_eta,
+                eps: p_eps,
+                runs: p_runs,
+                t_eq: dur("t_eq", &pt.t_eq, false)?,
+                t_relax: dur("t_relax", &pt.t_relax, false)?,
+                t_run: dur("t_run", &pt.t_run, true)?,
+            });
+        }
         let c = Campaign {
             name,
             seed: *raw.seed.get_ref() as u64,
@@ -288,6 +383,7 @@ impl Campaign {
                 sync_dt,
             },
             observe: raw.observe,
+            points,
         };
         // Every state point must be realisable (box large enough for the cell list, lattice fits).
         for &eta in &c.eta {
@@ -306,7 +402,9 @@ impl Campaign {
                     context: format!("{file}: [observe] at eta = {eta}"),
                     source: e,
                 };
-                let cfg = o.to_config(c.phases.t_run).map_err(obs_err)?;
+                let t_run = c.eps.iter().map(|&e| c.phases_at(eta, e).t_run);
+                let t_run = t_run.fold(f64::INFINITY, f64::min);
+                let cfg = o.to_config(t_run).map_err(obs_err)?;
                 let meta = RunMeta {
                     eta,
                     eps: c.eps[0],
@@ -327,6 +425,37 @@ impl Campaign {
             source: e,
         })?;
         Campaign::from_toml(&src, &path.display().to_string())
+    }
+
+    /// Phase durations at (η, ε): `[phases]` with the `[[point]]` overrides applied in order.
+    pub fn phases_at(&self, eta: f64, eps: f64) -> Phases {
+        let mut p = self.phases.clone();
+        for o in self.points.iter().filter(|o| o.applies(eta, eps)) {
+            p.t_eq = o.t_eq.unwrap_or(p.t_eq);
+            p.t_relax = o.t_relax.unwrap_or(p.t_relax);
+            p.t_run = o.t_run.unwrap_or(p.t_run);
+        }
+        p
+    }
+
+    /// Independent runs at (η, ε): `runs` with the `[[point]]` overrides applied in order.
+    pub fn runs_at(&self, eta: f64, eps: f64) -> u32 {
+        let mut r = self.runs;
+        for o in self.points.iter().filter(|o| o.applies(eta, eps)) {
+            r = o.runs.unwrap_or(r);
+        }
+        r
+    }
+
+    /// Total number of runs over all state points.
+    pub fn total_runs(&self) -> usize {
+        let mut n = 0;
+        for &eta in &self.eta {
+            for &eps in &self.eps {
+                n += self.runs_at(eta, eps) as usize;
+            }
+        }
+        n
     }
 
     /// Simulation parameters of one task.
@@ -361,6 +490,11 @@ impl Campaign {
             "phases",
             format!("{:?}", self.phases),
             format!("{:?}", old.phases),
+        )?;
+        same(
+            "point",
+            format!("{:?}", self.points),
+            format!("{:?}", old.points),
         )?;
         same(
             "driving",

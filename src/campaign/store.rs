@@ -17,7 +17,7 @@
 use super::error::{CampaignError, io_err};
 use super::plan::Task;
 use super::spec::Campaign;
-use crate::sim::RunSummary;
+use crate::sim::{Phases, RunSummary};
 use serde::{Deserialize, Serialize};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -72,26 +72,24 @@ pub struct Store {
     pub root: PathBuf,
     /// The campaign's physics settings a complete run must have been made with.
     expect: Expect,
+    campaign: Campaign,
 }
 
 /// What a run's summary must agree with to count as a run of this campaign.
 #[derive(Debug, Clone, PartialEq)]
 struct Expect {
     n: usize,
-    t_eq: f64,
-    t_relax: f64,
-    t_run: f64,
     delta: f64,
     dissipation: crate::sim::Dissipation,
     drive: bool,
 }
 
 impl Expect {
-    fn matches(&self, s: &RunSummary) -> bool {
+    fn matches(&self, s: &RunSummary, phases: &Phases) -> bool {
         s.n == self.n
-            && s.t_eq == self.t_eq
-            && s.t_relax == self.t_relax
-            && s.t_run == self.t_run
+            && s.t_eq == phases.t_eq
+            && s.t_relax == phases.t_relax
+            && s.t_run == phases.t_run
             && s.delta == self.delta
             && s.dissipation == self.dissipation
             && s.drive == self.drive
@@ -105,13 +103,11 @@ impl Store {
             root: results.join(&c.name),
             expect: Expect {
                 n: c.n,
-                t_eq: c.phases.t_eq,
-                t_relax: c.phases.t_relax,
-                t_run: c.phases.t_run,
                 delta: c.engine.delta,
                 dissipation: c.engine.dissipation,
                 drive: c.driving.drive,
             },
+            campaign: c.clone(),
         }
     }
 
@@ -179,7 +175,11 @@ impl Store {
         let rec: RunRecord = serde_json::from_str(&s).ok()?;
         // The task (seed, η, ε, run) and the physics settings must be this campaign's: a run
         // made under other settings (e.g. after campaign.json was replaced by hand) is redone.
-        if rec.task != *t || !self.expect.matches(&rec.summary) {
+        if rec.task != *t
+            || !self
+                .expect
+                .matches(&rec.summary, &self.campaign.phases_at(t.eta, t.eps))
+        {
             return None;
         }
         for f in &rec.files {
