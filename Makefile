@@ -5,6 +5,9 @@
 #   make bench       engine throughput table (median of 3 runs per point, one thread)
 #   make test-slurm  the job-array path on a real single-node Slurm (installs Debian's slurm, as root)
 #   make campaign    the default campaign end to end: run → reduce → tables (results/default/)
+#   make paper       the paper at its N and runs (campaigns/paper-*.toml): ≈ 80 min on 2 cores,
+#                    resumable; figures, tables and report.md into results/paper/
+#   make paper-quick the same pipeline on the quick campaigns (≈ 2 min): results/paper-quick/
 
 CARGO ?= cargo
 PROFILE_TEST := --profile test-opt
@@ -12,7 +15,7 @@ PROFILE_TEST := --profile test-opt
 BIN := $(or $(CARGO_TARGET_DIR),target)/release/granfluid
 export GRANFLUID_BIN := $(abspath $(BIN))
 
-.PHONY: build test test-long test-slurm bench lint campaign
+.PHONY: build test test-long test-slurm bench lint campaign paper paper-quick
 
 build:
 	$(CARGO) build --release
@@ -37,3 +40,27 @@ campaign: build
 	$(BIN) campaign run campaigns/default.toml
 	$(BIN) campaign tables campaigns/default.toml
 	@echo "tables: results/default/tables/scalars.md"
+
+# The paper (issue 6): both campaigns, their reductions and fits, then figures and report.
+PAPER_SELF ?= campaigns/paper-self.toml
+PAPER_COLL ?= campaigns/paper-collective.toml
+# Every figure of the paper (issue 6), by the paper's label.
+PAPER_FIGURES := fsqt tau msdeps08 Gaussian Dofeta superpos Fqt Clt Clomega omegamax \
+	Sofom_eta005eps08q02-05 Sofom_eta005eps08q1-3 Sofom_eta02eps09q05-07 Sofom_eta02eps09q08-15 \
+	DTofq nulofq
+paper: build
+	$(BIN) campaign run $(PAPER_SELF)
+	$(BIN) campaign tables $(PAPER_SELF)
+	$(BIN) campaign run $(PAPER_COLL)
+	$(BIN) campaign tables $(PAPER_COLL)
+	$(BIN) paper $(PAPER_SELF) $(PAPER_COLL) --name paper
+
+paper-quick: build
+	$(BIN) campaign run campaigns/paper-self-quick.toml
+	$(BIN) campaign tables campaigns/paper-self-quick.toml
+	$(BIN) campaign run campaigns/paper-collective-quick.toml
+	$(BIN) campaign tables campaigns/paper-collective-quick.toml
+	$(BIN) paper campaigns/paper-self-quick.toml campaigns/paper-collective-quick.toml --name paper-quick
+	@for f in $(PAPER_FIGURES); do test -s results/paper-quick/figures/$$f.png || { echo "missing figure $$f"; exit 1; }; done
+	@for t in qc sound transport self; do test -s results/paper-quick/tables/$$t.parquet || { echo "missing table $$t"; exit 1; }; done
+	@echo "paper-quick: $(words $(PAPER_FIGURES)) figures and 4 tables in results/paper-quick/"

@@ -37,5 +37,6 @@
 pub mod analysis;
 pub mod campaign;
 pub mod observe;
+pub mod paper;
 pub mod sim;
 pub mod theory;

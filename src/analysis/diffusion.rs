@@ -186,7 +186,7 @@ pub fn diffusion_from_msd(
 /// D from an ensemble of MSD runs on times `ens.x`: the window chosen on the mean, with the
 /// secant errors σ_k taken as the standard error of the per-run secants (so that the
 /// correlation of neighbouring points is accounted for), the line fit on the mean, and the
-/// jackknife over runs with that window held fixed.
+/// jackknife over runs with that window and the full ensemble's weights held fixed.
 pub fn diffusion_with_errors(
     ens: &Ensemble,
     opts: &DiffusionOptions,
@@ -203,9 +203,37 @@ pub fn diffusion_with_errors(
     };
     let w = window(t, &mean, &sem, &secant_sigma, opts)?;
     let fit = diffusion_fit_window(t, &mean, &sem, w)?;
+    // The weights stay those of the full ensemble: re-estimating them from n − 1 runs adds
+    // noise and is impossible for n = 2 (the paper's N = 200000 ensembles).
     let jk = jackknife(&[ens], |c| {
         Ok(vec![
-            diffusion_fit_window(&ens.x, &c[0].mean, &c[0].sem, fit.window)?.d,
+            diffusion_fit_window(&ens.x, &c[0].mean, &sem, fit.window)?.d,
+        ])
+    })?;
+    let estimate = Estimate {
+        value: fit.d,
+        sigma_cov: fit.d_err,
+        sigma_jackknife: jk.sigma[0],
+    };
+    Ok((fit, estimate))
+}
+
+/// D on the reference window alone (the last `tail_fraction` of the lags, at least 3 points),
+/// with the jackknife over runs: the fallback when the local slope has not converged to
+/// `rel_tol` anywhere before the end of the data (slow long-time tails of the velocity
+/// autocorrelation, or ensembles so precise that every secant disagrees by more than its
+/// error). The window is reported, so the caller can say which rule was used.
+pub fn diffusion_tail_with_errors(
+    ens: &Ensemble,
+    opts: &DiffusionOptions,
+) -> Result<(DiffusionFit, Estimate), AnalysisError> {
+    let (t, mean, sem) = (&ens.x, ens.mean(), ens.sem());
+    let n = t.len();
+    let n_tail = ((n as f64 * opts.tail_fraction).round() as usize).clamp(3, n);
+    let fit = diffusion_fit_window(t, &mean, &sem, (n - n_tail, n))?;
+    let jk = jackknife(&[ens], |c| {
+        Ok(vec![
+            diffusion_fit_window(&ens.x, &c[0].mean, &sem, fit.window)?.d,
         ])
     })?;
     let estimate = Estimate {

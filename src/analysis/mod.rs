@@ -56,8 +56,9 @@ pub mod relaxation;
 pub mod sound;
 
 pub use diffusion::{
-    DiffusionFit, DiffusionOptions, diffusion_fit_window, diffusion_from_msd, diffusion_window,
-    diffusion_with_errors, gaussian_approximation, non_gaussian_alpha2,
+    DiffusionFit, DiffusionOptions, diffusion_fit_window, diffusion_from_msd,
+    diffusion_tail_with_errors, diffusion_window, diffusion_with_errors, gaussian_approximation,
+    non_gaussian_alpha2,
 };
 pub use ensemble::{Curve, Ensemble, Estimate, Jackknife, jackknife};
 pub use hydro_fit::{

@@ -72,12 +72,13 @@ pub fn tau_one_over_e(t: &[f64], f: &[f64], sigma: &[f64]) -> Result<TauFit, Ana
 }
 
 /// τ from an ensemble of F_incoh(q,t) runs on times `ens.x`, with the jackknife over runs
-/// (the crossing is re-located on every resample, with the resample's standard errors).
+/// (the crossing is re-located on every resample; the standard errors, which only enter the
+/// covariance error, stay those of the full ensemble, so that two runs suffice).
 pub fn tau_with_errors(ens: &Ensemble) -> Result<(TauFit, Estimate), AnalysisError> {
     let sem = ens.sem();
     let fit = tau_one_over_e(&ens.x, &ens.mean(), &sem)?;
     let jk = jackknife(&[ens], |c| {
-        Ok(vec![tau_one_over_e(&ens.x, &c[0].mean, &c[0].sem)?.tau])
+        Ok(vec![tau_one_over_e(&ens.x, &c[0].mean, &sem)?.tau])
     })?;
     Ok((
         fit,

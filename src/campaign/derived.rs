@@ -15,9 +15,9 @@ use super::reduce::complete_runs;
 use super::spec::Campaign;
 use super::store::Store;
 use crate::analysis::{
-    DiffusionOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions, SoundSpeedOptions,
-    diffusion_with_errors, hydro_fit_with_errors, omega_max_with_errors, sound_speed_with_errors,
-    tau_with_errors,
+    AnalysisError, DiffusionOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions,
+    SoundSpeedOptions, diffusion_tail_with_errors, diffusion_with_errors, hydro_fit_with_errors,
+    omega_max_with_errors, sound_speed_with_errors, tau_with_errors,
 };
 use crate::theory::hydro::HydroModel;
 use crate::theory::transport::TransportTheory;
@@ -184,13 +184,28 @@ pub fn derive_point(
                     .iter()
                     .map(|r| keep.iter().map(|&k| r[k]).collect())
                     .collect();
+                let opts = DiffusionOptions::default();
                 let r = Ensemble::new(x, runs_v)
-                    .and_then(|e| diffusion_with_errors(&e, &DiffusionOptions::default()))
-                    .map(|(f, est)| {
+                    .and_then(|e| match diffusion_with_errors(&e, &opts) {
+                        Ok((f, est)) => Ok((f, est, "")),
+                        // No converged window: fit the last quarter of the lags and say so.
+                        Err(AnalysisError::WindowTooShort { .. }) => diffusion_tail_with_errors(
+                            &e, &opts,
+                        )
+                        .map(|(f, est)| {
+                            (
+                                f,
+                                est,
+                                " (last quarter of the lags: local slope not within 1 % anywhere)",
+                            )
+                        }),
+                        Err(other) => Err(other),
+                    })
+                    .map(|(f, est, how)| {
                         (
                             est,
                             format!(
-                                "fit window t = [{:.3}, {:.3}], chi2/dof = {:.2}",
+                                "fit window t = [{:.3}, {:.3}]{how}, chi2/dof = {:.2}",
                                 f.t_window.0, f.t_window.1, f.chi2_per_dof
                             ),
                         )

@@ -3,6 +3,7 @@
 mod campaign;
 mod fit;
 mod observe;
+mod paper;
 mod simulate;
 mod theory;
 
@@ -28,6 +29,10 @@ enum Command {
     Bench(simulate::BenchArgs),
     /// Time the phase sums ρ_q, j_q of the correlators (ns per particle per vector per sample).
     BenchObserve(observe::BenchObserveArgs),
+    /// The paper's figures, tables and report from reduced campaigns into results/NAME/.
+    Paper(paper::PaperArgs),
+    /// The figures a reduced campaign supports, into results/NAME/figures/.
+    Plot(paper::PlotArgs),
     /// Print the kinetic-theory and hydrodynamic predictions for a state point (or the paper's tables).
     Theory(theory::TheoryArgs),
 }
@@ -42,5 +47,7 @@ pub fn main_entry() -> anyhow::Result<()> {
         Command::Fit(a) => fit::run(&a),
         Command::Theory(a) => theory::run(&a),
         Command::BenchObserve(a) => observe::bench(&a),
+        Command::Paper(a) => paper::run_paper(&a),
+        Command::Plot(a) => paper::run_plot(&a),
     }
 }

@@ -1,0 +1,65 @@
+//! `granfluid paper` and `granfluid plot`: figures and report from reduced campaigns.
+
+use anyhow::Context;
+use clap::Args;
+use granfluid::campaign::Campaign;
+use granfluid::paper;
+use std::path::PathBuf;
+
+/// Arguments of `granfluid paper`.
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// The campaign files (a self-part and a collective campaign, reduced with `campaign tables`).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Name of the output folder: RESULTS/NAME/{report.md, figures/, tables/}.
+    #[arg(long, default_value = "paper")]
+    name: String,
+    /// Results folder of the campaigns and of the output.
+    #[arg(long, default_value = "results")]
+    results: PathBuf,
+}
+
+/// Arguments of `granfluid plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// Campaign file (reduced with `campaign tables`); figures go to RESULTS/NAME/figures/.
+    file: PathBuf,
+    /// Results folder.
+    #[arg(long, default_value = "results")]
+    results: PathBuf,
+}
+
+fn load(files: &[PathBuf]) -> anyhow::Result<Vec<Campaign>> {
+    files
+        .iter()
+        .map(|f| Campaign::load(f).with_context(|| format!("reading {}", f.display())))
+        .collect()
+}
+
+/// `granfluid paper`.
+pub fn run_paper(a: &PaperArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        granfluid::campaign::spec::valid_name(&a.name),
+        "--name {:?}: use 1–100 characters from A–Z a–z 0–9 - _ .",
+        a.name
+    );
+    let cs = load(&a.files)?;
+    let files = paper::make_paper(&cs, &a.results, &a.name)?;
+    println!(
+        "wrote {} files; report: {}",
+        files.len(),
+        a.results.join(&a.name).join("report.md").display()
+    );
+    Ok(())
+}
+
+/// `granfluid plot`.
+pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
+    let cs = load(std::slice::from_ref(&a.file))?;
+    let src = paper::sources(&cs, &a.results)?;
+    let dir = a.results.join(&cs[0].name).join("figures");
+    let figs = paper::draw(&src, &dir)?;
+    println!("wrote {} figures into {}", figs.len(), dir.display());
+    Ok(())
+}
