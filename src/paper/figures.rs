@@ -620,7 +620,7 @@ fn omegamax(c: &Part) -> Result<Option<Fig>, PaperError> {
     });
     figure.inset = Some(Inset {
         panel: 0,
-        rect: (0.55, 0.55, 0.43, 0.4),
+        rect: (0.6, 0.64, 0.38, 0.32),
         content: Panel {
             title: "ε = 0.9 solid, 0.8 dash-dot".into(),
             x: Axis::lin("q"),
@@ -767,5 +767,75 @@ fn transport_of_q(c: &Part, quantity: &str, stem: &str) -> Result<Option<Fig>, P
             legend: LegendPos::UpperRight,
             ..Panel::default()
         }),
+    }))
+}
+
+/// The speed/accuracy trade (README): relative error of D, c and D_T against the CPU seconds
+/// spent, as N, the number of runs and the production time vary, from
+/// `results/speed-accuracy/study.parquet` (written by `scripts/speed-accuracy.sh`).
+pub fn speed_accuracy(study: &Tab) -> Result<Option<Fig>, PaperError> {
+    let t = &study.table;
+    let strs = |name: &str| match t.column(name) {
+        Some(granfluid_io::ColumnData::Str(v)) => Some(v.clone()),
+        _ => None,
+    };
+    let (Some(quantity), Some(axis)) = (strs("quantity"), strs("axis")) else {
+        return Ok(None);
+    };
+    let col = |name: &str| t.f64_column(name).map(|v| v.to_vec());
+    let (Some(cpu), Some(rel), Some(setting)) = (col("cpu_s"), col("rel_err"), col("setting"))
+    else {
+        return Ok(None);
+    };
+    let mut qs: Vec<String> = quantity.clone();
+    qs.dedup();
+    qs.sort();
+    qs.dedup();
+    let mut panels = Vec::new();
+    for q in &qs {
+        let mut sv = Vec::new();
+        for (ci, ax) in ["N", "runs", "t_run"].iter().enumerate() {
+            let mut rows: Vec<usize> = (0..quantity.len())
+                .filter(|&i| &quantity[i] == q && axis[i] == *ax)
+                .collect();
+            rows.sort_by(|&a, &b| setting[a].total_cmp(&setting[b]));
+            if rows.is_empty() {
+                continue;
+            }
+            let x = rows.iter().map(|&i| cpu[i]).collect();
+            let y = rows.iter().map(|&i| rel[i]).collect();
+            sv.push(Series::new(
+                format!("vary {ax}"),
+                x,
+                y,
+                Style::LinePoints,
+                ci,
+            ));
+        }
+        // Guide: error ∝ CPU^(−1/2), through the first point of the runs axis.
+        if let Some(i) = (0..quantity.len()).find(|&i| &quantity[i] == q && axis[i] == "runs") {
+            let x: Vec<f64> = (0..=20)
+                .map(|k| cpu[i] * 10f64.powf(k as f64 / 10.0))
+                .collect();
+            let y = x.iter().map(|c| rel[i] * (cpu[i] / c).sqrt()).collect();
+            sv.push(Series::new("∝ CPU^(−1/2)", x, y, Style::Dashed, 6));
+        }
+        panels.push(Panel {
+            title: q.clone(),
+            x: Axis::log("CPU time [s]"),
+            y: Axis::log("relative error"),
+            series: sv,
+            legend: LegendPos::UpperRight,
+            ..Panel::default()
+        });
+    }
+    if panels.is_empty() {
+        return Ok(None);
+    }
+    let n = panels.len();
+    Ok(Some(Fig {
+        stem: "speed_accuracy".into(),
+        caption: "Relative statistical error (jackknife over runs) against the CPU seconds of the runs, as N, the number of runs and the production time vary (scripts/speed-accuracy.sh); dashed: the ideal CPU^(−1/2).".into(),
+        figure: Figure::grid(panels, n),
     }))
 }

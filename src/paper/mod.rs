@@ -60,6 +60,8 @@ pub struct Sources {
     pub collective: Option<Part>,
     /// CPU seconds per campaign (name, N, runs, CPU s), where the run records are present.
     pub costs: Vec<(String, usize, usize, f64)>,
+    /// `results/speed-accuracy/study.parquet`, if present.
+    pub study: Option<Tab>,
 }
 
 /// Load the reduced tables of one campaign.
@@ -104,6 +106,7 @@ pub fn sources(campaigns: &[Campaign], results: &Path) -> Result<Sources, PaperE
         self_part: None,
         collective: None,
         costs: Vec::new(),
+        study: Tab::read(&results.join("speed-accuracy").join("study.parquet"))?,
     };
     for c in campaigns {
         let p = load_part(c, results)?;
@@ -121,7 +124,11 @@ pub fn sources(campaigns: &[Campaign], results: &Path) -> Result<Sources, PaperE
 /// Draw every figure the sources support into `dir`; returns (stem, caption) per figure.
 pub fn draw(src: &Sources, dir: &Path) -> Result<Vec<(String, String)>, PaperError> {
     let mut out = Vec::new();
-    for f in figures::all(src)? {
+    let mut all = figures::all(src)?;
+    if let Some(study) = &src.study {
+        all.extend(figures::speed_accuracy(study)?);
+    }
+    for f in all {
         let path = dir.join(format!("{}.png", f.stem));
         granfluid_plot::render(&f.figure, &path).map_err(|e| PaperError::Plot {
             stem: f.stem.clone(),

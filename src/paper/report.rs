@@ -318,3 +318,28 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
     write_parquet(&path, &table, &meta())?;
     Ok(path)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_carry_two_significant_digits_of_their_error() {
+        assert_eq!(pm(1.23456, 0.0123), "1.235 ± 0.012");
+        assert_eq!(pm(2.5, 0.31), "2.50 ± 0.31");
+        assert_eq!(pm(12.0, 1.5), "12.0 ± 1.5");
+        assert_eq!(pm(f64::NAN, 0.1), "–");
+        assert_eq!(pm(0.5, f64::NAN), "0.5000");
+    }
+
+    #[test]
+    fn paper_qc_table_matches_eq_qc() {
+        // The printed Table qcvalues is Eq. (qc) rounded to two digits.
+        for (eta, eps, printed) in PAPER_QC {
+            assert!(
+                (q_c(eta, eps) - printed).abs() <= 0.005 + 1e-12,
+                "{eta} {eps}"
+            );
+        }
+    }
+}

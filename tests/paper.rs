@@ -1,0 +1,95 @@
+//! `granfluid paper` end to end on two tiny campaigns: every figure the data supports is drawn
+//! and the report carries the paper's tables.
+
+use granfluid::campaign::reduce::reduce;
+use granfluid::campaign::tables::write_tables;
+use granfluid::campaign::{Campaign, NoProgress, run_campaign};
+use std::sync::atomic::AtomicBool;
+
+const SELF: &str = r#"
+name = "tiny-self"
+seed = 1
+n = 500
+eta = [0.1, 0.2]
+eps = [0.9, 1.0]
+runs = 2
+[phases]
+t_eq = 5.0
+t_relax = 5.0
+t_run = 20.0
+[observe]
+observables = ["msd", "fs"]
+q = [1.0, 6.8]
+self_lag_min = 0.01
+"#;
+
+const COLL: &str = r#"
+name = "tiny-coll"
+seed = 2
+n = 500
+eta = [0.1]
+eps = [0.9]
+runs = 3
+[phases]
+t_eq = 5.0
+t_relax = 5.0
+t_run = 30.0
+[observe]
+observables = ["fqt", "cl", "sqw", "clw"]
+q = [0.6, 0.8, 1.0, 1.5]
+max_lag_cap = 7.5
+"#;
+
+#[test]
+fn paper_draws_figures_and_tables_from_reduced_campaigns() {
+    let tmp = tempfile::tempdir().unwrap();
+    let res = tmp.path().join("results");
+    let mut cs = Vec::new();
+    for text in [SELF, COLL] {
+        let c = Campaign::from_toml(text, "c.toml").unwrap();
+        run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+        reduce(&c, &res).unwrap();
+        write_tables(&c, &res).unwrap();
+        granfluid::campaign::derived::write_derived(&c, &res).unwrap();
+        cs.push(c);
+    }
+    let files = granfluid::paper::make_paper(&cs, &res, "p").unwrap();
+    let root = res.join("p");
+    for stem in [
+        "fsqt", "tau", "msdeps08", "Gaussian", "Dofeta", "superpos", "Fqt", "Clt", "Clomega",
+        "omegamax", "DTofq", "nulofq",
+    ] {
+        let f = root.join("figures").join(format!("{stem}.png"));
+        let bytes = std::fs::read(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert_eq!(&bytes[1..4], b"PNG", "{stem}");
+        assert!(files.contains(&f));
+    }
+    let report = std::fs::read_to_string(root.join("report.md")).unwrap();
+    for heading in [
+        "Crossover wave number",
+        "Speed of sound",
+        "Transport coefficients",
+        "Self-diffusion D",
+        "![fsqt](figures/fsqt.png)",
+    ] {
+        assert!(report.contains(heading), "report lacks {heading}");
+    }
+    // The q_c column is Eq. (qc) next to the paper's printed value.
+    assert!(report.contains("| 0.1 | 0.9 | 0.329 | 0.33 |"), "{report}");
+    for t in ["qc", "sound", "transport", "self"] {
+        assert!(
+            root.join("tables").join(format!("{t}.parquet")).exists(),
+            "{t}"
+        );
+    }
+    // A campaign that was never reduced is named in the error.
+    let other = Campaign::from_toml(&SELF.replace("tiny-self", "never-run"), "c.toml").unwrap();
+    let e = granfluid::paper::make_paper(&[other], &res, "q")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("never-run") && e.contains("campaign reduce"),
+        "{e}"
+    );
+}
