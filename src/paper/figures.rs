@@ -274,21 +274,35 @@ fn gaussian(s: &Part) -> Result<Option<Fig>, PaperError> {
         .derived
         .one(eta, eps, "D", None)
         .map_or(f64::NAN, |r| r.n_runs);
+    // Inset: the non-Gaussian parameter α2(t) = 3⟨Δr⁴⟩/(5⟨Δr²⟩²) − 1 that measures the deviation.
+    let a2 = positive_x(msd.curve("t", "alpha2", eta, eps, None, None)?);
+    let mut figure = Figure::single(Panel {
+        title: format!("Gaussian approximation, η = {eta}, ε = {eps}"),
+        x: Axis::log("t"),
+        y: Axis::lin("F_incoh(q, t)").range(0.0, 1.02),
+        series: series_v,
+        legend: LegendPos::LowerLeft,
+        ..Panel::default()
+    });
+    figure.inset = Some(Inset {
+        panel: 0,
+        rect: (0.05, 0.3, 0.3, 0.36),
+        content: Panel {
+            title: "α2(t)".into(),
+            x: Axis::log("t"),
+            y: Axis::lin("α2"),
+            series: vec![with_err(String::new(), &a2, Style::Line, 6)],
+            legend: LegendPos::None,
+            ..Panel::default()
+        },
+    });
     Ok(Some(Fig {
         stem: "Gaussian".into(),
         caption: format!(
-            "F_incoh(q,t) (solid) and its Gaussian approximation exp(−q²⟨Δr²(t)⟩/6) (dashed) at η = {eta}, ε = {eps}, {runs} runs of N = {}.",
+            "F_incoh(q,t) (solid) and its Gaussian approximation exp(−q²⟨Δr²(t)⟩/6) (dashed) at η = {eta}, ε = {eps}, {runs} runs of N = {}; inset: the non-Gaussian parameter α2(t).",
             s.n
         ),
-        figure: Figure::single(Panel {
-            title: format!("Gaussian approximation, η = {eta}, ε = {eps}"),
-            x: Axis::log("t"),
-            y: Axis::lin("F_incoh(q, t)").range(0.0, 1.02),
-            series: series_v,
-            legend: LegendPos::LowerLeft,
-            note: Some("solid: F_incoh, dashed: exp(−q²⟨Δr²⟩/6)".into()),
-            ..Panel::default()
-        }),
+        figure,
     }))
 }
 

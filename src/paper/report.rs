@@ -304,6 +304,49 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
         }
     }
     let _ = writeln!(md);
+    // The paper's text: τ grows from the lowest to the highest η by a factor of 12 (ε = 0.9)
+    // and 7 (ε = 0.8), more for ε = 1; its q is not stated, so give the ratio at every q.
+    if let (Some(&lo), Some(&hi)) = (s.eta.first(), s.eta.last()) {
+        let _ = writeln!(
+            md,
+            "Growth of τ from η = {lo} to η = {hi} at every q (paper text: a factor of 12 at ε = 0.9 and 7 at ε = 0.8, larger at ε = 1; the paper's q is not stated):\n"
+        );
+        let _ = writeln!(
+            md,
+            "| q | {} |",
+            s.eps
+                .iter()
+                .map(|e| format!("ε = {e}"))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+        let _ = writeln!(md, "|---|{}", "---|".repeat(s.eps.len()));
+        let qts: Vec<f64> = s
+            .derived
+            .of(lo, s.eps[0], "tau")
+            .iter()
+            .map(|r| r.q_target)
+            .collect();
+        for qt in qts {
+            let mut cells = Vec::new();
+            let mut qshow = f64::NAN;
+            for &eps in &s.eps {
+                let a = s.derived.one(lo, eps, "tau", Some(qt));
+                let b = s.derived.one(hi, eps, "tau", Some(qt));
+                qshow = a.map_or(qshow, |r| r.q);
+                cells.push(match (a, b) {
+                    (Some(a), Some(b)) if a.value > 0.0 && b.value.is_finite() => {
+                        let r = b.value / a.value;
+                        let e = r * ((a.err / a.value).powi(2) + (b.err / b.value).powi(2)).sqrt();
+                        pm(r, e)
+                    }
+                    _ => "–".into(),
+                });
+            }
+            let _ = writeln!(md, "| {qshow:.2} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(md);
+    }
     let [e, p, d, de, en, ga, ta, tae] = t;
     let table = Table::new()
         .f64("eta", e)
