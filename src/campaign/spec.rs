@@ -429,7 +429,7 @@ impl Campaign {
 
     /// Phase durations at (η, ε): `[phases]` with the `[[point]]` overrides applied in order.
     pub fn phases_at(&self, eta: f64, eps: f64) -> Phases {
-        let mut p = self.phases.clone();
+        let mut p = self.phases;
         for o in self.points.iter().filter(|o| o.applies(eta, eps)) {
             p.t_eq = o.t_eq.unwrap_or(p.t_eq);
             p.t_relax = o.t_relax.unwrap_or(p.t_relax);
