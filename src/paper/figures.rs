@@ -774,7 +774,7 @@ fn transport_of_q(c: &Part, quantity: &str, stem: &str) -> Result<Option<Fig>, P
         ),
         figure: Figure::single(Panel {
             title: format!("{sym}(q) from the S(q,ω) fits"),
-            x: Axis::log("q"),
+            x: Axis::log("q").range(0.1, 4.0),
             y: Axis::log(sym),
             series: sv,
             arrows,
