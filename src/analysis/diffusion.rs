@@ -202,12 +202,22 @@ pub fn diffusion_with_errors(
         (ss / (n_runs - 1.0) / n_runs).sqrt()
     };
     let w = window(t, &mean, &sem, &secant_sigma, opts)?;
-    let fit = diffusion_fit_window(t, &mean, &sem, w)?;
-    // The weights stay those of the full ensemble: re-estimating them from n − 1 runs adds
-    // noise and is impossible for n = 2 (the paper's N = 200000 ensembles).
+    fit_on_window(ens, &mean, &sem, w)
+}
+
+/// The line fit on `window` with the jackknife over runs. The weights stay those of the full
+/// ensemble: re-estimating them from n − 1 runs adds noise and is impossible for n = 2 (the
+/// paper's N = 200000 ensembles).
+fn fit_on_window(
+    ens: &Ensemble,
+    mean: &[f64],
+    sem: &[f64],
+    window: (usize, usize),
+) -> Result<(DiffusionFit, Estimate), AnalysisError> {
+    let fit = diffusion_fit_window(&ens.x, mean, sem, window)?;
     let jk = jackknife(&[ens], |c| {
         Ok(vec![
-            diffusion_fit_window(&ens.x, &c[0].mean, &sem, fit.window)?.d,
+            diffusion_fit_window(&ens.x, &c[0].mean, sem, window)?.d,
         ])
     })?;
     let estimate = Estimate {
@@ -230,18 +240,7 @@ pub fn diffusion_tail_with_errors(
     let (t, mean, sem) = (&ens.x, ens.mean(), ens.sem());
     let n = t.len();
     let n_tail = ((n as f64 * opts.tail_fraction).round() as usize).clamp(3, n);
-    let fit = diffusion_fit_window(t, &mean, &sem, (n - n_tail, n))?;
-    let jk = jackknife(&[ens], |c| {
-        Ok(vec![
-            diffusion_fit_window(&ens.x, &c[0].mean, &sem, fit.window)?.d,
-        ])
-    })?;
-    let estimate = Estimate {
-        value: fit.d,
-        sigma_cov: fit.d_err,
-        sigma_jackknife: jk.sigma[0],
-    };
-    Ok((fit, estimate))
+    fit_on_window(ens, &mean, &sem, (n - n_tail, n))
 }
 
 /// Gaussian approximation of the incoherent scattering function, Eq. (Eq:Gaussian):

@@ -12,14 +12,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// q_c a of the paper's Table qcvalues (as printed), for the comparison column.
-pub const PAPER_QC: [(f64, f64, f64); 6] = [
-    (0.05, 0.8, 0.21),
-    (0.05, 0.9, 0.14),
-    (0.1, 0.8, 0.48),
-    (0.1, 0.9, 0.33),
-    (0.2, 0.8, 1.29),
-    (0.2, 0.9, 0.89),
-];
+pub use crate::theory::crossover::TABLE_QCVALUES as PAPER_QC;
 
 fn pm(v: f64, e: f64) -> String {
     if !v.is_finite() {
@@ -148,14 +141,7 @@ fn sound_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperEr
     );
     let _ = writeln!(md, "| η | ε | c (ω_max) | Eq. c1 | Eq. c2 | fit |");
     let _ = writeln!(md, "|---|---|---|---|---|---|");
-    let mut t = (
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-    );
+    let mut t: [Vec<f64>; 6] = Default::default();
     for &eta in &c.eta {
         for &eps in &c.eps {
             let r = c.derived.one(eta, eps, "c", None);
@@ -166,22 +152,23 @@ fn sound_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperEr
                 row_pm(r),
                 r.map_or("", |r| r.note.as_str())
             );
-            t.0.push(eta);
-            t.1.push(eps);
-            t.2.push(r.map_or(f64::NAN, |r| r.value));
-            t.3.push(r.map_or(f64::NAN, |r| r.err));
-            t.4.push(v1);
-            t.5.push(v2);
+            t[0].push(eta);
+            t[1].push(eps);
+            t[2].push(r.map_or(f64::NAN, |r| r.value));
+            t[3].push(r.map_or(f64::NAN, |r| r.err));
+            t[4].push(v1);
+            t[5].push(v2);
         }
     }
     let _ = writeln!(md);
+    let [e, p, v, ve, v1, v2] = t;
     let table = Table::new()
-        .f64("eta", t.0)
-        .f64("eps", t.1)
-        .f64("c", t.2)
-        .f64("c_err", t.3)
-        .f64("c1", t.4)
-        .f64("c2", t.5);
+        .f64("eta", e)
+        .f64("eps", p)
+        .f64("c", v)
+        .f64("c_err", ve)
+        .f64("c1", v1)
+        .f64("c2", v2);
     let path = dir.join("sound.parquet");
     write_parquet(&path, &table, &meta())?;
     Ok(path)
@@ -373,16 +360,5 @@ mod tests {
         assert_eq!(pm(12.0, 1.5), "12.0 ± 1.5");
         assert_eq!(pm(f64::NAN, 0.1), "–");
         assert_eq!(pm(0.5, f64::NAN), "0.5000");
-    }
-
-    #[test]
-    fn paper_qc_table_matches_eq_qc() {
-        // The printed Table qcvalues is Eq. (qc) rounded to two digits.
-        for (eta, eps, printed) in PAPER_QC {
-            assert!(
-                (q_c(eta, eps) - printed).abs() <= 0.005 + 1e-12,
-                "{eta} {eps}"
-            );
-        }
     }
 }

@@ -16,6 +16,16 @@ pub fn q_c(eta: f64, eps: f64) -> f64 {
         .sqrt()
 }
 
+/// The paper's Table qcvalues as printed: (η, ε, q_c a), two decimals.
+pub const TABLE_QCVALUES: [(f64, f64, f64); 6] = [
+    (0.05, 0.8, 0.21),
+    (0.05, 0.9, 0.14),
+    (0.1, 0.8, 0.48),
+    (0.1, 0.9, 0.33),
+    (0.2, 0.8, 1.29),
+    (0.2, 0.9, 0.89),
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -25,15 +35,7 @@ mod tests {
     #[test]
     fn table_qcvalues_of_the_paper() {
         // Table qcvalues, printed to two decimals: the value must round to the printed one.
-        let rows = [
-            (0.05, 0.8, 0.21),
-            (0.05, 0.9, 0.14),
-            (0.1, 0.8, 0.48),
-            (0.1, 0.9, 0.33),
-            (0.2, 0.8, 1.29),
-            (0.2, 0.9, 0.89),
-        ];
-        for (eta, eps, printed) in rows {
+        for (eta, eps, printed) in TABLE_QCVALUES {
             let q = q_c(eta, eps);
             assert_eq!(
                 format!("{q:.2}"),
