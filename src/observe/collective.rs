@@ -211,11 +211,11 @@ impl CollectiveCorrelator {
         cfg.validate()?;
         let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
         let kernel = PhaseKernel::new(&sets);
-        let q_ref = grid.shells.iter().map(|s| s.q_mean).fold(0.0f64, f64::max);
         let mut plans = Vec::new();
         let mut v0 = 0;
         for sh in &grid.shells {
-            let ratio = q_ref / sh.q_mean;
+            // r_s = max(1, q_ref/q_s) (module docs): shells above q_ref keep the base plan.
+            let ratio = (cfg.q_ref / sh.q_mean).max(1.0);
             let stride = match cfg.interval_scaling {
                 IntervalScaling::Fixed => 1,
                 IntervalScaling::InvQ => ((ratio + 1e-9).floor() as u64).max(1),
@@ -506,5 +506,30 @@ impl Observer for CollectiveCorrelator {
         while !self.plans.iter().any(|p| self.k.is_multiple_of(p.stride)) {
             self.k += 1;
         }
+    }
+}
+
+#[cfg(test)]
+mod plan_tests {
+    use super::*;
+
+    #[test]
+    fn sampling_plan_scales_with_the_configured_q_ref() {
+        // L = 2π: the lattice spacing is 1, so the shells sit at |q| = 1 and 2 exactly.
+        let l = 2.0 * std::f64::consts::PI;
+        let grid = QGrid::new(l, &[1.0, 2.0], Some(0.2), 48).unwrap();
+        let cfg = CollectiveConfig {
+            sample_dt: 0.1,
+            max_lag: 1.0,
+            max_lag_cap: 100.0,
+            ..CollectiveConfig::for_run(400.0)
+        };
+        // q_ref = 3 (default): r = 3 and 1.5, strides ⌊r⌋ = 3 and 1, lags 1·r² = 9 and 2.25.
+        let c = CollectiveCorrelator::new(cfg.clone(), 100, grid.clone(), true, false).unwrap();
+        assert_eq!(c.plan(), vec![(3, 30), (1, 23)]);
+        // Shells above q_ref keep the base plan (r = max(1, q_ref/q)).
+        let low = CollectiveConfig { q_ref: 1.5, ..cfg };
+        let c = CollectiveCorrelator::new(low, 100, grid, true, false).unwrap();
+        assert_eq!(c.plan(), vec![(1, 23), (1, 10)]);
     }
 }
