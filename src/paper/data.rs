@@ -31,6 +31,16 @@ impl XY {
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
     }
+
+    /// The points whose abscissa satisfies `keep`.
+    pub fn where_x(&self, keep: impl Fn(f64) -> bool) -> XY {
+        let rows: Vec<usize> = (0..self.x.len()).filter(|&i| keep(self.x[i])).collect();
+        XY {
+            x: rows.iter().map(|&i| self.x[i]).collect(),
+            y: rows.iter().map(|&i| self.y[i]).collect(),
+            err: rows.iter().map(|&i| self.err[i]).collect(),
+        }
+    }
 }
 
 impl Tab {

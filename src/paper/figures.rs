@@ -44,12 +44,7 @@ fn with_err(label: String, c: &XY, style: Style, color: usize) -> Series {
 
 /// Drop the t = 0 point (log time axes).
 fn positive_x(c: XY) -> XY {
-    let keep: Vec<usize> = (0..c.x.len()).filter(|&i| c.x[i] > 0.0).collect();
-    XY {
-        x: keep.iter().map(|&i| c.x[i]).collect(),
-        y: keep.iter().map(|&i| c.y[i]).collect(),
-        err: keep.iter().map(|&i| c.err[i]).collect(),
-    }
+    c.where_x(|x| x > 0.0)
 }
 
 /// The q_target nearest to `q` among `avail` (None if `avail` is empty).
@@ -555,14 +550,7 @@ fn clomega(c: &Part) -> Result<Option<Fig>, PaperError> {
     {
         let qm = t.q_of(eta, eps, q)?;
         let cv = t.curve("omega", "value", eta, eps, Some(q), Some("none"))?;
-        let keep: Vec<usize> = (0..cv.x.len())
-            .filter(|&i| cv.x[i] >= 0.0 && cv.x[i] <= 8.0)
-            .collect();
-        let cv = XY {
-            x: keep.iter().map(|&i| cv.x[i]).collect(),
-            y: keep.iter().map(|&i| cv.y[i]).collect(),
-            err: keep.iter().map(|&i| cv.err[i]).collect(),
-        };
+        let cv = cv.where_x(|w| (0.0..=8.0).contains(&w));
         series_v.push(with_err(format!("q = {qm:.2}"), &cv, Style::LinePoints, ci));
     }
     Ok(Some(Fig {
@@ -685,14 +673,7 @@ fn sqw_fit(
                 .fold(0.0, f64::max)
                 .max(1e-3)
                 * 1.3;
-        let keep: Vec<usize> = (0..d.x.len())
-            .filter(|&i| d.x[i] >= 0.0 && d.x[i] <= w_hi)
-            .collect();
-        let dk = XY {
-            x: keep.iter().map(|&i| d.x[i]).collect(),
-            y: keep.iter().map(|&i| d.y[i]).collect(),
-            err: keep.iter().map(|&i| d.err[i]).collect(),
-        };
+        let dk = d.where_x(|w| (0.0..=w_hi).contains(&w));
         let mut sv = vec![with_err("simulation".into(), &dk, Style::OpenPoints, 0)];
         let mut note = String::new();
         if let (Some(a), Some(b)) = (fit_dt, fit_nu)
