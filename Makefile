@@ -2,6 +2,8 @@
 #
 #   make test        unit + physics tests in an optimised test profile (a few minutes on 2 cores)
 #   make test-long   the long physics checks (marked #[ignore]), tens of minutes
+#   make bless-golden re-record the golden run summaries (tests/golden.rs) after an intended change
+#   make golden-hashes every output byte of campaign, paper-quick, simulate against the recorded hashes
 #   make bench       engine throughput table (median of 3 runs per point, one thread)
 #   make test-slurm  the job-array path on a real single-node Slurm (installs Debian's slurm, as root)
 #   make campaign    the default campaign end to end: run → reduce → tables (results/default/)
@@ -15,13 +17,23 @@ PROFILE_TEST := --profile test-opt
 BIN := $(or $(CARGO_TARGET_DIR),target)/release/granfluid
 export GRANFLUID_BIN := $(abspath $(BIN))
 
-.PHONY: build test test-long test-slurm bench lint campaign paper paper-quick
+.PHONY: build test test-long test-slurm bench lint campaign paper paper-quick bless-golden golden-hashes
 
 build:
 	$(CARGO) build --release
 
 test:
 	$(CARGO) test --workspace --all-targets $(PROFILE_TEST)
+
+# Re-record tests/golden/summaries.json after a change that moves trajectories on purpose
+# (say in the commit which change and why).
+bless-golden:
+	GRANFLUID_BLESS=1 $(CARGO) test $(PROFILE_TEST) --test golden
+
+# SHA-256 of every output of make campaign, make paper-quick and a fixed-seed simulate against
+# tests/golden/outputs.sha256 (scripts/golden-hashes.sh record re-records them).
+golden-hashes: build
+	GRANFLUID_BIN=$(GRANFLUID_BIN) bash scripts/golden-hashes.sh check
 
 test-long:
 	$(CARGO) test --workspace $(PROFILE_TEST) -- --ignored

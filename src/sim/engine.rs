@@ -951,6 +951,16 @@ impl Engine {
     pub fn velocities(&self) -> Vec<[f64; 3]> {
         self.p.iter().map(|q| q.v).collect()
     }
+
+    /// Unwrapped positions of all particles now, r_i(t) + L·image_i (a copy), O(N).
+    pub fn positions_now(&self) -> Vec<[f64; 3]> {
+        (0..self.n)
+            .map(|i| {
+                let r = self.pos_at(i, self.t_now);
+                std::array::from_fn(|k| r[k] + self.img[i][k] as f64 * self.l)
+            })
+            .collect()
+    }
 }
 
 /// The kernel for a requested kind: AVX-512 when asked for (or `auto`) and available.
