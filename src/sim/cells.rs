@@ -9,6 +9,9 @@
 //!
 //! Cell coordinates are packed into one `u32` (10 bits per axis), so M ≤ 1023.
 
+use super::error::SimError;
+use super::params::SimParams;
+
 /// Number of slots copied per gather step.
 pub const CHUNK: usize = 8;
 
@@ -40,6 +43,22 @@ pub struct CellList {
 }
 
 impl CellList {
+    /// The cell list for a simulation's box (cells of side ≥ (1+δ)a), or an error that says
+    /// how to fix the input.
+    pub fn for_params(params: &SimParams) -> Result<CellList, SimError> {
+        let l = params.box_side();
+        let hull = 1.0 + params.delta;
+        CellList::new(l, hull).ok_or_else(|| {
+            SimError::Infeasible(format!(
+                "box side L = {l:.4} (n = {}, eta = {}) must hold between 3 and 1023 cells of side (1+delta)a = {hull}: \
+                 use n ≥ {} at this eta",
+                params.n,
+                params.eta,
+                (params.eta * 6.0 / std::f64::consts::PI * (3.0 * hull).powi(3)).ceil() as u64
+            ))
+        })
+    }
+
     /// A list for a box of side `l` with minimum cell side `min_side`; `None` if fewer than three
     /// cells fit per axis or more than 1023 would.
     pub fn new(l: f64, min_side: f64) -> Option<CellList> {

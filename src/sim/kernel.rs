@@ -12,7 +12,9 @@
 //! and break ties towards the smaller particle index, so they return bit-identical results: the
 //! choice of kernel never changes a trajectory.
 
-use super::engine::Particle;
+use super::error::SimError;
+use super::params::KernelKind;
+use super::particle::Particle;
 
 /// "No partner".
 pub const NONE: u32 = u32::MAX;
@@ -28,6 +30,33 @@ pub enum Kernel {
 }
 
 impl Kernel {
+    /// The kernel for a requested kind: AVX-512 when asked for (or `auto`) and available.
+    pub fn select(kind: KernelKind, n: usize) -> Result<Kernel, SimError> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let fits = n < (1 << 28);
+            match kind {
+                KernelKind::Scalar => Ok(Kernel::Scalar),
+                KernelKind::Auto if Kernel::avx512_available() && fits => Ok(Kernel::Avx512),
+                KernelKind::Auto => Ok(Kernel::Scalar),
+                KernelKind::Avx512 if Kernel::avx512_available() && fits => Ok(Kernel::Avx512),
+                KernelKind::Avx512 => Err(SimError::Infeasible(
+                    "kernel = avx512 needs a processor with AVX-512F/VL and n < 2^28; use kernel = auto or scalar".into(),
+                )),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = n;
+            match kind {
+                KernelKind::Avx512 => Err(SimError::Infeasible(
+                    "kernel = avx512 is only available on x86_64".into(),
+                )),
+                _ => Ok(Kernel::Scalar),
+            }
+        }
+    }
+
     /// Whether this processor can run the AVX-512 kernel.
     pub fn avx512_available() -> bool {
         #[cfg(target_arch = "x86_64")]

@@ -1,20 +1,32 @@
 //! The EDMD engine: driven inelastic hard spheres with virtual hulls (paper, Sec. II).
 //!
-//! Layers: [`params`] (inputs and their ranges), [`init`] (lattice, velocities, pairing),
-//! [`cells`] (cell list), [`queue`] (event queues), [`kernel`] (pair prediction), [`engine`] (the event loop and the collision
-//! rules), [`observer`] (the sampling hook), [`stats`] (on-the-fly scalars), [`run`] (the three
-//! phases of a run).
+//! Layers, after DynamO's split of roles:
+//! - [`params`]: inputs, their ranges and defaults; [`init`]: lattice, velocities, pairing;
+//! - [`particle`]: one sphere's state at its local clock and its scheduled events;
+//! - [`geometry`]: the periodic box; [`cells`]: the cell list; [`queue`]: event queues;
+//! - [`kernel`]: pair prediction (when two spheres meet);
+//! - [`rules`]: what happens when they do (restitution, virtual hulls, the TC model);
+//! - [`drive`]: momentum-conserving pair kicks;
+//! - [`systems`]: synchronisation points, observer samples, energy books, diagnostics;
+//! - [`engine`]: the event loop that dispatches to all of the above;
+//! - [`observer`]: the sampling hook; [`stats`]: on-the-fly scalars; [`run`]: the three phases
+//!   of a run.
 
 pub mod cells;
+pub mod drive;
 pub mod engine;
 pub mod error;
+pub mod geometry;
 pub mod init;
 pub mod kernel;
 pub mod observer;
 pub mod params;
+pub mod particle;
 pub mod queue;
+pub mod rules;
 pub mod run;
 pub mod stats;
+pub mod systems;
 
 pub use engine::Engine;
 pub use error::SimError;

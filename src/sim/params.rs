@@ -130,7 +130,7 @@ impl SimParams {
 
     /// Box side L from N and η: η = Nπa³/(6L³).
     pub fn box_side(&self) -> f64 {
-        (self.n as f64 * std::f64::consts::PI / (6.0 * self.eta)).cbrt()
+        super::geometry::PeriodicBox::side_for(self.n, self.eta)
     }
 
     /// The kick rate per particle actually used.
@@ -159,9 +159,7 @@ impl SimParams {
                 "0 < eta < 0.74 (close packing)",
             ));
         }
-        if !(0.0..=1.0).contains(&self.eps) {
-            return Err(SimError::range("eps", self.eps, "0 ≤ eps ≤ 1"));
-        }
+        Self::check_eps(self.eps)?;
         if !(self.delta > 0.0 && self.delta < 0.1) {
             return Err(SimError::range("delta", self.delta, "0 < delta < 0.1"));
         }
@@ -172,23 +170,33 @@ impl SimParams {
             return Err(SimError::range("sync_dt", self.sync_dt, "sync_dt > 0"));
         }
         if self.drive {
-            if self.n % 2 == 1 {
-                return Err(SimError::range(
-                    "n",
-                    self.n,
-                    "an even n when pair driving is on",
-                ));
-            }
-            if let Some(f) = self.f_dr
-                && !(f > 0.0 && f.is_finite())
-            {
-                return Err(SimError::range("f_dr", f, "f_dr > 0"));
-            }
-            if let Some(x) = self.xi0_sq
-                && !(x >= 0.0 && x.is_finite())
-            {
-                return Err(SimError::range("xi0_sq", x, "xi0_sq ≥ 0"));
-            }
+            Self::check_driving(self.n, self.f_dr, self.xi0_sq)?;
+        }
+        Ok(())
+    }
+
+    /// The range of the restitution ε.
+    pub fn check_eps(eps: f64) -> Result<(), SimError> {
+        if !(0.0..=1.0).contains(&eps) {
+            return Err(SimError::range("eps", eps, "0 ≤ eps ≤ 1"));
+        }
+        Ok(())
+    }
+
+    /// The ranges of the pair driving: an even N, f_Dr > 0 and ξ0² ≥ 0 (where given).
+    pub fn check_driving(n: usize, f_dr: Option<f64>, xi0_sq: Option<f64>) -> Result<(), SimError> {
+        if n % 2 == 1 {
+            return Err(SimError::range("n", n, "an even n when pair driving is on"));
+        }
+        if let Some(f) = f_dr
+            && !(f > 0.0 && f.is_finite())
+        {
+            return Err(SimError::range("f_dr", f, "f_dr > 0"));
+        }
+        if let Some(x) = xi0_sq
+            && !(x >= 0.0 && x.is_finite())
+        {
+            return Err(SimError::range("xi0_sq", x, "xi0_sq ≥ 0"));
         }
         Ok(())
     }

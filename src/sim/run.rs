@@ -324,7 +324,7 @@ pub fn run_phases_with(
 /// kicks put in (3/2) m ξ0² per particle, so ξ0² = (2/3) P / T^{3/2}. Each window's estimate is
 /// applied to the next window; the final value is the mean of the estimates of the second half
 /// of the windows, and it stays frozen during production.
-fn calibrate(e: &mut Engine, t_relax: f64, hook: &mut ProgressHook<'_>) -> Result<f64, SimError> {
+fn calibrate(e: &mut Engine, t_relax: f64, hook: &mut ProgressHook<'_>) -> Result<(), SimError> {
     let n = e.n() as f64;
     let w = t_relax / CALIBRATION_WINDOWS as f64;
     let mut late = Vec::new();
@@ -349,5 +349,5 @@ fn calibrate(e: &mut Engine, t_relax: f64, hook: &mut ProgressHook<'_>) -> Resul
         let mean = late.iter().sum::<f64>() / late.len() as f64;
         e.set_xi0_sq(mean);
     }
-    Ok(e.xi0_sq())
+    Ok(())
 }
