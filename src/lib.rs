@@ -26,6 +26,7 @@
 //! ## Layers
 //! - [`analysis`]: estimators with covariance and jackknife errors (D, τ, ω_max, c, D_T, ν_l).
 //! - [`campaign`]: ensembles of runs, the results folder, reduction and tables.
+//! - [`limits`]: the allowed range of every input, written once.
 //! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
 //! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
 //! - [`observe`]: correlation functions on the fly (MSD, F_incoh, F(q,t), C_l(q,t), S(q), spectra)
@@ -33,9 +34,11 @@
 
 // Index loops over the three Cartesian components read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
+#![warn(missing_docs)]
 
 pub mod analysis;
 pub mod campaign;
+pub mod limits;
 pub mod observe;
 pub mod paper;
 pub mod sim;

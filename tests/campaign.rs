@@ -213,40 +213,6 @@ fn extending_a_campaign_keeps_existing_runs() {
     );
 }
 
-fn load_err(text: &str) -> String {
-    Campaign::from_toml(text, "c.toml").unwrap_err().to_string()
-}
-
-#[test]
-fn bad_campaign_files_name_the_key_value_and_range() {
-    let good = toml("ok", 256, "[0.1]", "[0.9]", 2, 5.0);
-    assert!(Campaign::from_toml(&good, "c.toml").is_ok());
-    let e = load_err("name = \"x\"\nseed = ");
-    assert!(e.contains("c.toml") && e.contains("line"), "{e}");
-    let e = load_err(&format!("{good}\nbogus = 1\n"));
-    assert!(e.contains("bogus"), "{e}");
-    let e = load_err(&toml("ok", 256, "[0.1, 0.8]", "[0.9]", 2, 5.0));
-    assert!(
-        e.contains("eta[1] = 0.8") && e.contains("0 < eta < 0.74") && e.contains("c.toml:5"),
-        "{e}"
-    );
-    let e = load_err(&toml("ok", 256, "[0.1]", "[1.2]", 2, 5.0));
-    assert!(
-        e.contains("eps[0] = 1.2") && e.contains("0 ≤ eps ≤ 1"),
-        "{e}"
-    );
-    let e = load_err(&toml("ok", 256, "[0.1]", "[0.9]", 0, 5.0));
-    assert!(e.contains("runs = 0"), "{e}");
-    for name in ["../evil", "a/b", "..", ".hidden", ""] {
-        let e = load_err(&toml(name, 256, "[0.1]", "[0.9]", 1, 5.0));
-        assert!(e.contains("invalid name"), "{name}: {e}");
-    }
-    let e = load_err(&toml("ok", 4, "[0.1]", "[0.9]", 1, 5.0));
-    assert!(e.contains("use n ≥"), "{e}");
-    let e = load_err(&toml("ok", 255, "[0.1]", "[0.9]", 1, 5.0));
-    assert!(e.contains("even n"), "{e}");
-}
-
 #[test]
 fn unwritable_and_foreign_results_folders_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
@@ -367,7 +333,7 @@ fn reported_errors_agree_with_sub_ensemble_scatter() {
             .map(|(_, r)| granfluid::campaign::runner::scalar(&r.summary, q))
             .collect();
         let subs: Vec<f64> = x.chunks(4).map(|c| c.iter().sum::<f64>() / 4.0).collect();
-        let (_, sub_sem) = granfluid::campaign::reduce::mean_sem(&subs);
+        let (_, sub_sem) = granfluid::analysis::mean_sem(&subs);
         let reported = sem_col[names.iter().position(|n| n == q).unwrap()];
         ratios.push(reported / sub_sem);
         eprintln!("{q}: reported SEM {reported:.3e}, sub-ensemble SEM {sub_sem:.3e}");
@@ -470,15 +436,5 @@ fn point_tables_set_phases_and_runs_per_state_point() {
     assert_eq!(r.ran, 9);
     let r = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
     assert_eq!((r.skipped, r.ran), (9, 0));
-    // A point naming a value that is not in the campaign is refused with its key and range.
-    let e = load_err(&format!("{base}\n[[point]]\neta = 0.3\nt_run = 1.0\n"));
-    assert!(
-        e.contains("point[0].eta = 0.3") && e.contains("one of eta"),
-        "{e}"
-    );
-    let e = load_err(&format!("{base}\n[[point]]\neta = 0.1\nt_run = -1.0\n"));
-    assert!(
-        e.contains("point[0].t_run = -1") && e.contains("t_run > 0"),
-        "{e}"
-    );
+    // Bad [[point]] tables: tests/bad-input/point.toml.
 }

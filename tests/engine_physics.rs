@@ -6,6 +6,7 @@
 //! the mean over runs, SEM = s/√k. Checks against a reference use 3·SEM (plus the stated
 //! systematic allowance of the reference itself); the tests are seeded, so they are deterministic.
 
+use granfluid::analysis::mean_sem;
 use granfluid::sim::{Dissipation, Engine, Observer, Phases, SimParams, Snapshot, run_phases};
 use granfluid::theory;
 
@@ -13,23 +14,11 @@ fn params(n: usize, eta: f64, eps: f64, seed: u64) -> SimParams {
     SimParams::new(n, eta, eps, seed)
 }
 
-fn mean_sem(x: &[f64]) -> (f64, f64) {
-    let k = x.len() as f64;
-    let m = x.iter().sum::<f64>() / k;
-    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1.0);
-    (m, (var / k).sqrt())
-}
-
 #[test]
 fn elastic_energy_momentum_and_overlap_over_a_million_collisions() {
     let mut p = params(2000, 0.3, 1.0, 11);
     p.drive = false;
-    let phases = Phases {
-        t_eq: 2.0,
-        t_relax: 0.0,
-        t_run: 100.0,
-        calibrate: false,
-    };
+    let phases = Phases::new(2.0, 0.0, 100.0);
     let out = run_phases(&p, &phases, &mut []).unwrap();
     let s = &out.summary;
     assert!(
@@ -62,12 +51,7 @@ fn elastic_equation_of_state_and_collision_rate() {
             let omega = theory::omega_e(eta, 1.0);
             // About 5·10⁵ collisions per run after 20 mean free times of equilibration.
             let t_run = 5e5 / (1000.0 * omega);
-            let phases = Phases {
-                t_eq: 20.0 / omega + 5.0,
-                t_relax: 0.0,
-                t_run,
-                calibrate: false,
-            };
+            let phases = Phases::new(20.0 / omega + 5.0, 0.0, t_run);
             let s = run_phases(&p, &phases, &mut []).unwrap().summary;
             assert!((s.temperature - 1.0).abs() < 1e-9);
             z.push(s.z_pressure);
@@ -169,12 +153,7 @@ fn driven_temperature_at_low_density_is_one() {
         let mut t = Vec::new();
         for seed in 0..4 {
             let p = params(2000, 0.05, eps, 300 + seed);
-            let phases = Phases {
-                t_eq: 10.0,
-                t_relax: 100.0,
-                t_run: 600.0,
-                calibrate: false,
-            };
+            let phases = Phases::new(10.0, 100.0, 600.0);
             let s = run_phases(&p, &phases, &mut []).unwrap().summary;
             assert!(s.momentum_max_abs < 1e-12 * s.n as f64);
             assert!(
@@ -190,40 +169,77 @@ fn driven_temperature_at_low_density_is_one() {
     }
 }
 
-/// The energy balance of the stationary state, in terms the simulation measures itself:
-/// input (3/2)ξ0² per particle equals the loss (ω/2)(1 − ε²)⟨g_n²⟩_coll/4. With the Enskog ξ0²
-/// = (1−ε²)ω_E(1)/3 this gives T^{3/2} · [ω/ω_E(T)] · [⟨g_n²⟩_coll/(4T)] = 1, which must hold
-/// to the statistical error. At η = 0.2 the steady T lies 1.5–4 % above 1 because precollisional
-/// velocity correlations lower ⟨g_n²⟩_coll below 4T and ω below ω_E (the hull and TC rules agree
-/// on this, see `hull_and_tc_agree`).
+/// Two-sided 99 % Student-t quantile for 3 degrees of freedom (4 runs): the error bars below come
+/// from 4 independent runs each, so their SEM has 3 degrees of freedom.
+const T99_DOF3: f64 = 5.841;
+
+/// What the driven temperature offset at η = 0.2 is: precollisional velocity correlations.
+///
+/// For uncorrelated Maxwellian pairs at temperature T the collision average of (g·n)² is 4T
+/// and the collision rate is the Enskog ω_E(T) (with the Carnahan–Starling χ). Molecular chaos at
+/// contact is exact for elastic hard spheres in equilibrium, so elastic runs must give
+/// ⟨(g·n)²⟩/4T = 1 within their statistical error, and ω/ω_E(T) = 1 within CS's own error
+/// (≈ 0.3 % at η = 0.2; 0.5 % allowed). Driven runs lose less energy per collision and collide
+/// less often than uncorrelated pairs would: both ratios fall below their elastic values by more
+/// than their combined error. Since the Enskog ξ0² balances the loss of uncorrelated pairs at
+/// T = 1, the fluid must heat up until T^{3/2}·(ω/ω_E)·(⟨(g·n)²⟩/4T) = 1; with both factors
+/// measured at core contact (independently of the energy lost at hull exits) this predicts the
+/// measured T, checked to 3 combined errors.
 #[test]
-fn driven_temperature_offset_is_explained_by_collision_statistics() {
-    for eps in [0.8, 0.9] {
-        let (mut closure, mut temps) = (Vec::new(), Vec::new());
-        for seed in 0..3 {
-            let p = params(2000, 0.2, eps, 400 + seed);
-            let phases = Phases {
-                t_eq: 10.0,
-                t_relax: 100.0,
-                t_run: 100.0,
-                calibrate: false,
-            };
-            let s = run_phases(&p, &phases, &mut []).unwrap().summary;
+fn driven_temperature_offset_is_precollisional_correlation() {
+    let eta = 0.2;
+    // (⟨(g·n)²⟩/4T, ω/ω_E(T), T) of 4 runs.
+    let ratios = |eps: f64, seed0: u64| {
+        let (mut g, mut w, mut t) = (Vec::new(), Vec::new(), Vec::new());
+        for seed in seed0..seed0 + 4 {
+            let mut p = params(2000, eta, eps, seed);
+            p.drive = eps < 1.0;
+            let t_relax = if p.drive { 100.0 } else { 0.0 };
+            let out = run_phases(&p, &Phases::new(10.0, t_relax, 100.0), &mut []).unwrap();
+            let s = &out.summary;
             assert!(s.momentum_max_abs < 1e-12 * s.n as f64);
             assert!(s.energy_books_error < 1e-10);
-            let gn2 = 4.0 * s.e_lost / ((1.0 - eps * eps) * s.collisions as f64);
-            let t = s.temperature;
-            closure.push(
-                t.powf(1.5) * (s.collision_rate / theory::omega_e(0.2, t)) * (gn2 / (4.0 * t)),
-            );
-            temps.push(t);
+            g.push(out.production.gn2_ratio(s.n));
+            w.push(s.collision_rate / theory::omega_e(eta, s.temperature));
+            t.push(s.temperature);
         }
-        let (c, cs) = mean_sem(&closure);
-        let (t, ts) = mean_sem(&temps);
-        eprintln!("eta 0.2 eps {eps}: T = {t:.5} ± {ts:.5}; balance closure = {c:.5} ± {cs:.5}");
-        assert!((c - 1.0).abs() < 3.0 * cs + 2e-3, "closure {c} ± {cs}");
-        assert!(t > 1.0 && t < 1.05, "T = {t}");
-    }
+        (mean_sem(&g), mean_sem(&w), mean_sem(&t))
+    };
+    let ((ge, ges), (we, wes), _) = ratios(1.0, 400);
+    let ((gd, gds), (wd, wds), (td, tds)) = ratios(0.8, 410);
+    eprintln!("elastic:  <gn²>/4T = {ge:.5} ± {ges:.5}, ω/ω_E(T) = {we:.5} ± {wes:.5}");
+    eprintln!(
+        "eps 0.8:  <gn²>/4T = {gd:.5} ± {gds:.5}, ω/ω_E(T) = {wd:.5} ± {wds:.5}, T = {td:.5} ± {tds:.5}"
+    );
+    // Elastic: the uncorrelated values.
+    assert!(
+        (ge - 1.0).abs() < T99_DOF3 * ges,
+        "elastic <gn²>/4T = {ge} ± {ges}"
+    );
+    assert!(
+        (we - 1.0).abs() < 5e-3 + T99_DOF3 * wes,
+        "elastic ω/ω_E = {we} ± {wes}"
+    );
+    // Driven: both below the elastic values, significantly.
+    let comb = |a: f64, b: f64| (a * a + b * b).sqrt();
+    assert!(
+        ge - gd > T99_DOF3 * comb(ges, gds),
+        "<gn²>/4T: elastic {ge}, driven {gd}"
+    );
+    assert!(
+        we - wd > T99_DOF3 * comb(wes, wds),
+        "ω/ω_E: elastic {we}, driven {wd}"
+    );
+    assert!(td - 1.0 > T99_DOF3 * tds, "driven T = {td} ± {tds}");
+    // The offset they predict (ω/ω_E relative to the elastic run, which removes CS's error).
+    let t_pred = ((wd / we) * gd).powf(-2.0 / 3.0);
+    let t_pred_err =
+        (2.0 / 3.0) * t_pred * (comb(wds / wd, wes / we).powi(2) + (gds / gd).powi(2)).sqrt();
+    eprintln!("eps 0.8:  T predicted by the correlations = {t_pred:.5} ± {t_pred_err:.5}");
+    assert!(
+        (t_pred - td).abs() < T99_DOF3 * comb(t_pred_err, tds) + 1e-3,
+        "T predicted {t_pred} ± {t_pred_err}, measured {td} ± {tds}"
+    );
 }
 
 /// Calibration at η = 0.4: the stationary T is 1 within 0.3 %. The stationary T is an
@@ -235,12 +251,7 @@ fn calibrated_driving_holds_unit_temperature_at_high_density() {
         let mut t = Vec::new();
         for seed in 0..4 {
             let p = params(2000, 0.4, eps, 500 + seed);
-            let phases = Phases {
-                t_eq: 10.0,
-                t_relax: 100.0,
-                t_run: 50.0,
-                calibrate: true,
-            };
+            let phases = Phases::new(10.0, 100.0, 50.0).calibrated();
             let s = run_phases(&p, &phases, &mut []).unwrap().summary;
             eprintln!(
                 "eta 0.4 eps {eps} seed {seed}: calibrated xi0² = {:.5} (Enskog {:.5}), T = {:.5}",
@@ -266,12 +277,7 @@ fn hull_and_tc_agree() {
         for seed in 0..4 {
             let mut p = params(2000, 0.2, 0.8, 600 + seed);
             p.dissipation = rule;
-            let phases = Phases {
-                t_eq: 10.0,
-                t_relax: 50.0,
-                t_run: 50.0,
-                calibrate: false,
-            };
+            let phases = Phases::new(10.0, 50.0, 50.0);
             let s = run_phases(&p, &phases, &mut []).unwrap().summary;
             t.push(s.temperature);
             w.push(s.collision_rate);
@@ -297,12 +303,7 @@ fn long_dense_driven_temperature_is_a_few_percent_high() {
         let mut t = Vec::new();
         for seed in 0..4 {
             let p = params(4000, 0.4, eps, 700 + seed);
-            let phases = Phases {
-                t_eq: 20.0,
-                t_relax: 100.0,
-                t_run: 200.0,
-                calibrate: false,
-            };
+            let phases = Phases::new(20.0, 100.0, 200.0);
             t.push(
                 run_phases(&p, &phases, &mut [])
                     .unwrap()
@@ -326,12 +327,7 @@ fn long_elastic_dense_equation_of_state() {
     for seed in 0..3 {
         let mut p = params(10976, 0.4, 1.0, 800 + seed);
         p.drive = false;
-        let phases = Phases {
-            t_eq: 20.0,
-            t_relax: 0.0,
-            t_run: 40.0,
-            calibrate: false,
-        };
+        let phases = Phases::new(20.0, 0.0, 40.0);
         let s = run_phases(&p, &phases, &mut []).unwrap().summary;
         z.push(s.z_pressure);
         diff.push(s.collision_rate - 6.0 * (s.z_pressure - 1.0) / std::f64::consts::PI.sqrt());

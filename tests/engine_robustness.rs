@@ -23,15 +23,7 @@ fn physics_json(s: &RunSummary) -> serde_json::Value {
 #[test]
 fn nearly_elastic_collapse_is_avoided_at_eps_0_05() {
     let p = SimParams::new(2000, 0.3, 0.05, 1);
-    let s = summary(
-        &p,
-        Phases {
-            t_eq: 5.0,
-            t_relax: 10.0,
-            t_run: 45.0,
-            calibrate: false,
-        },
-    );
+    let s = summary(&p, Phases::new(5.0, 10.0, 45.0));
     assert!(s.collisions >= 1_000_000, "{} collisions", s.collisions);
     // No Zeno cascade: the collision rate stays a small multiple of the Enskog rate at the
     // measured temperature (measured ≈ 2.2×; a collapse would diverge).
@@ -48,15 +40,7 @@ fn nearly_elastic_collapse_is_avoided_at_eps_0_05() {
 fn dense_elastic_fluid_near_freezing() {
     let mut p = SimParams::new(2000, 0.49, 1.0, 2);
     p.drive = false;
-    let s = summary(
-        &p,
-        Phases {
-            t_eq: 5.0,
-            t_relax: 0.0,
-            t_run: 10.0,
-            calibrate: false,
-        },
-    );
+    let s = summary(&p, Phases::new(5.0, 0.0, 10.0));
     assert!(s.max_overlap < 1e-10, "overlap {}", s.max_overlap);
     assert!(s.energy_books_error < 1e-10);
     assert!(s.z_pressure > 5.0 && s.z_pressure.is_finite());
@@ -66,15 +50,7 @@ fn dense_elastic_fluid_near_freezing() {
 fn tiny_hull_still_dissipates_once_per_episode() {
     let mut p = SimParams::new(2000, 0.2, 0.8, 3);
     p.delta = 1e-8;
-    let s = summary(
-        &p,
-        Phases {
-            t_eq: 5.0,
-            t_relax: 30.0,
-            t_run: 30.0,
-            calibrate: false,
-        },
-    );
+    let s = summary(&p, Phases::new(5.0, 30.0, 30.0));
     assert!(s.energy_books_error < 1e-10);
     assert_eq!(s.pending_overflow, 0);
     // Every contact episode ends with exactly one hull exit (± the episodes open at the ends).
@@ -88,17 +64,7 @@ fn tiny_hull_still_dissipates_once_per_episode() {
 fn long_run_keeps_energy() {
     let mut p = SimParams::new(32, 0.1, 1.0, 4);
     p.drive = false;
-    let out = run_phases(
-        &p,
-        &Phases {
-            t_eq: 0.0,
-            t_relax: 0.0,
-            t_run: 1e5,
-            calibrate: false,
-        },
-        &mut [],
-    )
-    .unwrap();
+    let out = run_phases(&p, &Phases::new(0.0, 0.0, 1e5), &mut []).unwrap();
     let s = &out.production;
     assert!(s.syncs >= 99_999);
     let rel = (s.ekin_end - s.ekin_start).abs() / s.ekin_start;
@@ -112,12 +78,7 @@ fn long_run_keeps_energy() {
 
 #[test]
 fn same_seed_same_run_and_queues_agree() {
-    let phases = Phases {
-        t_eq: 2.0,
-        t_relax: 5.0,
-        t_run: 5.0,
-        calibrate: true,
-    };
+    let phases = Phases::new(2.0, 5.0, 5.0).calibrated();
     let p = SimParams::new(1000, 0.2, 0.8, 5);
     let a = summary(&p, phases);
     let b = summary(&p, phases);
@@ -144,12 +105,7 @@ fn same_seed_same_run_and_queues_agree() {
 #[test]
 fn queues_agree_from_the_first_event() {
     for (n, eta, t_eq) in [(1000, 0.2, 0.0), (32, 0.3, 3.0)] {
-        let phases = Phases {
-            t_eq,
-            t_relax: 2.0,
-            t_run: 3.0,
-            calibrate: false,
-        };
+        let phases = Phases::new(t_eq, 2.0, 3.0);
         let mut p = SimParams::new(n, eta, 0.5, 9);
         p.queue = QueueKind::Tree;
         let a = summary(&p, phases);
@@ -162,16 +118,10 @@ fn queues_agree_from_the_first_event() {
 /// The AVX-512 and scalar kernels give bit-identical trajectories (driven, inelastic, dense).
 #[test]
 fn kernels_give_identical_trajectories() {
-    if !Kernel::avx512_available() {
-        eprintln!("no AVX-512 here: skipped (only the scalar kernel can run)");
+    if !Kernel::avx512_testable("kernels_give_identical_trajectories") {
         return;
     }
-    let phases = Phases {
-        t_eq: 2.0,
-        t_relax: 3.0,
-        t_run: 5.0,
-        calibrate: false,
-    };
+    let phases = Phases::new(2.0, 3.0, 5.0);
     let mut p = SimParams::new(2000, 0.4, 0.8, 8);
     p.kernel = KernelKind::Scalar;
     let a = summary(&p, phases);
@@ -185,12 +135,7 @@ fn kernels_give_identical_trajectories() {
 #[test]
 fn sampling_is_exact_and_does_not_perturb() {
     let p = SimParams::new(1000, 0.1, 0.9, 7);
-    let phases = Phases {
-        t_eq: 2.0,
-        t_relax: 5.0,
-        t_run: 10.0,
-        calibrate: false,
-    };
+    let phases = Phases::new(2.0, 5.0, 10.0);
     let plain = summary(&p, phases);
     let mut rec = Recorder::new(0.05, 201);
     let obs = run_phases(&p, &phases, &mut [&mut rec]).unwrap().summary;
@@ -307,12 +252,7 @@ fn impossible_input_names_the_parameter_and_range() {
         matches!(e, SimError::Infeasible(_)) && e.to_string().contains("use n ≥"),
         "{e}"
     );
-    let ph = Phases {
-        t_eq: 1.0,
-        t_relax: 1.0,
-        t_run: 0.0,
-        calibrate: false,
-    };
+    let ph = Phases::new(1.0, 1.0, 0.0);
     assert!(
         run_phases(&base, &ph, &mut [])
             .err()

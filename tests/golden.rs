@@ -29,10 +29,8 @@ const NOT_PHYSICS: [&str; 5] = [
 /// One pinned case: a name, the parameters and the phases.
 fn cases() -> Vec<(&'static str, SimParams, Phases)> {
     let phases = |t_eq, t_relax, t_run, calibrate| Phases {
-        t_eq,
-        t_relax,
-        t_run,
         calibrate,
+        ..Phases::new(t_eq, t_relax, t_run)
     };
     let mut hull = SimParams::new(500, 0.2, 0.8, 101);
     hull.dissipation = Dissipation::Hull;

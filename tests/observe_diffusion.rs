@@ -20,12 +20,7 @@ fn d_of_run(seed: u64) -> (f64, f64, f64) {
     let (n, eta) = (4000, 0.05);
     let mut p = SimParams::new(n, eta, 1.0, seed);
     p.drive = false;
-    let phases = Phases {
-        t_eq: 20.0,
-        t_relax: 0.0,
-        t_run: 400.0,
-        calibrate: false,
-    };
+    let phases = Phases::new(20.0, 0.0, 400.0);
     let mut cfg = ObserveConfig::new(vec![Observable::Msd], vec![], phases.t_run);
     cfg.self_part.lag_max = 100.0;
     cfg.self_part.origin_dt = 2.0;

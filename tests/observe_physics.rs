@@ -31,12 +31,7 @@ fn elastic_run(
 ) -> Run {
     let mut p = SimParams::new(n, eta, 1.0, seed);
     p.drive = false;
-    let phases = Phases {
-        t_eq,
-        t_relax: 0.0,
-        t_run,
-        calibrate: false,
-    };
+    let phases = Phases::new(t_eq, 0.0, t_run);
     let mut cfg = ObserveConfig::new(obs.to_vec(), q.to_vec(), t_run);
     adjust(&mut cfg);
     let meta = RunMeta {

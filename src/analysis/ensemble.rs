@@ -3,6 +3,19 @@
 use super::{AnalysisError, bad};
 use serde::Serialize;
 
+/// Mean and standard error of the mean of independent values, s/√n with
+/// s² = Σ(x − x̄)²/(n − 1); the error is NaN for fewer than two values. The one implementation
+/// of the mean/SEM pair (ensemble reduction, tables, tests).
+pub fn mean_sem(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    if x.len() < 2 {
+        return (mean, f64::NAN);
+    }
+    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
 /// Per-run curves y_r(x_k) of one correlation function on a shared abscissa `x` (t or ω).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ensemble {
@@ -48,10 +61,12 @@ impl Ensemble {
         Ok(Ensemble { x, runs })
     }
 
+    /// Number of runs.
     pub fn n_runs(&self) -> usize {
         self.runs.len()
     }
 
+    /// Number of points of each run's curve.
     pub fn n_points(&self) -> usize {
         self.x.len()
     }
@@ -66,13 +81,8 @@ impl Ensemble {
 
     /// Standard error of the mean at every point, s/√n with s² = Σ(y_r − ȳ)²/(n − 1).
     pub fn sem(&self) -> Vec<f64> {
-        let n = self.n_runs() as f64;
-        let mean = self.mean();
         (0..self.n_points())
-            .map(|k| {
-                let ss: f64 = self.runs.iter().map(|r| (r[k] - mean[k]).powi(2)).sum();
-                (ss / (n - 1.0) / n).sqrt()
-            })
+            .map(|k| mean_sem(&self.runs.iter().map(|r| r[k]).collect::<Vec<_>>()).1)
             .collect()
     }
 
@@ -101,6 +111,7 @@ pub struct Jackknife {
 /// The mean curve of an ensemble (or of a leave-one-out subset) with its standard errors.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Curve {
+    /// Mean over the runs at every point.
     pub mean: Vec<f64>,
     /// s/√n of the runs it averages.
     pub sem: Vec<f64>,

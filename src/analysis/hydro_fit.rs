@@ -65,18 +65,25 @@ impl Default for HydroFitOptions {
 /// Result of one hydrodynamic fit.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HydroFit {
+    /// Thermal diffusivity D_T = 2κ/(d n) (paper, Sec. V).
     pub d_t: f64,
+    /// Longitudinal viscosity ν_l (paper, Sec. V).
     pub nu_l: f64,
-    /// √cov of D_T and ν_l.
+    /// √cov of D_T.
     pub d_t_err: f64,
+    /// √cov of ν_l.
     pub nu_l_err: f64,
     /// Covariance of (D_T, ν_l), (J^T W J)^{-1}.
     pub covariance: [[f64; 2]; 2],
+    /// χ² = Σ ((S_data − S_fit)/σ)² at the optimum.
     pub chi2: f64,
+    /// Degrees of freedom, points − 2.
     pub dof: usize,
+    /// χ²/dof.
     pub chi2_per_dof: f64,
     /// The ω range actually used (first and last fitted grid point).
     pub omega_range: (f64, f64),
+    /// Number of ω points fitted.
     pub n_points: usize,
     /// Residual evaluations used by Levenberg–Marquardt.
     pub evaluations: usize,

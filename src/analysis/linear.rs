@@ -5,6 +5,7 @@ use super::{AnalysisError, check_curve};
 /// y = slope·x + intercept fitted with weights 1/σ².
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LineFit {
+    /// Fitted slope.
     pub slope: f64,
     /// 0 for a fit through the origin.
     pub intercept: f64,
@@ -17,9 +18,12 @@ pub struct LineFit {
 }
 
 impl LineFit {
+    /// Standard error of the slope, √cov₀₀.
     pub fn slope_err(&self) -> f64 {
         self.covariance[0][0].sqrt()
     }
+
+    /// Standard error of the intercept, √cov₁₁ (0 through the origin).
     pub fn intercept_err(&self) -> f64 {
         self.covariance[1][1].sqrt()
     }

@@ -60,7 +60,7 @@ pub use diffusion::{
     diffusion_tail_with_errors, diffusion_window, diffusion_with_errors, gaussian_approximation,
     non_gaussian_alpha2,
 };
-pub use ensemble::{Curve, Ensemble, Estimate, Jackknife, jackknife};
+pub use ensemble::{Curve, Ensemble, Estimate, Jackknife, jackknife, mean_sem};
 pub use hydro_fit::{
     HydroFit, HydroFitOptions, default_omega_fit_max, hydro_fit, hydro_fit_with_errors,
 };
@@ -80,37 +80,49 @@ pub enum AnalysisError {
     /// Arrays of different lengths, non-finite values, non-positive standard errors, …
     #[error("{quantity}: bad input: {reason}")]
     BadInput {
+        /// The quantity being estimated (D, tau, omega_max, …).
         quantity: &'static str,
+        /// What went wrong.
         reason: String,
     },
     /// Not enough points to fit (or the converged region is too short).
     #[error("{quantity}: fit window too short: {reason}")]
     WindowTooShort {
+        /// The quantity being estimated (D, tau, omega_max, …).
         quantity: &'static str,
+        /// What went wrong.
         reason: String,
     },
     /// F never drops through 1/e on the grid.
     #[error("{quantity}: no 1/e crossing: {reason}")]
     NoCrossing {
+        /// The quantity being estimated (D, tau, omega_max, …).
         quantity: &'static str,
+        /// What went wrong.
         reason: String,
     },
     /// The maximum lies on the edge of the grid or is not a maximum of the local fit.
     #[error("{quantity}: peak not resolved: {reason}")]
     PeakNotResolved {
+        /// The quantity being estimated (D, tau, omega_max, …).
         quantity: &'static str,
+        /// What went wrong.
         reason: String,
     },
     /// The nonlinear fit failed or its curvature matrix is singular.
     #[error("{quantity}: fit did not converge: {reason}")]
     NotConverged {
+        /// The quantity being estimated (D, tau, omega_max, …).
         quantity: &'static str,
+        /// What went wrong.
         reason: String,
     },
     /// An estimator failed on one leave-one-out resample.
     #[error("jackknife resample {resample} (run {resample} left out): {source}")]
     Resample {
+        /// Index of the run left out.
         resample: usize,
+        /// The estimator's error on that resample.
         source: Box<AnalysisError>,
     },
 }

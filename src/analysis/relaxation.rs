@@ -17,8 +17,11 @@ const Q_TAU: &str = "tau";
 /// τ with its pointwise-error uncertainty and the bracketing indices (i, i + 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TauFit {
+    /// τ: F_incoh(q, τ) = 1/e, by interpolation between the bracketing lags.
     pub tau: f64,
+    /// Its error, propagated from the pointwise errors of F at the bracket.
     pub tau_err: f64,
+    /// Indices (i, i + 1) of the lags that bracket the crossing.
     pub bracket: (usize, usize),
 }
 

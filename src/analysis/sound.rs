@@ -70,6 +70,7 @@ impl Default for PeakOptions {
 /// The refined peak of C_l(q,ω).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeakFit {
+    /// Position ω_max of the maximum of C_l(q,ω).
     pub omega_max: f64,
     /// Covariance error from the pointwise σ.
     pub omega_max_err: f64,
@@ -311,6 +312,7 @@ impl Default for SoundSpeedOptions {
 /// The speed of sound from ω_max(q).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SoundSpeedFit {
+    /// Speed of sound c, the slope of ω_max(q) = c q (+ ω_0).
     pub c: f64,
     /// Least-squares error from the given σ of ω_max.
     pub c_err: f64,

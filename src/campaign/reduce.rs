@@ -17,16 +17,7 @@ use super::spec::Campaign;
 use super::store::{RunRecord, Store};
 use granfluid_io::{ColumnData, Table};
 
-/// Mean and standard error of the mean.
-pub fn mean_sem(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    if x.len() < 2 {
-        return (mean, f64::NAN);
-    }
-    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
-}
+use crate::analysis::mean_sem;
 
 /// Complete runs of one state point, in run order.
 pub fn complete_runs(store: &Store, c: &Campaign, eta: f64, eps: f64) -> Vec<(Task, RunRecord)> {

@@ -4,6 +4,7 @@
 //! naming the key, the value, the allowed range and the line.
 
 use super::error::CampaignError;
+use crate::limits::{self, Limit};
 use crate::observe::{Correlators, ObserveSettings, RunMeta};
 use crate::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
 use crate::sim::{Dissipation, Phases, SimParams};
@@ -65,7 +66,7 @@ struct RawDriving {
 #[serde(deny_unknown_fields)]
 struct RawEngine {
     delta: Option<Spanned<f64>>,
-    dissipation: Option<Spanned<String>>,
+    dissipation: Option<Dissipation>,
     tc_time: Option<Spanned<f64>>,
     sync_dt: Option<Spanned<f64>>,
 }
@@ -182,6 +183,21 @@ impl Checker<'_> {
             Err(self.err(key, v, range))
         }
     }
+
+    /// A number against its limit in the validation table; `key` is its path in the file.
+    fn limit(&self, key: &str, v: &Spanned<f64>, limit: &Limit) -> Result<f64, CampaignError> {
+        self.f64_in(key, v, |x| limit.contains(x), &limit.range())
+    }
+
+    /// An integer against its limit in the validation table.
+    fn int_limit(&self, key: &str, v: &Spanned<i64>, limit: &Limit) -> Result<i64, CampaignError> {
+        let x = *v.get_ref();
+        if limit.contains(x as f64) {
+            Ok(x)
+        } else {
+            Err(self.err(key, v, &limit.range()))
+        }
+    }
 }
 
 /// Check a campaign name: it becomes a folder under the results folder, so it must be a single
@@ -215,31 +231,15 @@ impl Campaign {
         if *raw.seed.get_ref() < 0 {
             return Err(ck.err("seed", &raw.seed, "seed ≥ 0"));
         }
-        let n = *raw.n.get_ref();
-        if !(2..=100_000_000).contains(&n) {
-            return Err(ck.err("n", &raw.n, "2 ≤ n ≤ 10^8"));
-        }
-        let runs = *raw.runs.get_ref();
-        if !(1..=1_000_000).contains(&runs) {
-            return Err(ck.err("runs", &raw.runs, "1 ≤ runs ≤ 10^6"));
-        }
+        let n = ck.int_limit("n", &raw.n, &limits::N)?;
+        let runs = ck.int_limit("runs", &raw.runs, &limits::RUNS)?;
         let mut eta = Vec::new();
         for (k, v) in raw.eta.iter().enumerate() {
-            eta.push(ck.f64_in(
-                &format!("eta[{k}]"),
-                v,
-                |x| x > 0.0 && x < 0.74,
-                "0 < eta < 0.74",
-            )?);
+            eta.push(ck.limit(&format!("eta[{k}]"), v, &limits::ETA)?);
         }
         let mut eps = Vec::new();
         for (k, v) in raw.eps.iter().enumerate() {
-            eps.push(ck.f64_in(
-                &format!("eps[{k}]"),
-                v,
-                |x| (0.0..=1.0).contains(&x),
-                "0 ≤ eps ≤ 1",
-            )?);
+            eps.push(ck.limit(&format!("eps[{k}]"), v, &limits::EPS)?);
         }
         for (key, list) in [("eta", &mut eta), ("eps", &mut eps)] {
             if list.is_empty() {
@@ -262,55 +262,28 @@ impl Campaign {
                 });
             }
         }
-        let nonneg = |x: f64| x >= 0.0;
         let phases = Phases {
-            t_eq: ck.f64_in("phases.t_eq", &raw.phases.t_eq, nonneg, "t_eq ≥ 0")?,
-            t_relax: ck.f64_in("phases.t_relax", &raw.phases.t_relax, nonneg, "t_relax ≥ 0")?,
-            t_run: ck.f64_in("phases.t_run", &raw.phases.t_run, |x| x > 0.0, "t_run > 0")?,
+            t_eq: ck.limit("phases.t_eq", &raw.phases.t_eq, &limits::T_EQ)?,
+            t_relax: ck.limit("phases.t_relax", &raw.phases.t_relax, &limits::T_RELAX)?,
+            t_run: ck.limit("phases.t_run", &raw.phases.t_run, &limits::T_RUN)?,
             calibrate: raw.phases.calibrate,
         };
         let drive = raw.driving.drive.unwrap_or(true);
         if drive && n % 2 == 1 {
-            return Err(ck.err("n", &raw.n, "an even n when driving is on"));
+            return Err(ck.err("n", &raw.n, limits::EVEN_N_WHEN_DRIVEN));
         }
-        let f_dr = raw
-            .driving
-            .f_dr
-            .as_ref()
-            .map(|v| ck.f64_in("driving.f_dr", v, |x| x > 0.0, "f_dr > 0"))
-            .transpose()?;
-        let xi0_sq = raw
-            .driving
-            .xi0_sq
-            .as_ref()
-            .map(|v| ck.f64_in("driving.xi0_sq", v, nonneg, "xi0_sq ≥ 0"))
-            .transpose()?;
-        let e = &raw.engine;
-        let delta = e
-            .delta
-            .as_ref()
-            .map(|v| ck.f64_in("engine.delta", v, |x| x > 0.0 && x < 0.1, "0 < delta < 0.1"))
-            .transpose()?
-            .unwrap_or(DEFAULT_DELTA);
-        let dissipation = match &e.dissipation {
-            None => Dissipation::Hull,
-            Some(v) => v
-                .get_ref()
-                .parse()
-                .map_err(|_| ck.err("engine.dissipation", v, "\"hull\" or \"tc\""))?,
+        let optional = |key: &str, v: &Option<Spanned<f64>>, limit: &Limit| {
+            v.as_ref().map(|v| ck.limit(key, v, limit)).transpose()
         };
-        let tc_time = e
-            .tc_time
-            .as_ref()
-            .map(|v| ck.f64_in("engine.tc_time", v, nonneg, "tc_time ≥ 0"))
-            .transpose()?
-            .unwrap_or(DEFAULT_TC_TIME);
-        let sync_dt = e
-            .sync_dt
-            .as_ref()
-            .map(|v| ck.f64_in("engine.sync_dt", v, |x| x > 0.0, "sync_dt > 0"))
-            .transpose()?
-            .unwrap_or(DEFAULT_SYNC_DT);
+        let f_dr = optional("driving.f_dr", &raw.driving.f_dr, &limits::F_DR)?;
+        let xi0_sq = optional("driving.xi0_sq", &raw.driving.xi0_sq, &limits::XI0_SQ)?;
+        let e = &raw.engine;
+        let delta = optional("engine.delta", &e.delta, &limits::DELTA)?.unwrap_or(DEFAULT_DELTA);
+        let dissipation = e.dissipation.unwrap_or_default();
+        let tc_time =
+            optional("engine.tc_time", &e.tc_time, &limits::TC_TIME)?.unwrap_or(DEFAULT_TC_TIME);
+        let sync_dt =
+            optional("engine.sync_dt", &e.sync_dt, &limits::SYNC_DT)?.unwrap_or(DEFAULT_SYNC_DT);
         let mut points = Vec::new();
         for (k, pt) in raw.point.iter().enumerate() {
             let key = |f: &str| format!("point[{k}].{f}");
@@ -338,29 +311,19 @@ impl Campaign {
                     )
                 })
                 .transpose()?;
-            let p_runs = match &pt.runs {
-                None => None,
-                Some(v) if (1..=1_000_000).contains(v.get_ref()) => Some(*v.get_ref() as u32),
-                Some(v) => return Err(ck.err(&key("runs"), v, "1 ≤ runs ≤ 10^6")),
-            };
-            let dur = |f: &str, v: &Option<Spanned<f64>>, pos: bool| {
-                v.as_ref()
-                    .map(|v| {
-                        if pos {
-                            ck.f64_in(&key(f), v, |x| x > 0.0, &format!("{f} > 0"))
-                        } else {
-                            ck.f64_in(&key(f), v, nonneg, &format!("{f} ≥ 0"))
-                        }
-                    })
-                    .transpose()
-            };
+            let p_runs = pt
+                .runs
+                .as_ref()
+                .map(|v| ck.int_limit(&key("runs"), v, &limits::RUNS))
+                .transpose()?
+                .map(|r| r as u32);
             points.push(PointOverride {
                 eta: p_eta,
                 eps: p_eps,
                 runs: p_runs,
-                t_eq: dur("t_eq", &pt.t_eq, false)?,
-                t_relax: dur("t_relax", &pt.t_relax, false)?,
-                t_run: dur("t_run", &pt.t_run, true)?,
+                t_eq: optional(&key("t_eq"), &pt.t_eq, &limits::T_EQ)?,
+                t_relax: optional(&key("t_relax"), &pt.t_relax, &limits::T_RELAX)?,
+                t_run: optional(&key("t_run"), &pt.t_run, &limits::T_RUN)?,
             });
         }
         let c = Campaign {

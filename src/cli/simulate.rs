@@ -51,7 +51,7 @@ pub struct SimulateArgs {
     #[arg(long = "no-drive")]
     pub no_drive: bool,
     /// Dissipation rule: `hull` (virtual hulls) or `tc` (Luding–McNamara TC model).
-    #[arg(long, default_value = "hull")]
+    #[arg(long, value_enum, default_value_t = Dissipation::Hull)]
     pub dissipation: Dissipation,
     /// TC time t_c of the TC model [time units].
     #[arg(long = "tc-time", default_value_t = DEFAULT_TC_TIME)]
@@ -73,22 +73,12 @@ pub struct SimulateArgs {
 #[derive(Debug, Args)]
 pub struct EngineKinds {
     /// Event queue: `calendar` (default) or `tree` (reference); trajectories are identical.
-    #[arg(long, default_value = "calendar", value_parser = parse_queue)]
+    #[arg(long, value_enum, default_value_t = QueueKind::Calendar)]
     pub queue: QueueKind,
     /// Pair-prediction kernel: `auto` (AVX-512 where available), `scalar` or `avx512`;
     /// trajectories are identical.
-    #[arg(long, default_value = "auto")]
+    #[arg(long, value_enum, default_value_t = KernelKind::Auto)]
     pub kernel: KernelKind,
-}
-
-fn parse_queue(s: &str) -> Result<QueueKind, String> {
-    match s {
-        "calendar" => Ok(QueueKind::Calendar),
-        "tree" => Ok(QueueKind::Tree),
-        _ => Err(format!(
-            "invalid queue = {s}: allowed values are calendar, tree"
-        )),
-    }
 }
 
 impl SimulateArgs {

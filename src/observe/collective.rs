@@ -131,34 +131,11 @@ impl CollectiveConfig {
 
     /// Check ranges.
     pub fn validate(&self) -> Result<(), ObserveError> {
-        if !(self.sample_dt > 0.0 && self.sample_dt.is_finite()) {
-            return Err(ObserveError::range(
-                "sample-dt",
-                self.sample_dt,
-                "sample-dt > 0",
-            ));
-        }
-        if !(self.max_lag >= self.sample_dt && self.max_lag.is_finite()) {
-            return Err(ObserveError::range(
-                "max-lag",
-                self.max_lag,
-                format!("sample-dt = {} ≤ max-lag < ∞", self.sample_dt),
-            ));
-        }
-        if !(self.q_ref > 0.0 && self.q_ref.is_finite()) {
-            return Err(ObserveError::range("q-ref", self.q_ref, "q-ref > 0"));
-        }
-        if !(self.max_lag_cap >= self.max_lag && self.max_lag_cap.is_finite()) {
-            return Err(ObserveError::range(
-                "max-lag-cap",
-                self.max_lag_cap,
-                format!("max-lag = {} ≤ max-lag-cap < ∞", self.max_lag),
-            ));
-        }
-        if !(self.t_run > 0.0 && self.t_run.is_finite()) {
-            return Err(ObserveError::range("t-run", self.t_run, "t_run > 0"));
-        }
-        Ok(())
+        ObserveError::positive("sample-dt", self.sample_dt)?;
+        ObserveError::at_least("max-lag", self.max_lag, "sample-dt", self.sample_dt)?;
+        ObserveError::positive("q-ref", self.q_ref)?;
+        ObserveError::at_least("max-lag-cap", self.max_lag_cap, "max-lag", self.max_lag)?;
+        ObserveError::positive("t-run", self.t_run)
     }
 }
 

@@ -61,4 +61,27 @@ impl ObserveError {
             range: range.to_string(),
         }
     }
+
+    /// Require `x > 0` and finite (an interval, a rate or a limit of option `name`).
+    pub(crate) fn positive(name: &'static str, x: f64) -> Result<(), Self> {
+        if x > 0.0 && x.is_finite() {
+            Ok(())
+        } else {
+            Err(Self::range(name, x, format!("{name} > 0")))
+        }
+    }
+
+    /// Require `lo ≤ x < ∞`, where `lo` is the value of option `lo_name` (a maximum lag
+    /// against its sample interval, an origin spacing against the smallest lag, …).
+    pub(crate) fn at_least(name: &'static str, x: f64, lo_name: &str, lo: f64) -> Result<(), Self> {
+        if x >= lo && x.is_finite() {
+            Ok(())
+        } else {
+            Err(Self::range(
+                name,
+                x,
+                format!("{lo_name} = {lo} ≤ {name} < ∞"),
+            ))
+        }
+    }
 }

@@ -82,41 +82,14 @@ impl SelfConfig {
 
     /// Check ranges.
     pub fn validate(&self) -> Result<(), ObserveError> {
-        if !(self.lag_min > 0.0 && self.lag_min.is_finite()) {
-            return Err(ObserveError::range(
-                "self-lag-min",
-                self.lag_min,
-                "lag_min > 0",
-            ));
-        }
-        if !(self.lag_max >= self.lag_min && self.lag_max.is_finite()) {
-            return Err(ObserveError::range(
-                "self-max-lag",
-                self.lag_max,
-                format!("self-lag-min = {} ≤ self-max-lag < ∞", self.lag_min),
-            ));
-        }
+        ObserveError::positive("self-lag-min", self.lag_min)?;
+        ObserveError::at_least("self-max-lag", self.lag_max, "self-lag-min", self.lag_min)?;
         if self.lags_per_decade == 0 {
             return Err(ObserveError::range("lags-per-decade", 0, "≥ 1"));
         }
-        if !(self.origin_dt >= self.lag_min && self.origin_dt.is_finite()) {
-            return Err(ObserveError::range(
-                "origin-dt",
-                self.origin_dt,
-                format!("self-lag-min = {} ≤ origin-dt < ∞", self.lag_min),
-            ));
-        }
-        if !(self.t_run > 0.0 && self.t_run.is_finite()) {
-            return Err(ObserveError::range("t-run", self.t_run, "t_run > 0"));
-        }
-        if self.mem_limit_mib.is_nan() || self.mem_limit_mib <= 0.0 {
-            return Err(ObserveError::range(
-                "self-mem-mib",
-                self.mem_limit_mib,
-                "> 0",
-            ));
-        }
-        Ok(())
+        ObserveError::at_least("origin-dt", self.origin_dt, "self-lag-min", self.lag_min)?;
+        ObserveError::positive("t-run", self.t_run)?;
+        ObserveError::positive("self-mem-mib", self.mem_limit_mib)
     }
 
     /// Largest number of origins stored at once.

@@ -552,6 +552,7 @@ impl Engine {
     fn core_collision(&mut self, lo: usize, hi: usize, t: f64) {
         self.stats.collisions += 1;
         let c = self.contact(lo, hi);
+        self.stats.gn2_core += c.g_n * c.g_n;
         let e = self.rules.core_restitution(lo, hi, t, &mut self.stats);
         apply_normal_impulse(
             &mut self.particles,

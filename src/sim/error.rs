@@ -13,7 +13,7 @@ pub enum SimError {
         /// The offending value, formatted.
         value: String,
         /// The allowed range in words.
-        range: &'static str,
+        range: String,
     },
     /// The parameters are individually valid but cannot be realised together.
     #[error("{0}")]
@@ -24,11 +24,20 @@ pub enum SimError {
 }
 
 impl SimError {
-    pub(crate) fn range(name: &'static str, value: impl ToString, range: &'static str) -> Self {
+    pub(crate) fn range(
+        name: &'static str,
+        value: impl ToString,
+        range: impl Into<String>,
+    ) -> Self {
         SimError::OutOfRange {
             name,
             value: value.to_string(),
-            range,
+            range: range.into(),
         }
+    }
+
+    /// Check `x` against a limit of the validation table ([`crate::limits`]).
+    pub(crate) fn check(limit: &crate::limits::Limit, x: f64) -> Result<f64, SimError> {
+        limit.check(x, SimError::range)
     }
 }

@@ -16,6 +16,10 @@ use super::error::SimError;
 use super::params::KernelKind;
 use super::particle::Particle;
 
+/// Set (to anything) to make the AVX-512 tests fail instead of skipping on a processor without
+/// AVX-512; see [`Kernel::avx512_testable`].
+pub const REQUIRE_AVX512_ENV: &str = "GRANFLUID_REQUIRE_AVX512";
+
 /// "No partner".
 pub const NONE: u32 = u32::MAX;
 
@@ -55,6 +59,24 @@ impl Kernel {
                 _ => Ok(Kernel::Scalar),
             }
         }
+    }
+
+    /// For tests of the AVX-512 kernel: whether it can run here. Where it cannot, this prints
+    /// that the test is skipped, or panics if the environment variable
+    /// [`REQUIRE_AVX512_ENV`] is set (CI sets it on machines that have AVX-512), so that a test
+    /// of the fast kernel can never pass silently without running.
+    pub fn avx512_testable(test: &str) -> bool {
+        if Kernel::avx512_available() {
+            return true;
+        }
+        assert!(
+            std::env::var_os(REQUIRE_AVX512_ENV).is_none(),
+            "{test}: {REQUIRE_AVX512_ENV} is set but this processor has no AVX-512F/VL"
+        );
+        eprintln!(
+            "{test}: no AVX-512 on this processor, skipped (only the scalar kernel runs here)"
+        );
+        false
     }
 
     /// Whether this processor can run the AVX-512 kernel.
@@ -250,8 +272,7 @@ mod tests {
     /// exact ties, the particle itself and every tail length.
     #[test]
     fn kernels_agree_bit_for_bit() {
-        if !Kernel::avx512_available() {
-            eprintln!("no AVX-512 on this processor: only the scalar kernel exists here");
+        if !Kernel::avx512_testable("kernels_agree_bit_for_bit") {
             return;
         }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);

@@ -1,7 +1,10 @@
-//! Parameters of one simulation, with documented defaults and validation.
+//! Parameters of one simulation, with documented defaults and validation against the table
+//! of [`crate::limits`]. The choices (dissipation rule, queue, kernel) are plain enums that
+//! serde (campaign files, run.json) and clap (the command line) parse by their lowercase names.
 
 use super::error::SimError;
-use crate::theory;
+use crate::{limits, theory};
+use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
 
 /// Default relative hull width δ: dissipation happens at (1+δ)a (paper, Sec. II).
@@ -14,7 +17,7 @@ pub const DEFAULT_TC_TIME: f64 = 1e-4;
 pub const DEFAULT_SYNC_DT: f64 = 1.0;
 
 /// How dissipation is applied.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Dissipation {
     /// Virtual hulls (Fiege et al.; methods.md §1(a)): elastic core contact, restitution once per
@@ -26,21 +29,8 @@ pub enum Dissipation {
     Tc,
 }
 
-impl std::str::FromStr for Dissipation {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "hull" => Ok(Dissipation::Hull),
-            "tc" => Ok(Dissipation::Tc),
-            _ => Err(format!(
-                "invalid dissipation = {s}: allowed values are hull, tc"
-            )),
-        }
-    }
-}
-
 /// Which event queue the engine uses. Both give bit-identical trajectories.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum QueueKind {
     /// Calendar queue after Paul (2007): O(1) amortised.
@@ -51,7 +41,7 @@ pub enum QueueKind {
 }
 
 /// Which pair-prediction kernel the engine uses. All give bit-identical trajectories.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum KernelKind {
     /// AVX-512 when the processor has it, otherwise scalar.
@@ -61,20 +51,6 @@ pub enum KernelKind {
     Scalar,
     /// AVX-512 (an error where the processor lacks it).
     Avx512,
-}
-
-impl std::str::FromStr for KernelKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "auto" => Ok(KernelKind::Auto),
-            "scalar" => Ok(KernelKind::Scalar),
-            "avx512" => Ok(KernelKind::Avx512),
-            _ => Err(format!(
-                "invalid kernel = {s}: allowed values are auto, scalar, avx512"
-            )),
-        }
-    }
 }
 
 /// Everything that defines the dynamics of one simulation.
@@ -144,31 +120,14 @@ impl SimParams {
             .unwrap_or_else(|| theory::xi0_sq(self.eta, self.eps, 1.0))
     }
 
-    /// Check every parameter against its physical range.
+    /// Check every parameter against its range in the validation table ([`crate::limits`]).
     pub fn validate(&self) -> Result<(), SimError> {
-        if self.n < 2 {
-            return Err(SimError::range("n", self.n, "n ≥ 2"));
-        }
-        if self.n > (u32::MAX / 2) as usize {
-            return Err(SimError::range("n", self.n, "n < 2^31"));
-        }
-        if !(self.eta > 0.0 && self.eta < 0.74) {
-            return Err(SimError::range(
-                "eta",
-                self.eta,
-                "0 < eta < 0.74 (close packing)",
-            ));
-        }
+        SimError::check(&limits::N, self.n as f64)?;
+        SimError::check(&limits::ETA, self.eta)?;
         Self::check_eps(self.eps)?;
-        if !(self.delta > 0.0 && self.delta < 0.1) {
-            return Err(SimError::range("delta", self.delta, "0 < delta < 0.1"));
-        }
-        if !(self.tc_time >= 0.0 && self.tc_time.is_finite()) {
-            return Err(SimError::range("tc_time", self.tc_time, "tc_time ≥ 0"));
-        }
-        if !(self.sync_dt > 0.0 && self.sync_dt.is_finite()) {
-            return Err(SimError::range("sync_dt", self.sync_dt, "sync_dt > 0"));
-        }
+        SimError::check(&limits::DELTA, self.delta)?;
+        SimError::check(&limits::TC_TIME, self.tc_time)?;
+        SimError::check(&limits::SYNC_DT, self.sync_dt)?;
         if self.drive {
             Self::check_driving(self.n, self.f_dr, self.xi0_sq)?;
         }
@@ -177,26 +136,19 @@ impl SimParams {
 
     /// The range of the restitution ε.
     pub fn check_eps(eps: f64) -> Result<(), SimError> {
-        if !(0.0..=1.0).contains(&eps) {
-            return Err(SimError::range("eps", eps, "0 ≤ eps ≤ 1"));
-        }
-        Ok(())
+        SimError::check(&limits::EPS, eps).map(|_| ())
     }
 
-    /// The ranges of the pair driving: an even N, f_Dr > 0 and ξ0² ≥ 0 (where given).
+    /// The ranges of the pair driving: an even N, and f_Dr and ξ0² where given.
     pub fn check_driving(n: usize, f_dr: Option<f64>, xi0_sq: Option<f64>) -> Result<(), SimError> {
         if n % 2 == 1 {
-            return Err(SimError::range("n", n, "an even n when pair driving is on"));
+            return Err(SimError::range("n", n, limits::EVEN_N_WHEN_DRIVEN));
         }
-        if let Some(f) = f_dr
-            && !(f > 0.0 && f.is_finite())
-        {
-            return Err(SimError::range("f_dr", f, "f_dr > 0"));
+        if let Some(f) = f_dr {
+            SimError::check(&limits::F_DR, f)?;
         }
-        if let Some(x) = xi0_sq
-            && !(x >= 0.0 && x.is_finite())
-        {
-            return Err(SimError::range("xi0_sq", x, "xi0_sq ≥ 0"));
+        if let Some(x) = xi0_sq {
+            SimError::check(&limits::XI0_SQ, x)?;
         }
         Ok(())
     }
@@ -216,20 +168,29 @@ pub struct Phases {
 }
 
 impl Phases {
-    /// Check that every duration is finite and non-negative (production > 0).
+    /// Phases of the given durations, without calibration.
+    pub fn new(t_eq: f64, t_relax: f64, t_run: f64) -> Phases {
+        Phases {
+            t_eq,
+            t_relax,
+            t_run,
+            calibrate: false,
+        }
+    }
+
+    /// The same phases with ξ0² calibrated during the relaxation.
+    pub fn calibrated(self) -> Phases {
+        Phases {
+            calibrate: true,
+            ..self
+        }
+    }
+
+    /// Check every duration against the validation table: finite, ≥ 0, production > 0.
     pub fn validate(&self) -> Result<(), SimError> {
-        for (name, v) in [("t_eq", self.t_eq), ("t_relax", self.t_relax)] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(SimError::range(name, v, "a finite duration ≥ 0"));
-            }
-        }
-        if !(self.t_run > 0.0 && self.t_run.is_finite()) {
-            return Err(SimError::range(
-                "t_run",
-                self.t_run,
-                "a finite duration > 0",
-            ));
-        }
+        SimError::check(&limits::T_EQ, self.t_eq)?;
+        SimError::check(&limits::T_RELAX, self.t_relax)?;
+        SimError::check(&limits::T_RUN, self.t_run)?;
         Ok(())
     }
 }

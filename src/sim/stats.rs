@@ -28,6 +28,9 @@ pub struct PhaseStats {
     pub pending_overflow: u64,
     /// Collisions made elastic by the TC rule.
     pub tc_elastic: u64,
+    /// Σ (g·n)² over core collisions: the precollisional normal velocity, whose collision
+    /// average is 4T for uncorrelated Maxwellian pairs (m = 1).
+    pub gn2_core: f64,
     /// Σ r_ij · Δp_i over all impulses (core and hull), for the virial pressure.
     pub virial: f64,
     /// Kinetic energy put in by kicks.
@@ -68,6 +71,13 @@ impl PhaseStats {
     /// Collisions per particle per unit time, ω = 2 N_coll/(N t).
     pub fn collision_rate(&self, n: usize) -> f64 {
         2.0 * self.collisions as f64 / (n as f64 * self.duration)
+    }
+
+    /// ⟨(g·n)²⟩ over core collisions divided by its value 4T for uncorrelated Maxwellian pairs
+    /// at the phase's mean temperature: 1 in equilibrium (molecular chaos at contact is exact
+    /// for elastic hard spheres), below 1 when colliding pairs are correlated.
+    pub fn gn2_ratio(&self, n: usize) -> f64 {
+        self.gn2_core / (self.collisions as f64 * 4.0 * self.temperature(n))
     }
 
     /// Mean Sonine coefficient a2 = (3/5)⟨v⁴⟩/⟨v²⟩² − 1 over synchronisation points.
