@@ -1,5 +1,5 @@
-//! End-to-end output of `granfluid simulate --observe`: one Parquet file per observable, run.json
-//! last, identical bytes for the same seed, and clear errors for bad options.
+//! End-to-end output of `granfluid simulate --observe`: a run folder in the campaign runner's
+//! format (summary and one Parquet file per observable, run.json last), identical bytes for the same seed, and clear errors for bad options.
 
 use granfluid_io::read_parquet;
 use std::path::{Path, PathBuf};
@@ -121,12 +121,20 @@ fn same_seed_gives_identical_parquet_bytes() {
             "q = {q}: ∫S dω/2π = {integral}, S(q) = {s0}"
         );
     }
-    let j: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(a.join("run.json")).unwrap()).unwrap();
-    assert_eq!(j["seed"], 4);
-    assert!(j["timings"]["observe_s"].as_f64().unwrap() > 0.0);
-    assert_eq!(j["files"].as_array().unwrap().len(), FILES.len());
-    assert!(j["observe"]["collective"]["sample_dt"].as_f64() == Some(0.05));
+    // run.json has the runner's format (a campaign run folder), plus configuration and timings.
+    let text = std::fs::read_to_string(a.join("run.json")).unwrap();
+    let rec: granfluid::campaign::store::RunRecord = serde_json::from_str(&text).unwrap();
+    assert_eq!((rec.task.seed, rec.summary.seed), (4, 4));
+    assert!(rec.timings.unwrap().observe_s > 0.0);
+    assert_eq!(
+        rec.files.len(),
+        FILES.len() + 1,
+        "summary + one file per observable"
+    );
+    assert!(rec.files.iter().any(|f| f.name == "summary.parquet"));
+    let cfg = rec.config.unwrap();
+    assert_eq!(cfg.observe.unwrap().collective.sample_dt, 0.05);
+    assert_eq!(cfg.phases.t_run, 6.0);
     for d in [a, b, c] {
         std::fs::remove_dir_all(d).unwrap();
     }

@@ -10,13 +10,14 @@ use super::error::{CampaignError, io_err};
 use super::plan::{Shard, Task, tasks};
 use super::spec::Campaign;
 use super::store::{RunFile, Store};
-use crate::observe::{Correlators, RunMeta};
-use crate::sim::{Phase, RunSummary, SimError, run_phases_with};
+use crate::observe::{Correlators, ObserveConfig, RunMeta, Timed};
+use crate::sim::{Phase, Phases, RunSummary, SimError, SimParams, run_phases_with};
 use granfluid_io::Table;
 use rayon::prelude::*;
 use std::fs::{File, TryLockError};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
 
 /// Progress reports of a running campaign (the CLI draws them with indicatif).
 pub trait Progress: Sync {
@@ -53,69 +54,149 @@ pub struct RunReport {
     pub busy: usize,
 }
 
-/// Simulate one task and build its tables: `summary` and one per requested observable.
-pub fn execute(
-    c: &Campaign,
-    t: &Task,
+/// One run to execute, inside a campaign or not: its identity, physics and observation.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// Identity (η, ε, run, seed); it names the run in errors and in every per-run table.
+    pub task: Task,
+    /// Physics and engine parameters (their seed is the task's).
+    pub params: SimParams,
+    /// Phase durations.
+    pub phases: Phases,
+    /// The correlation functions to compute in production, if any.
+    pub observe: Option<ObserveConfig>,
+    /// Key–value metadata of every per-run file (see [`provenance`]).
+    pub provenance: Vec<(String, String)>,
+}
+
+/// What one run produced.
+#[derive(Debug)]
+pub struct RunOutput {
+    /// The run's summary.
+    pub summary: RunSummary,
+    /// Its tables: `summary` and one per requested observable.
+    pub files: Vec<RunFile>,
+    /// Seconds spent in the observers' samples.
+    pub observe_s: f64,
+    /// Samples taken.
+    pub observe_calls: u64,
+    /// Seconds of the observers' final step (transforms and tables).
+    pub finish_s: f64,
+    /// Collective sampling plan (stride, maximum lag in samples) per shell, if observed.
+    pub collective_plan: Option<Vec<(u64, usize)>>,
+    /// Memory of the correlators [bytes].
+    pub observe_memory_bytes: usize,
+}
+
+/// Simulate one run and build its tables: the one run pipeline, used by campaigns
+/// ([`execute`]) and by `granfluid simulate`.
+pub fn execute_run(
+    spec: &RunSpec,
     hook: &mut dyn FnMut(Phase, f64, f64) -> bool,
-) -> Result<(RunSummary, Vec<RunFile>), CampaignError> {
-    let p = c.sim_params(t.eta, t.eps, t.seed);
-    let phases = c.phases_at(t.eta, t.eps);
+) -> Result<RunOutput, CampaignError> {
+    let t = &spec.task;
     let ctx = || format!("run {}", t.rel_dir());
-    let mut corr = match &c.observe {
+    let corr = match &spec.observe {
         None => None,
-        Some(o) => {
-            let obs_err = |e| CampaignError::Observe {
-                context: ctx(),
-                source: e,
-            };
-            let cfg = o.to_config(phases.t_run).map_err(obs_err)?;
+        Some(cfg) => {
             let meta = RunMeta {
                 eta: t.eta,
                 eps: t.eps,
-                n: c.n,
+                n: spec.params.n,
                 seed: t.seed,
                 run: t.run as u64,
             };
-            Some(Correlators::new(cfg, meta, p.box_side()).map_err(obs_err)?)
+            let c = Correlators::new(cfg.clone(), meta, spec.params.box_side()).map_err(|e| {
+                CampaignError::Observe {
+                    context: ctx(),
+                    source: e,
+                }
+            })?;
+            Some(Timed::new(c))
         }
     };
+    let collective_plan = corr
+        .as_ref()
+        .and_then(|k| k.inner.collective.as_ref().map(|c| c.plan()));
+    let observe_memory_bytes = corr.as_ref().map_or(0, |k| k.inner.memory_bytes());
+    let mut corr = corr;
     let out = match corr.as_mut() {
-        Some(k) => run_phases_with(&p, &phases, &mut [k], hook),
-        None => run_phases_with(&p, &phases, &mut [], hook),
+        Some(k) => run_phases_with(&spec.params, &spec.phases, &mut [k], hook),
+        None => run_phases_with(&spec.params, &spec.phases, &mut [], hook),
     }
     .map_err(|e| CampaignError::Sim {
         context: ctx(),
         source: e,
     })?;
     let s = out.summary;
-    let meta = provenance(c, t);
-    let mut tables = vec![RunFile {
+    let mut files = vec![RunFile {
         stem: "summary".into(),
         table: summary_table(t, &s),
-        meta: meta.clone(),
+        meta: spec.provenance.clone(),
     }];
+    let t_fin = Instant::now();
+    let (mut observe_s, mut observe_calls) = (0.0, 0);
     if let Some(k) = corr.as_mut() {
         // The per-run files keep their identity columns (eta, eps, n, seed, run), so that a glob
         // over the runs folder reads as one dataset; the reducer treats seed and run as identity.
-        for (o, table, m) in k.tables_with(true) {
-            let mut md = meta.clone();
+        for (o, table, m) in k.inner.tables_with(true) {
+            let mut md = spec.provenance.clone();
             md.extend(m);
-            tables.push(RunFile {
+            files.push(RunFile {
                 stem: o.name().into(),
                 table,
                 meta: md,
             });
         }
+        observe_s = k.seconds;
+        observe_calls = k.calls;
     }
-    Ok((s, tables))
+    Ok(RunOutput {
+        summary: s,
+        files,
+        observe_s,
+        observe_calls,
+        finish_s: t_fin.elapsed().as_secs_f64(),
+        collective_plan,
+        observe_memory_bytes,
+    })
+}
+
+/// Simulate one task of a campaign and build its tables: `summary` and one per requested
+/// observable.
+pub fn execute(
+    c: &Campaign,
+    t: &Task,
+    hook: &mut dyn FnMut(Phase, f64, f64) -> bool,
+) -> Result<(RunSummary, Vec<RunFile>), CampaignError> {
+    let phases = c.phases_at(t.eta, t.eps);
+    let observe = match &c.observe {
+        None => None,
+        Some(o) => Some(
+            o.to_config(phases.t_run)
+                .map_err(|e| CampaignError::Observe {
+                    context: format!("run {}", t.rel_dir()),
+                    source: e,
+                })?,
+        ),
+    };
+    let spec = RunSpec {
+        task: *t,
+        params: c.sim_params(t.eta, t.eps, t.seed),
+        phases,
+        observe,
+        provenance: provenance(&c.name, t),
+    };
+    let out = execute_run(&spec, hook)?;
+    Ok((out.summary, out.files))
 }
 
 /// Key–value metadata every per-run file carries.
-pub fn provenance(c: &Campaign, t: &Task) -> Vec<(String, String)> {
+/// `campaign` is the campaign's name, or `(granfluid simulate)` for a single run.
+pub fn provenance(campaign: &str, t: &Task) -> Vec<(String, String)> {
     vec![
         ("granfluid.version".into(), env!("CARGO_PKG_VERSION").into()),
-        ("granfluid.campaign".into(), c.name.clone()),
+        ("granfluid.campaign".into(), campaign.into()),
         (
             "granfluid.task".into(),
             serde_json::to_string(t).expect("task serialises"),

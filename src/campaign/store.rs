@@ -42,6 +42,50 @@ pub struct RunRecord {
     pub summary: RunSummary,
     /// Files of the run (all but run.json).
     pub files: Vec<FileRecord>,
+    /// The configuration of a run made outside a campaign (`granfluid simulate`); a campaign's
+    /// runs take theirs from `campaign.json`, so this is absent there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub config: Option<RunConfig>,
+    /// Wall-clock timings of a run made outside a campaign (they differ between reruns, so
+    /// they never enter a Parquet file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timings: Option<RunTimings>,
+}
+
+/// The full configuration of one run made outside a campaign.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// Physics and engine parameters.
+    pub params: crate::sim::SimParams,
+    /// Phase durations.
+    pub phases: Phases,
+    /// Observation settings (none when nothing was observed).
+    pub observe: Option<crate::observe::ObserveConfig>,
+    /// Collective sampling plan: (stride in base samples, maximum lag in samples) per shell.
+    pub collective_plan: Option<Vec<(u64, usize)>>,
+    /// Memory of the correlators [bytes].
+    pub observe_memory_bytes: usize,
+}
+
+/// Where the wall-clock time of one run went [s].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunTimings {
+    /// The whole run: set-up, all phases, observation, tables.
+    pub wall_total_s: f64,
+    /// Production, including the observers.
+    pub production_wall_s: f64,
+    /// Production without the observers.
+    pub simulation_s: f64,
+    /// The observers: sampling and the final transforms.
+    pub observe_s: f64,
+    /// Number of samples taken.
+    pub observe_calls: u64,
+    /// The observers' final step (FFTs, spectra, tables).
+    pub observe_finish_s: f64,
+    /// observe_s / simulation_s.
+    pub overhead_fraction: f64,
+    /// Writing the files.
+    pub write_s: f64,
 }
 
 /// One table of a run, to be written as `STEM.parquet`.
@@ -209,32 +253,45 @@ impl Store {
         tables: &[RunFile],
     ) -> Result<(), CampaignError> {
         let dir = self.clear_run(t)?;
-        let mut files = Vec::new();
-        for f in tables {
-            let fname = format!("{}.parquet", f.stem);
-            let path = dir.join(&fname);
-            granfluid_io::write_parquet(&path, &f.table, &f.meta)?;
-            let bytes = fs::read(&path).map_err(io_err(&path))?;
-            files.push(FileRecord {
-                name: fname,
-                bytes: bytes.len() as u64,
-                fnv64: format!("{:016x}", fnv64(&bytes)),
-            });
-        }
         let rec = RunRecord {
             task: *t,
             summary: summary.clone(),
-            files,
+            files: Vec::new(),
+            config: None,
+            timings: None,
         };
-        let json = serde_json::to_string_pretty(&rec).expect("record serialises");
-        // A record that cannot be read back would make the run look unfinished forever.
-        if let Err(e) = serde_json::from_str::<RunRecord>(&json) {
-            return Err(CampaignError::Json {
-                path: dir.join("run.json"),
-                msg: format!("record does not read back: {e}"),
-            });
-        }
-        granfluid_io::write_atomic(&dir.join("run.json"), json.as_bytes())?;
-        Ok(())
+        write_run_folder(&dir, rec, tables).map(|_| ())
     }
+}
+
+/// Write the tables of a finished run into `dir`, then its `run.json` (last, atomically), with
+/// the files' sizes and checksums added to `rec`: the one format of a run folder, for campaign
+/// runs and `granfluid simulate --out` alike. Returns the record as written.
+pub fn write_run_folder(
+    dir: &Path,
+    mut rec: RunRecord,
+    tables: &[RunFile],
+) -> Result<RunRecord, CampaignError> {
+    rec.files.clear();
+    for f in tables {
+        let fname = format!("{}.parquet", f.stem);
+        let path = dir.join(&fname);
+        granfluid_io::write_parquet(&path, &f.table, &f.meta)?;
+        let bytes = fs::read(&path).map_err(io_err(&path))?;
+        rec.files.push(FileRecord {
+            name: fname,
+            bytes: bytes.len() as u64,
+            fnv64: format!("{:016x}", fnv64(&bytes)),
+        });
+    }
+    let json = serde_json::to_string_pretty(&rec).expect("record serialises");
+    // A record that cannot be read back would make the run look unfinished forever.
+    if let Err(e) = serde_json::from_str::<RunRecord>(&json) {
+        return Err(CampaignError::Json {
+            path: dir.join("run.json"),
+            msg: format!("record does not read back: {e}"),
+        });
+    }
+    granfluid_io::write_atomic(&dir.join("run.json"), json.as_bytes())?;
+    Ok(rec)
 }

@@ -2,13 +2,15 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use granfluid::observe::{Correlators, RunMeta, Timed};
+use granfluid::campaign::plan::Task;
+use granfluid::campaign::runner::{RunSpec, execute_run, provenance};
+use granfluid::campaign::store::{RunConfig, RunRecord, RunTimings, write_run_folder};
 use granfluid::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
 use granfluid::sim::{
     Dissipation, KernelKind, Phases, QueueKind, RunSummary, SimParams, run_phases,
 };
 use granfluid::theory;
-use granfluid_io::{write_atomic, write_parquet};
+use granfluid_io::write_atomic;
 use std::time::Instant;
 
 /// Options of `granfluid simulate`. Units: m = a = T = 1, times in a√(m/T).
@@ -97,14 +99,16 @@ impl SimulateArgs {
     }
 }
 
-/// Run one simulation, print its summary and, with --observe, write the correlators.
+/// Run one simulation, print its summary and, with --observe, write its run folder: the same
+/// pipeline and format as a campaign's run (`summary.parquet`, one table per observable, and
+/// `run.json` last, which here also records the configuration and the timings).
 pub fn run(a: &SimulateArgs) -> Result<()> {
     let params = a.params();
-    let phases = Phases {
-        t_eq: a.t_eq,
-        t_relax: a.t_relax,
-        t_run: a.t_run,
-        calibrate: a.calibrate,
+    let phases = Phases::new(a.t_eq, a.t_relax, a.t_run);
+    let phases = if a.calibrate {
+        phases.calibrated()
+    } else {
+        phases
     };
     params.validate().context("invalid simulation parameters")?;
     phases.validate().context("invalid phases")?;
@@ -118,77 +122,78 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         return Ok(());
     };
     let dir = a.obs.out.clone().expect("config() checks --out");
-    let meta = RunMeta {
+    let task = Task {
         eta: a.eta,
         eps: a.eps,
-        n: a.n,
+        run: u32::try_from(a.obs.run).context("--run must be < 2^32")?,
         seed: a.seed,
-        run: a.obs.run,
+        id: 0,
     };
-    let corr = Correlators::new(cfg.clone(), meta, params.box_side())?;
-    let memory_bytes = corr.memory_bytes();
-    let plan = corr.collective.as_ref().map(|c| c.plan());
-    let mut timed = Timed::new(corr);
-    let out = run_phases(&params, &phases, &mut [&mut timed]).context("simulation failed")?;
+    let spec = RunSpec {
+        task,
+        params: params.clone(),
+        phases,
+        observe: Some(cfg.clone()),
+        provenance: provenance(SIMULATE, &task),
+    };
+    let out = execute_run(&spec, &mut |_, _, _| true).context("simulation failed")?;
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let t_write = Instant::now();
-    let t_fin = Instant::now();
-    let tables = timed.inner.tables();
-    let finish_s = t_fin.elapsed().as_secs_f64();
-    let mut files = Vec::new();
-    for (o, table, md) in &tables {
-        let name = format!("{}.parquet", o.name());
-        write_parquet(&dir.join(&name), table, md)?;
-        files.push(serde_json::json!({"observable": o.name(), "file": name, "rows": table.rows()}));
-    }
-    let write_s = t_write.elapsed().as_secs_f64();
     let s = &out.summary;
-    let observe_s = timed.seconds + finish_s;
-    let sim_s = (s.wall_s - timed.seconds).max(0.0);
-    let overhead = observe_s / sim_s;
-    let run_json = serde_json::json!({
-        "version": env!("CARGO_PKG_VERSION"),
-        "seed": a.seed,
-        "meta": meta,
-        "params": params,
-        "phases": phases,
-        "observe": cfg,
-        "collective_plan": plan.map(|p| p.iter().map(|(stride, lag)| serde_json::json!({"stride": stride, "max_lag_samples": lag})).collect::<Vec<_>>()),
-        "observe_memory_bytes": memory_bytes,
-        "files": files,
-        "summary": s,
-        "timings": {
-            "wall_total_s": s.wall_total_s,
-            "production_wall_s": s.wall_s,
-            "simulation_s": sim_s,
-            "observe_s": observe_s,
-            "observe_calls": timed.calls,
-            "observe_finish_s": finish_s,
-            "overhead_fraction": overhead,
-            "write_s": write_s,
-        },
-    });
+    let observe_s = out.observe_s + out.finish_s;
+    let sim_s = (s.wall_s - out.observe_s).max(0.0);
+    let t_write = Instant::now();
+    let mut timings = RunTimings {
+        wall_total_s: s.wall_total_s,
+        production_wall_s: s.wall_s,
+        simulation_s: sim_s,
+        observe_s,
+        observe_calls: out.observe_calls,
+        observe_finish_s: out.finish_s,
+        overhead_fraction: observe_s / sim_s,
+        write_s: 0.0,
+    };
+    let record = |timings| RunRecord {
+        task,
+        summary: s.clone(),
+        files: Vec::new(),
+        config: Some(RunConfig {
+            params: params.clone(),
+            phases,
+            observe: Some(cfg.clone()),
+            collective_plan: out.collective_plan.clone(),
+            observe_memory_bytes: out.observe_memory_bytes,
+        }),
+        timings: Some(timings),
+    };
+    // The write time is known only after writing: the tables are written with write_s = 0,
+    // then run.json is rewritten (atomically) with the measured time.
+    let mut rec = write_run_folder(&dir, record(timings), &out.files)?;
+    timings.write_s = t_write.elapsed().as_secs_f64();
+    rec.timings = Some(timings);
     write_atomic(
         &dir.join("run.json"),
-        serde_json::to_string_pretty(&run_json)?.as_bytes(),
+        serde_json::to_string_pretty(&rec)?.as_bytes(),
     )?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&run_json)?);
+        println!("{}", serde_json::to_string_pretty(&rec)?);
     } else {
         print_summary(s);
         println!(
             "observe: {} samples, {:.3} s ({:.1} % of the {:.3} s simulation), memory {:.1} MiB; wrote {} files and run.json to {}",
-            timed.calls,
+            out.observe_calls,
             observe_s,
-            100.0 * overhead,
+            100.0 * timings.overhead_fraction,
             sim_s,
-            memory_bytes as f64 / 1048576.0,
-            tables.len(),
+            out.observe_memory_bytes as f64 / 1048576.0,
+            out.files.len(),
             dir.display()
         );
     }
     Ok(())
 }
+
+/// The `granfluid.campaign` metadata of a run made by `granfluid simulate`.
+const SIMULATE: &str = "(granfluid simulate)";
 
 fn print_summary(s: &RunSummary) {
     println!(
