@@ -27,6 +27,8 @@
 //! - [`analysis`]: estimators with covariance and jackknife errors (D, τ, ω_max, c, D_T, ν_l).
 //! - [`campaign`]: ensembles of runs, the results folder, reduction and tables.
 //! - [`limits`]: the allowed range of every input, written once.
+//! - [`render`]: every Markdown table and text rendering of theory values.
+//! - [`schema`]: the row types of the tables written and read back (one definition each).
 //! - [`sim`]: the EDMD engine (no I/O, no threads, no allocation in the event loop).
 //! - [`theory`]: closed forms of kinetic theory and hydrodynamics.
 //! - [`observe`]: correlation functions on the fly (MSD, F_incoh, F(q,t), C_l(q,t), S(q), spectra)
@@ -41,5 +43,7 @@ pub mod campaign;
 pub mod limits;
 pub mod observe;
 pub mod paper;
+pub mod render;
+pub mod schema;
 pub mod sim;
 pub mod theory;

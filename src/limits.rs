@@ -111,6 +111,8 @@ pub const DELTA: Limit = limit("delta", "", Open(0.0), Open(0.1));
 pub const TC_TIME: Limit = limit("tc_time", "a√(m/T)", Closed(0.0), Unbounded);
 /// Interval between synchronisation points.
 pub const SYNC_DT: Limit = limit("sync_dt", "a√(m/T)", Open(0.0), Unbounded);
+/// Temperature T0 of a state point of the theory (the simulations hold T = 1).
+pub const T0: Limit = limit("t0", "T", Open(0.0), Unbounded);
 /// Kick rate per particle f_Dr.
 pub const F_DR: Limit = limit("f_dr", "1/(a√(m/T))", Open(0.0), Unbounded);
 /// Driving strength ξ0².
@@ -130,8 +132,8 @@ pub const RUNS: Limit = limit("runs", "", Closed(1.0), Closed(1_000_000.0));
 pub const EVEN_N_WHEN_DRIVEN: &str = "an even n when pair driving is on";
 
 /// Every limit of the table, for documentation and tests.
-pub const ALL: [Limit; 12] = [
-    ETA, EPS, DELTA, TC_TIME, SYNC_DT, F_DR, XI0_SQ, T_EQ, T_RELAX, T_RUN, N, RUNS,
+pub const ALL: [Limit; 13] = [
+    ETA, EPS, DELTA, TC_TIME, SYNC_DT, T0, F_DR, XI0_SQ, T_EQ, T_RELAX, T_RUN, N, RUNS,
 ];
 
 #[cfg(test)]

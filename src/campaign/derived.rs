@@ -19,34 +19,11 @@ use crate::analysis::{
     SoundSpeedOptions, diffusion_tail_with_errors, diffusion_with_errors, hydro_fit_with_errors,
     omega_max_with_errors, sound_speed_with_errors, tau_with_errors,
 };
+use crate::render;
+use crate::schema::DerivedRow;
 use crate::theory::hydro::HydroModel;
 use crate::theory::transport::TransportTheory;
-use crate::theory::{diffusion, sound};
-use granfluid_io::{ColumnData, Table};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-/// One derived value.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Derived {
-    /// Volume fraction.
-    pub eta: f64,
-    /// Restitution.
-    pub eps: f64,
-    /// `D`, `tau`, `omega_max`, `c`, `D_T` or `nu_l`.
-    pub quantity: String,
-    /// Requested |q| of the shell (NaN for D and c).
-    pub q_target: f64,
-    /// Mean |q| of the shell's vectors (they differ between the self and the collective part,
-    /// which cap the vectors differently).
-    pub q: f64,
-    /// The estimate (NaN if the estimator failed).
-    pub est: Estimate,
-    /// Runs used.
-    pub n_runs: usize,
-    /// Fit window / range, or why there is no value.
-    pub note: String,
-}
 
 fn nan_est() -> Estimate {
     Estimate {
@@ -58,13 +35,6 @@ fn nan_est() -> Estimate {
 
 /// Per-q curves of one observable over the runs: (q_target, mean q, abscissa, per-run values).
 type QCurves = Vec<(f64, f64, Vec<f64>, Vec<Vec<f64>>)>;
-
-fn str_col<'a>(t: &'a Table, name: &str) -> Option<&'a [String]> {
-    match t.column(name)? {
-        ColumnData::Str(v) => Some(v),
-        _ => None,
-    }
-}
 
 /// Read `stem.parquet` of every run and split it into per-q curves (rows with `window` ≠ "none"
 /// are skipped). `x` is the abscissa column (t or omega).
@@ -85,7 +55,7 @@ fn q_curves(paths: &[PathBuf], x: &str) -> Result<QCurves, CampaignError> {
             t.f64_column(x).ok_or_else(|| shape(&format!("no {x}")))?,
             t.f64_column("value").ok_or_else(|| shape("no value"))?,
         );
-        let win = str_col(&t, "window");
+        let win = t.str_column("window");
         let mut k = 0;
         for row in 0..t.rows() {
             if win.is_some_and(|w| w[row] != "none") {
@@ -115,7 +85,7 @@ fn q_curves(paths: &[PathBuf], x: &str) -> Result<QCurves, CampaignError> {
 }
 
 /// Compute every derived quantity the campaign's observables allow.
-pub fn derive(c: &Campaign, results: &Path) -> Result<Vec<Derived>, CampaignError> {
+pub fn derive(c: &Campaign, results: &Path) -> Result<Vec<DerivedRow>, CampaignError> {
     let mut rows = Vec::new();
     for &eta in &c.eta {
         for &eps in &c.eps {
@@ -131,7 +101,7 @@ pub fn derive_point(
     results: &Path,
     eta: f64,
     eps: f64,
-) -> Result<Vec<Derived>, CampaignError> {
+) -> Result<Vec<DerivedRow>, CampaignError> {
     let store = Store::new(results, c);
     let mut rows = Vec::new();
     {
@@ -157,14 +127,14 @@ pub fn derive_point(
                             (q_target, q): (f64, f64),
                             r: Result<(Estimate, String), String>| {
                 let (est, note) = r.unwrap_or_else(|e| (nan_est(), e));
-                rows.push(Derived {
+                rows.push(DerivedRow {
                     eta,
                     eps,
                     quantity: quantity.into(),
                     q_target,
                     q,
                     est,
-                    n_runs: n,
+                    n_runs: n as u64,
                     note,
                 });
             };
@@ -290,14 +260,6 @@ pub fn derive_point(
     Ok(rows)
 }
 
-fn pm(e: &Estimate) -> String {
-    if e.value.is_finite() {
-        format!("{:.4} ± {:.4}", e.value, e.sigma_jackknife)
-    } else {
-        "–".into()
-    }
-}
-
 /// Write `tables/derived.parquet` and `tables/derived.md`; returns the files written (none if the
 /// campaign measures no observable).
 pub fn write_derived(c: &Campaign, results: &Path) -> Result<Vec<PathBuf>, CampaignError> {
@@ -307,110 +269,16 @@ pub fn write_derived(c: &Campaign, results: &Path) -> Result<Vec<PathBuf>, Campa
     }
     let store = Store::new(results, c);
     let dir = store.tables_dir();
-    let col = |f: &dyn Fn(&Derived) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
-    let tab = Table::new()
-        .f64("eta", col(&|r| r.eta))
-        .f64("eps", col(&|r| r.eps))
-        .str(
-            "quantity",
-            rows.iter().map(|r| r.quantity.clone()).collect(),
-        )
-        .f64("q_target", col(&|r| r.q_target))
-        .f64("q", col(&|r| r.q))
-        .f64("value", col(&|r| r.est.value))
-        .f64("sigma_cov", col(&|r| r.est.sigma_cov))
-        .f64("sigma_jackknife", col(&|r| r.est.sigma_jackknife))
-        .u64("n_runs", rows.iter().map(|r| r.n_runs as u64).collect())
-        .str("note", rows.iter().map(|r| r.note.clone()).collect());
     let p1 = dir.join("derived.parquet");
     granfluid_io::write_parquet(
         &p1,
-        &tab,
+        &DerivedRow::to_table(&rows),
         &[
             ("granfluid.campaign".into(), c.name.clone()),
-            ("granfluid.errors".into(), "sigma_jackknife: leave-one-out over runs (quote this); sigma_cov: least squares with pointwise SEM".into()),
+            ("granfluid.errors".into(), DerivedRow::ERRORS.into()),
         ],
     )?;
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# {} — derived quantities (value ± jackknife error over runs)\n",
-        c.name
-    );
-    for &eta in &c.eta {
-        for &eps in &c.eps {
-            let sel: Vec<&Derived> = rows
-                .iter()
-                .filter(|r| r.eta == eta && r.eps == eps)
-                .collect();
-            if sel.is_empty() {
-                continue;
-            }
-            let _ = writeln!(md, "## η = {eta}, ε = {eps} ({} runs)\n", sel[0].n_runs);
-            for r in sel.iter().filter(|r| r.quantity == "D") {
-                let _ = writeln!(
-                    md,
-                    "- D = {} (covariance error {:.4}; {}); Enskog elastic {:.4}, Enskog driven {:.4}, Garzó {:.4}",
-                    pm(&r.est),
-                    r.est.sigma_cov,
-                    r.note,
-                    diffusion::d_enskog_elastic(eta, 1.0),
-                    diffusion::d_enskog_driven(eta, eps, 1.0),
-                    diffusion::d_garzo(eta, eps, 1.0)
-                );
-            }
-            for r in sel.iter().filter(|r| r.quantity == "c") {
-                let _ = writeln!(
-                    md,
-                    "- c = {} ({}); Eq. c1: {:.4}, Eq. c2: {:.4}",
-                    pm(&r.est),
-                    r.note,
-                    sound::c1(eta, eps, 1.0),
-                    sound::c2(eta, eps, 1.0)
-                );
-            }
-            let th: Vec<String> = [
-                TransportTheory::Brilliantov,
-                TransportTheory::Dufty,
-                TransportTheory::Garzo,
-            ]
-            .iter()
-            .map(|t| {
-                let k = t.coefficients(eta, eps, 1.0);
-                format!("{}: D_T = {:.4}, ν_l = {:.4}", t.name(), k.d_t, k.nu_l)
-            })
-            .collect();
-            let _ = writeln!(md, "- theory: {}\n", th.join("; "));
-            let mut qs: Vec<f64> = sel
-                .iter()
-                .filter(|r| r.q_target.is_finite())
-                .map(|r| r.q_target)
-                .collect();
-            qs.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-            qs.dedup();
-            if !qs.is_empty() {
-                let _ = writeln!(md, "| q bin | q (collective) | τ | ω_max | D_T | ν_l |");
-                let _ = writeln!(md, "|---|---|---|---|---|---|");
-                for q in qs {
-                    let find =
-                        |name: &str| sel.iter().find(|r| r.quantity == name && r.q_target == q);
-                    let get = |name: &str| find(name).map_or("".into(), |r| pm(&r.est));
-                    let qc = find("omega_max")
-                        .or(find("D_T"))
-                        .map_or("".into(), |r| format!("{:.3}", r.q));
-                    let _ = writeln!(
-                        md,
-                        "| {q} | {qc} | {} | {} | {} | {} |",
-                        get("tau"),
-                        get("omega_max"),
-                        get("D_T"),
-                        get("nu_l")
-                    );
-                }
-                let _ = writeln!(md);
-            }
-        }
-    }
+    let md = render::derived_md(&c.name, &c.eta, &c.eps, &rows);
     let p2 = dir.join("derived.md");
     granfluid_io::write_atomic(&p2, md.as_bytes())?;
     Ok(vec![p1, p2])

@@ -5,31 +5,18 @@
 use super::error::{CampaignError, io_err};
 use super::spec::Campaign;
 use super::store::Store;
-use crate::theory;
-use granfluid_io::{ColumnData, Table};
-use std::fmt::Write as _;
+use crate::render::{self, ScalarsRow};
+use granfluid_io::Table;
 use std::path::{Path, PathBuf};
 
 fn lookup(t: &Table, eta: f64, eps: f64, q: &str) -> Option<(f64, f64, u64)> {
     let (ce, cp) = (t.f64_column("eta")?, t.f64_column("eps")?);
-    let ColumnData::Str(names) = t.column("quantity")? else {
-        return None;
-    };
-    let ColumnData::U64(n) = t.column("n_runs")? else {
-        return None;
-    };
+    let names = t.str_column("quantity")?;
+    let n = t.u64_column("n_runs")?;
     let (m, s) = (t.f64_column("mean")?, t.f64_column("sem")?);
     (0..t.rows())
         .find(|&r| ce[r] == eta && cp[r] == eps && names[r] == q)
         .map(|r| (m[r], s[r], n[r]))
-}
-
-fn pm(m: f64, s: f64) -> String {
-    if s.is_finite() {
-        format!("{m:.5} ± {s:.5}")
-    } else {
-        format!("{m:.5}")
-    }
 }
 
 /// Write the scalar tables; returns the files written.
@@ -50,22 +37,7 @@ pub fn write_tables(c: &Campaign, results: &Path) -> Result<Vec<PathBuf>, Campai
     let mut t_n = Vec::new();
     let mut vals: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); cols.len()];
     let (mut z_eos, mut w_e) = (Vec::new(), Vec::new());
-    let mut md = String::new();
-    let _ = writeln!(
-        md,
-        "# {} — scalars per state point (mean ± standard error over runs)\n",
-        c.name
-    );
-    let _ = writeln!(
-        md,
-        "N = {}, t_run = {}, units m = a = T = 1.\n",
-        c.n, c.phases.t_run
-    );
-    let _ = writeln!(
-        md,
-        "| η | ε | runs | T | Z | Z (EOS, Eq. 17.29) | ω | ω_E(T) | a2 | ξ0² |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    let mut md_rows = Vec::new();
     for &eta in &c.eta {
         for &eps in &c.eps {
             let Some((_, _, n)) = lookup(&ens, eta, eps, "temperature") else {
@@ -74,26 +46,25 @@ pub fn write_tables(c: &Campaign, results: &Path) -> Result<Vec<PathBuf>, Campai
             t_eta.push(eta);
             t_eps.push(eps);
             t_n.push(n);
-            let mut cells = Vec::new();
+            let mut scalars = [(f64::NAN, f64::NAN); 5];
             for (k, q) in cols.iter().enumerate() {
                 let (m, s, _) = lookup(&ens, eta, eps, q).unwrap_or((f64::NAN, f64::NAN, 0));
                 vals[k].0.push(m);
                 vals[k].1.push(s);
-                cells.push(pm(m, s));
+                scalars[k] = (m, s);
             }
-            let t_mean = vals[0].0.last().copied().unwrap_or(f64::NAN);
-            // The paper's EOS: p/(nT) = 1 + 2(1+ε)ηχ; Enskog ω_E at the measured temperature.
-            let z = 1.0 + 2.0 * (1.0 + eps) * eta * theory::chi(eta);
-            let w = theory::omega_e(eta, t_mean);
+            let (z, w) = render::scalar_references(eta, eps, scalars[0].0);
             z_eos.push(z);
             w_e.push(w);
-            let _ = writeln!(
-                md,
-                "| {eta} | {eps} | {n} | {} | {} | {z:.5} | {} | {w:.5} | {} | {} |",
-                cells[0], cells[1], cells[2], cells[3], cells[4]
-            );
+            md_rows.push(ScalarsRow {
+                eta,
+                eps,
+                n_runs: n,
+                scalars,
+            });
         }
     }
+    let md = render::scalars_md(&c.name, c.n, c.phases.t_run, &md_rows);
     let mut tab = Table::new()
         .f64("eta", t_eta)
         .f64("eps", t_eps)

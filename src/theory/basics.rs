@@ -33,7 +33,12 @@ pub fn z_carnahan_starling(eta: f64) -> f64 {
 
 /// Pressure of the paper's equation of state (BP Eq. 17.29), p = n T [1 + 2(1+ε) η χ].
 pub fn pressure(eta: f64, eps: f64, temperature: f64) -> f64 {
-    number_density(eta) * temperature * (1.0 + 2.0 * (1.0 + eps) * eta * chi(eta))
+    number_density(eta) * temperature * z_eos(eta, eps)
+}
+
+/// Compressibility factor of the same equation of state, p/(nT) = 1 + 2(1+ε)ηχ.
+pub fn z_eos(eta: f64, eps: f64) -> f64 {
+    1.0 + 2.0 * (1.0 + eps) * eta * chi(eta)
 }
 
 /// Enskog collision frequency per particle, ω_E = 4π χ n a² √(T/(π m)) (paper, Sec. V).

@@ -22,6 +22,7 @@ pub mod diffusion;
 pub mod enskog;
 pub mod hydro;
 pub mod sound;
+pub mod state;
 pub mod structure;
 pub mod transport;
 
@@ -47,36 +48,23 @@ pub enum TheoryError {
         /// The offending value, formatted.
         value: String,
         /// The allowed range in words.
-        range: &'static str,
+        range: String,
     },
 }
 
-/// Largest volume fraction accepted: random close packing is ≈ 0.64, the densest packing 0.7405.
-pub const ETA_MAX: f64 = 0.74;
+use crate::limits;
 
-/// Checks η ∈ (0, 0.74), ε ∈ [0, 1] and T0 > 0 (all finite).
+/// Checks η, ε and T0 against the validation table ([`crate::limits`]): η ∈ (0, 0.74),
+/// ε ∈ [0, 1], T0 > 0, all finite.
 pub fn validate_state(eta: f64, eps: f64, t0: f64) -> Result<(), TheoryError> {
-    if !(eta > 0.0 && eta < ETA_MAX) {
-        return Err(TheoryError::OutOfRange {
-            name: "eta",
-            value: format!("{eta}"),
-            range: "0 < eta < 0.74",
-        });
-    }
-    if !(0.0..=1.0).contains(&eps) {
-        return Err(TheoryError::OutOfRange {
-            name: "eps",
-            value: format!("{eps}"),
-            range: "0 <= eps <= 1",
-        });
-    }
-    if !(t0 > 0.0 && t0.is_finite()) {
-        return Err(TheoryError::OutOfRange {
-            name: "t0",
-            value: format!("{t0}"),
-            range: "0 < t0 < inf",
-        });
-    }
+    let err = |name, value: f64, range| TheoryError::OutOfRange {
+        name,
+        value: format!("{value}"),
+        range,
+    };
+    limits::ETA.check(eta, err)?;
+    limits::EPS.check(eps, err)?;
+    limits::T0.check(t0, err)?;
     Ok(())
 }
 
@@ -92,7 +80,7 @@ mod tests {
         let e = validate_state(0.8, 0.9, 1.0).unwrap_err().to_string();
         assert_eq!(e, "invalid eta = 0.8: allowed range is 0 < eta < 0.74");
         let e = validate_state(0.1, 1.5, 1.0).unwrap_err().to_string();
-        assert_eq!(e, "invalid eps = 1.5: allowed range is 0 <= eps <= 1");
+        assert_eq!(e, "invalid eps = 1.5: allowed range is 0 ≤ eps ≤ 1");
         assert!(validate_state(f64::NAN, 0.9, 1.0).is_err());
         assert!(validate_state(0.0, 0.9, 1.0).is_err());
         assert!(validate_state(0.1, f64::NAN, 1.0).is_err());

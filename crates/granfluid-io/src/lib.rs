@@ -150,6 +150,22 @@ impl Table {
         }
     }
 
+    /// The u64 column `name`, if present with that type.
+    pub fn u64_column(&self, name: &str) -> Option<&[u64]> {
+        match self.column(name)? {
+            ColumnData::U64(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// The string column `name`, if present with that type.
+    pub fn str_column(&self, name: &str) -> Option<&[String]> {
+        match self.column(name)? {
+            ColumnData::Str(v) => Some(v),
+            _ => None,
+        }
+    }
+
     fn check(&self) -> Result<(), IoError> {
         let n = self.rows();
         for c in &self.columns {
