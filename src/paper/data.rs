@@ -65,7 +65,8 @@ impl Tab {
             })
     }
 
-    fn strs(&self, name: &str) -> Option<&[String]> {
+    /// The string column `name`, if the table has one.
+    pub fn strs(&self, name: &str) -> Option<&[String]> {
         match self.table.column(name)? {
             ColumnData::Str(v) => Some(v),
             _ => None,

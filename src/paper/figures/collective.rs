@@ -1,0 +1,171 @@
+//! Sec. IV, collective dynamics: F(q,t), the longitudinal current correlation C_l(q,t), its
+//! spectrum C_l(q,ω) and the peak position ω_max(q) that gives the speed of sound, from the
+//! collective campaign's `fqt`, `cl`, `clw` and derived `omega_max`, `c`.
+
+use super::{
+    Fig, Part, eta_eps, has, line, nearest, of_omega, of_t, or_first, over_q, panel, point, points,
+    series, shells, style_of, with_err,
+};
+use crate::paper::PaperError;
+use crate::paper::data::Tab;
+use granfluid_plot::{Axis, LegendPos, Style};
+
+/// The Sec. IV figures the campaign supports, in the paper's order.
+pub(super) fn all(c: &Part) -> Result<Vec<Fig>, PaperError> {
+    let figs = [fqt(c)?, clt(c)?, clomega(c)?, omegamax(c)?];
+    Ok(figs.into_iter().flatten().collect())
+}
+
+/// The available q_targets nearest to each wanted value, without repeats.
+fn pick(avail: &[f64], want: &[f64]) -> Vec<f64> {
+    let mut v: Vec<f64> = want.iter().filter_map(|&q| nearest(avail, q)).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// The shells of `t` at (η, ε) nearest to the wanted q (see [`super::shells`]).
+fn picked(t: &Tab, eta: f64, eps: f64, want: &[f64]) -> Result<Vec<(usize, f64, f64)>, PaperError> {
+    shells(t, eta, eps, &pick(&t.q_targets(eta, eps)?, want))
+}
+
+/// Number of runs at (η, ε), from the derived table (NaN if it has no row there).
+fn runs(c: &Part, eta: f64, eps: f64) -> f64 {
+    c.derived
+        .rows
+        .iter()
+        .find(|r| r.eta == eta && r.eps == eps)
+        .map_or(f64::NAN, |r| r.n_runs)
+}
+
+/// Fig. Fqt: the coherent intermediate scattering function F(q,t) at η = 0.1, ε = 0.9 for
+/// several q.
+fn fqt(c: &Part) -> Result<Option<Fig>, PaperError> {
+    let Some(t) = &c.fqt else { return Ok(None) };
+    let (eta, eps) = point(c, 0.1, 0.9);
+    let mut sv = Vec::new();
+    for (ci, q, qm) in picked(t, eta, eps, &[0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0])? {
+        let cv = of_t(t, eta, eps, q)?;
+        sv.push(series(format!("q = {qm:.2}"), &cv, Style::Line, ci));
+    }
+    let title = format!("F(q,t), η = {eta}, ε = {eps}");
+    let p = panel(
+        title,
+        Axis::lin("t"),
+        Axis::lin("F(q, t)"),
+        LegendPos::UpperRight,
+        sv,
+    );
+    let caption = format!(
+        "Coherent intermediate scattering function F(q,t) at η = {eta}, ε = {eps} for several q (mean of {} runs of N = {}).",
+        runs(c, eta, eps),
+        c.n
+    );
+    Ok(Some(Fig::single("Fqt", caption, p)))
+}
+
+/// Fig. Clt: the longitudinal current correlation C_l(q,t) at q ≈ 0.5 for every η and ε < 1;
+/// inset: several q at η = 0.1, ε = 0.9.
+fn clt(c: &Part) -> Result<Option<Fig>, PaperError> {
+    let Some(t) = &c.cl else { return Ok(None) };
+    let (mut sv, mut qn) = (Vec::new(), f64::NAN);
+    for (ci, eta, eps) in points(c).filter(|&(_, _, eps)| eps < 1.0) {
+        let Some(q) = nearest(&t.q_targets(eta, eps)?, 0.5) else {
+            continue;
+        };
+        qn = t.q_of(eta, eps, q)?;
+        let cv = of_t(t, eta, eps, q)?;
+        sv.push(series(eta_eps(eta, eps), &cv, style_of(eps), ci));
+    }
+    let title = format!("Longitudinal current correlation, q ≈ {qn:.2}");
+    let main = panel(
+        title,
+        Axis::lin("t"),
+        Axis::lin("C_l(q, t)"),
+        LegendPos::LowerLeft,
+        sv,
+    );
+    let (eta, eps) = point(c, 0.1, 0.9);
+    let mut sv = Vec::new();
+    for (ci, q, qm) in picked(t, eta, eps, &[0.3, 0.5, 1.0, 2.0])? {
+        let cv = of_t(t, eta, eps, q)?;
+        sv.push(series(format!("q = {qm:.1}"), &cv, Style::Line, ci + 3));
+    }
+    let inset = panel(
+        eta_eps(eta, eps),
+        Axis::lin("t"),
+        Axis::lin("C_l"),
+        LegendPos::UpperRight,
+        sv,
+    );
+    let caption = format!(
+        "C_l(q,t) at q ≈ {qn:.2} for all η and ε = 0.8 (solid), 0.9 (dashed); inset: several q at η = {eta}, ε = {eps}. N = {}.",
+        c.n
+    );
+    Ok(Some(
+        Fig::single("Clt", caption, main).inset((0.5, 0.03, 0.48, 0.42), inset),
+    ))
+}
+
+/// Fig. Clomega: the longitudinal current spectrum C_l(q,ω) (unwindowed transform of C_l(q,t))
+/// at η = 0.1, ε = 0.9 for several q, ω ≤ 8.
+fn clomega(c: &Part) -> Result<Option<Fig>, PaperError> {
+    let Some(t) = &c.clw else { return Ok(None) };
+    let (eta, eps) = point(c, 0.1, 0.9);
+    let mut sv = Vec::new();
+    for (ci, q, qm) in picked(t, eta, eps, &[0.3, 0.5, 0.7, 1.0, 1.5, 2.0])? {
+        let cv = of_omega(t, eta, eps, q)?.where_x(|w| (0.0..=8.0).contains(&w));
+        sv.push(with_err(format!("q = {qm:.2}"), &cv, Style::LinePoints, ci));
+    }
+    let title = format!("C_l(q, ω), η = {eta}, ε = {eps}");
+    let p = panel(
+        title,
+        Axis::lin("ω"),
+        Axis::lin("C_l(q, ω)"),
+        LegendPos::UpperRight,
+        sv,
+    );
+    let caption = format!(
+        "Longitudinal current spectrum C_l(q,ω) at η = {eta}, ε = {eps} (unwindowed transform of C_l(q,t); error bars: standard error over runs)."
+    );
+    Ok(Some(Fig::single("Clomega", caption, p)))
+}
+
+/// Fig. omegamax: the position ω_max(q) of the peak of C_l(q,ω) at ε = 0.9 for every η, with
+/// the linear fits ω_max = c q that give the speed of sound c (set against Eqs. c1, c2 in the
+/// report); inset: ε = 0.9 against ε = 0.8.
+fn omegamax(c: &Part) -> Result<Option<Fig>, PaperError> {
+    if !has(c, "omega_max") {
+        return Ok(None);
+    }
+    let eps_main = or_first(&c.eps, 0.9);
+    let (mut sv, mut qmax) = (Vec::new(), 0.0_f64);
+    for (ci, &eta) in c.eta.iter().enumerate() {
+        let w = over_q(c, eta, eps_main, "omega_max");
+        qmax = w.x.iter().copied().fold(qmax, f64::max);
+        sv.push(with_err(format!("η = {eta}"), &w, Style::LinePoints, ci));
+        if let Some(r) = c.derived.one(eta, eps_main, "c", None) {
+            let (label, q) = (format!("c = {:.3}", r.value), vec![0.0, qmax.max(1.0)]);
+            sv.push(line(label, q, |q| r.value * q, Style::Dashed, ci));
+        }
+    }
+    let (x, y) = (Axis::lin("q"), Axis::lin("ω_max"));
+    let title = format!("Peak of C_l(q, ω), ε = {eps_main}");
+    let main = panel(title, x.clone(), y.clone(), LegendPos::UpperLeft, sv);
+    let mut sv = Vec::new();
+    for (ci, eta, eps) in points(c).filter(|&(_, _, eps)| eps == 0.8 || eps == 0.9) {
+        let style = if eps == 0.9 {
+            Style::Line
+        } else {
+            Style::DashDot
+        };
+        sv.push(series("", &over_q(c, eta, eps, "omega_max"), style, ci));
+    }
+    let inset = panel("ε = 0.9 solid, 0.8 dash-dot", x, y, LegendPos::None, sv);
+    let caption = format!(
+        "Position ω_max(q) of the maximum of C_l(q,ω) at ε = {eps_main} (symbols, jackknife errors) with the linear fits ω_max = c q (dashed); inset: ε = 0.9 (solid) against ε = 0.8 (dash-dotted)."
+    );
+    Ok(Some(
+        Fig::single("omegamax", caption, main).inset((0.6, 0.64, 0.38, 0.32), inset),
+    ))
+}
