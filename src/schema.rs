@@ -2,6 +2,9 @@
 //! into a [`Table`] and back in this module only, so that a writer and its readers cannot drift
 //! apart.
 //!
+//! Per-run correlation tables `fs`, `fqt`, `cl` ([`CorrelationRows`]): one row per q shell
+//! and lag, after the run's identity columns (eta, eps, n, seed, run).
+//!
 //! `tables/derived.parquet` ([`DerivedRow`]): the derived quantities of a campaign (paper,
 //! Secs. III, IV, VI), one row per (η, ε, quantity, q shell), with both error bars; written by
 //! `campaign tables` ([`crate::campaign::derived`]) and read by the paper's figures and report.
@@ -20,6 +23,89 @@ pub struct MissingColumn {
     pub column: &'static str,
     /// Its type in the schema.
     pub kind: &'static str,
+}
+
+/// The q shell a row of a correlation table belongs to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShellKey {
+    /// Requested |q|.
+    pub q_target: f64,
+    /// Mean |q| of the shell's vectors.
+    pub q: f64,
+    /// Number of vectors averaged.
+    pub n_vectors: u64,
+}
+
+/// The rows of a time-correlation table (F_incoh `fs`, F `fqt`, C_l `cl`), per q shell and lag.
+///
+/// Columns after the identity columns: `q_target`, `q`, `n_vectors`, `t` (lag), `n_origins`
+/// (time origins averaged), `value` + i·`im` (the correlation), and for the collective
+/// functions `stderr` (standard error of `value` over the shell's vectors).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CorrelationRows {
+    shell: Vec<ShellKey>,
+    t: Vec<f64>,
+    n_origins: Vec<u64>,
+    value: Vec<f64>,
+    im: Vec<f64>,
+    stderr: Vec<f64>,
+}
+
+impl CorrelationRows {
+    /// Append the value `value + i·im` at lag `t` of `shell`, averaged over `n_origins` origins.
+    pub fn push(&mut self, shell: ShellKey, t: f64, n_origins: u64, value: f64, im: f64) {
+        self.shell.push(shell);
+        self.t.push(t);
+        self.n_origins.push(n_origins);
+        self.value.push(value);
+        self.im.push(im);
+    }
+
+    /// [`CorrelationRows::push`] with the standard error of `value` over the vectors.
+    pub fn push_with_error(
+        &mut self,
+        shell: ShellKey,
+        t: f64,
+        n_origins: u64,
+        (value, im): (f64, f64),
+        stderr: f64,
+    ) {
+        self.push(shell, t, n_origins, value, im);
+        self.stderr.push(stderr);
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// True without rows.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// The table: `head` (the identity columns, one value per row) followed by the columns
+    /// above; `stderr` only when every row has one.
+    pub fn into_table(self, head: Table) -> Table {
+        let with_err = !self.stderr.is_empty();
+        assert!(!with_err || self.stderr.len() == self.t.len());
+        let t = head
+            .f64("q_target", self.shell.iter().map(|s| s.q_target).collect())
+            .f64("q", self.shell.iter().map(|s| s.q).collect())
+            .u64(
+                "n_vectors",
+                self.shell.iter().map(|s| s.n_vectors).collect(),
+            )
+            .f64("t", self.t)
+            .u64("n_origins", self.n_origins)
+            .f64("value", self.value)
+            .f64("im", self.im);
+        if with_err {
+            t.f64("stderr", self.stderr)
+        } else {
+            t
+        }
+    }
 }
 
 /// One row of `tables/derived.parquet`.

@@ -10,6 +10,26 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 /// n points per decade from 10^lo to 10^hi.
+/// `n_runs` synthetic runs y_r(x) = f(x, z) over the grid `x`, with z a standard normal draw
+/// per point and run (in run-major order from `rng`).
+fn noisy_runs(
+    x: &[f64],
+    n_runs: usize,
+    rng: &mut ChaCha8Rng,
+    f: impl Fn(f64, f64) -> f64,
+) -> Vec<Vec<f64>> {
+    (0..n_runs)
+        .map(|_| {
+            x.iter()
+                .map(|&v| {
+                    let z: f64 = StandardNormal.sample(rng);
+                    f(v, z)
+                })
+                .collect()
+        })
+        .collect()
+}
+
 fn log_grid(lo: f64, hi: f64, per_decade: usize) -> Vec<f64> {
     let n = ((hi - lo) * per_decade as f64).round() as usize;
     (0..=n)
@@ -47,16 +67,9 @@ fn diffusion_ensemble_errors_are_consistent() {
     let (d, tau_v) = (0.2, 0.5);
     let t = log_grid(-1.0, 2.0, 10);
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let runs: Vec<Vec<f64>> = (0..40)
-        .map(|_| {
-            t.iter()
-                .map(|&v| {
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    msd_exact(v, d, tau_v) * (1.0 + 0.02 * z)
-                })
-                .collect()
-        })
-        .collect();
+    let runs = noisy_runs(&t, 40, &mut rng, |v, z| {
+        msd_exact(v, d, tau_v) * (1.0 + 0.02 * z)
+    });
     let ens = Ensemble::new(t, runs).unwrap();
     let (fit, est) = diffusion_with_errors(&ens, &DiffusionOptions::default()).unwrap();
     println!("D ensemble: {fit:?} {est:?}");
@@ -85,16 +98,7 @@ fn tau_ensemble_and_errors() {
     let tau0 = 1.2;
     let t = log_grid(-1.0, 1.5, 20);
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let runs: Vec<Vec<f64>> = (0..30)
-        .map(|_| {
-            t.iter()
-                .map(|&v| {
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    (-v / tau0).exp() + 0.01 * z
-                })
-                .collect()
-        })
-        .collect();
+    let runs = noisy_runs(&t, 30, &mut rng, |v, z| (-v / tau0).exp() + 0.01 * z);
     let ens = Ensemble::new(t.clone(), runs).unwrap();
     let (_, est) = tau_with_errors(&ens).unwrap();
     println!("tau ensemble: {est:?}");
@@ -199,17 +203,9 @@ fn sound_speed_from_current_spectra() {
     let n_runs = 20;
     let mut ensembles = Vec::new();
     for &qv in &q {
-        let runs: Vec<Vec<f64>> = (0..n_runs)
-            .map(|_| {
-                omega
-                    .iter()
-                    .map(|&w| {
-                        let z: f64 = StandardNormal.sample(&mut rng);
-                        oscillator(w, c0 * qv, 0.5 * qv) * (1.0 + 0.05 * z) + 1e-3 * z
-                    })
-                    .collect()
-            })
-            .collect();
+        let runs = noisy_runs(&omega, n_runs, &mut rng, |w, z| {
+            oscillator(w, c0 * qv, 0.5 * qv) * (1.0 + 0.05 * z) + 1e-3 * z
+        });
         ensembles.push(Ensemble::new(omega.clone(), runs).unwrap());
     }
     let result = sound_speed_with_errors(

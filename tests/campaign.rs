@@ -36,6 +36,15 @@ fn write_campaign(dir: &Path, text: &str) -> PathBuf {
     p
 }
 
+/// Run every missing task of `c` into `results` with `jobs` workers, without progress output.
+fn run_all(
+    c: &Campaign,
+    results: &Path,
+    jobs: usize,
+) -> Result<granfluid::campaign::runner::RunReport, granfluid::campaign::CampaignError> {
+    run_campaign(c, results, jobs, None, &NoProgress, &AtomicBool::new(false))
+}
+
 fn run_lib(file: &Path, results: &Path, jobs: usize) {
     let c = Campaign::load(file).unwrap();
     run_campaign(
@@ -204,9 +213,7 @@ fn extending_a_campaign_keeps_existing_runs() {
     );
     // Shrinking is refused.
     let c4 = Campaign::load(&f4).unwrap();
-    let e = run_campaign(&c4, &res, 1, None, &NoProgress, &AtomicBool::new(false))
-        .unwrap_err()
-        .to_string();
+    let e = run_all(&c4, &res, 1).unwrap_err().to_string();
     assert!(
         e.contains("different campaign") && e.contains("eta = 0.2"),
         "{e}"
@@ -221,25 +228,14 @@ fn unwritable_and_foreign_results_folders_are_refused() {
     // A results "folder" below a regular file cannot be created (root ignores permissions).
     let file = tmp.path().join("plain");
     fs::write(&file, b"x").unwrap();
-    let e = run_campaign(
-        &c,
-        &file.join("sub"),
-        1,
-        None,
-        &NoProgress,
-        &AtomicBool::new(false),
-    )
-    .unwrap_err()
-    .to_string();
+    let e = run_all(&c, &file.join("sub"), 1).unwrap_err().to_string();
     assert!(e.contains("plain"), "{e}");
     // The same name with different physics is refused, and nothing is written.
     let res = tmp.path().join("res");
-    run_campaign(&c, &res, 1, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    run_all(&c, &res, 1).unwrap();
     let f2 = write_campaign(tmp.path(), &toml("fold", 512, "[0.1]", "[0.9]", 1, 5.0));
     let c2 = Campaign::load(&f2).unwrap();
-    let e = run_campaign(&c2, &res, 1, None, &NoProgress, &AtomicBool::new(false))
-        .unwrap_err()
-        .to_string();
+    let e = run_all(&c2, &res, 1).unwrap_err().to_string();
     assert!(
         e.contains("different campaign") && e.contains("n: 256"),
         "{e}"
@@ -264,7 +260,7 @@ fn damaged_run_files_are_redone_not_trusted() {
     .unwrap();
     fs::write(run1.join("summary.parquet.tmp"), b"debris").unwrap();
     let c = Campaign::load(&f).unwrap();
-    let rep = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    let rep = run_all(&c, &res, 2).unwrap();
     assert_eq!((rep.skipped, rep.ran), (1, 2));
     reduce(&c, &res).unwrap();
     write_tables(&c, &res).unwrap();
@@ -291,10 +287,7 @@ fn full_disk_fails_cleanly_and_resumes() {
     }
     let f = write_campaign(tmp.path(), &toml("full", 256, "[0.1]", "[0.9]", 40, 2.0));
     let c = Campaign::load(&f).unwrap();
-    let err = run_campaign(&c, &mnt, 1, None, &NoProgress, &AtomicBool::new(false))
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+    let err = run_all(&c, &mnt, 1).map(|_| ()).unwrap_err().to_string();
     let store = granfluid::campaign::store::Store::new(&mnt, &c);
     let complete = granfluid::campaign::plan::tasks(&c)
         .iter()
@@ -390,9 +383,9 @@ fn runs_with_nan_scalars_are_complete() {
     let f = write_campaign(tmp.path(), &text);
     let c = Campaign::load(&f).unwrap();
     let res = tmp.path().join("res");
-    let r1 = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    let r1 = run_all(&c, &res, 2).unwrap();
     assert_eq!(r1.ran, 2);
-    let r2 = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    let r2 = run_all(&c, &res, 2).unwrap();
     assert_eq!((r2.skipped, r2.ran), (2, 0));
     let rep = reduce(&c, &res).unwrap();
     assert_eq!(rep.points, vec![(0.2, 0.8, 2)]);
@@ -406,11 +399,11 @@ fn runs_of_other_settings_are_redone() {
     let res = tmp.path().join("res");
     let f1 = write_campaign(tmp.path(), &toml("other", 256, "[0.1]", "[0.9]", 2, 5.0));
     let c1 = Campaign::load(&f1).unwrap();
-    run_campaign(&c1, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    run_all(&c1, &res, 2).unwrap();
     fs::remove_file(res.join("other/campaign.json")).unwrap();
     let f2 = write_campaign(tmp.path(), &toml("other", 256, "[0.1]", "[0.9]", 2, 6.0));
     let c2 = Campaign::load(&f2).unwrap();
-    let r = run_campaign(&c2, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    let r = run_all(&c2, &res, 2).unwrap();
     assert_eq!((r.skipped, r.ran), (0, 2));
 }
 
@@ -432,9 +425,9 @@ fn point_tables_set_phases_and_runs_per_state_point() {
     // The runs carry their own phases; resuming accepts them, another t_run does not.
     let tmp = tempfile::tempdir().unwrap();
     let res = tmp.path().join("res");
-    let r = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    let r = run_all(&c, &res, 2).unwrap();
     assert_eq!(r.ran, 9);
-    let r = run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+    let r = run_all(&c, &res, 2).unwrap();
     assert_eq!((r.skipped, r.ran), (9, 0));
     // Bad [[point]] tables: tests/bad-input/point.toml.
 }

@@ -6,6 +6,9 @@
 //! the mean over runs, SEM = s/√k. Checks against a reference use 3·SEM (plus the stated
 //! systematic allowance of the reference itself); the tests are seeded, so they are deterministic.
 
+mod common;
+
+use common::checked_runs;
 use granfluid::analysis::mean_sem;
 use granfluid::sim::{Dissipation, Engine, Observer, Phases, SimParams, Snapshot, run_phases};
 use granfluid::theory;
@@ -150,19 +153,12 @@ fn free_cooling_follows_haffs_law() {
 #[test]
 fn driven_temperature_at_low_density_is_one() {
     for eps in [0.8, 0.9] {
-        let mut t = Vec::new();
-        for seed in 0..4 {
-            let p = params(2000, 0.05, eps, 300 + seed);
-            let phases = Phases::new(10.0, 100.0, 600.0);
-            let s = run_phases(&p, &phases, &mut []).unwrap().summary;
-            assert!(s.momentum_max_abs < 1e-12 * s.n as f64);
-            assert!(
-                s.energy_books_error < 1e-10,
-                "books {}",
-                s.energy_books_error
-            );
-            t.push(s.temperature);
-        }
+        let runs = checked_runs(
+            &params(2000, 0.05, eps, 0),
+            300..304,
+            &Phases::new(10.0, 100.0, 600.0),
+        );
+        let t: Vec<f64> = runs.iter().map(|o| o.summary.temperature).collect();
         let (m, sem) = mean_sem(&t);
         eprintln!("eta 0.05 eps {eps}: T = {m:.5} ± {sem:.5}");
         assert!((m - 1.0).abs() < 0.01, "T = {m} ± {sem}");
@@ -191,14 +187,12 @@ fn driven_temperature_offset_is_precollisional_correlation() {
     // (⟨(g·n)²⟩/4T, ω/ω_E(T), T) of 4 runs.
     let ratios = |eps: f64, seed0: u64| {
         let (mut g, mut w, mut t) = (Vec::new(), Vec::new(), Vec::new());
-        for seed in seed0..seed0 + 4 {
-            let mut p = params(2000, eta, eps, seed);
-            p.drive = eps < 1.0;
-            let t_relax = if p.drive { 100.0 } else { 0.0 };
-            let out = run_phases(&p, &Phases::new(10.0, t_relax, 100.0), &mut []).unwrap();
+        let mut p = params(2000, eta, eps, 0);
+        p.drive = eps < 1.0;
+        let t_relax = if p.drive { 100.0 } else { 0.0 };
+        let phases = Phases::new(10.0, t_relax, 100.0);
+        for out in checked_runs(&p, seed0..seed0 + 4, &phases) {
             let s = &out.summary;
-            assert!(s.momentum_max_abs < 1e-12 * s.n as f64);
-            assert!(s.energy_books_error < 1e-10);
             g.push(out.production.gn2_ratio(s.n));
             w.push(s.collision_rate / theory::omega_e(eta, s.temperature));
             t.push(s.temperature);
@@ -248,17 +242,15 @@ fn driven_temperature_offset_is_precollisional_correlation() {
 #[test]
 fn calibrated_driving_holds_unit_temperature_at_high_density() {
     for eps in [0.8, 0.9] {
+        let phases = Phases::new(10.0, 100.0, 50.0).calibrated();
         let mut t = Vec::new();
-        for seed in 0..4 {
-            let p = params(2000, 0.4, eps, 500 + seed);
-            let phases = Phases::new(10.0, 100.0, 50.0).calibrated();
-            let s = run_phases(&p, &phases, &mut []).unwrap().summary;
+        for out in checked_runs(&params(2000, 0.4, eps, 0), 500..504, &phases) {
+            let s = &out.summary;
             eprintln!(
-                "eta 0.4 eps {eps} seed {seed}: calibrated xi0² = {:.5} (Enskog {:.5}), T = {:.5}",
-                s.xi0_sq, s.xi0_sq_enskog, s.temperature
+                "eta 0.4 eps {eps} seed {}: calibrated xi0² = {:.5} (Enskog {:.5}), T = {:.5}",
+                s.seed, s.xi0_sq, s.xi0_sq_enskog, s.temperature
             );
             assert!(s.calibrated);
-            assert!(s.momentum_max_abs < 1e-12 * s.n as f64);
             t.push(s.temperature);
         }
         let (m, sem) = mean_sem(&t);

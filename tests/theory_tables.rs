@@ -3,6 +3,9 @@
 //! theory.md (§2 sound-speed examples, §3d transport table). Each value must appear with exactly
 //! its printed digits.
 
+mod common;
+
+use common::assert_contains_all;
 use std::process::Command;
 
 fn granfluid(args: &[&str]) -> String {
@@ -26,44 +29,47 @@ fn paper_markdown() -> String {
 fn table_qcvalues_rows() {
     let md = paper_markdown();
     // Paper Table qcvalues (two decimals).
-    for row in [
-        "| 0.05 | 0.8 | 0.21 |",
-        "| 0.05 | 0.9 | 0.14 |",
-        "| 0.1 | 0.8 | 0.48 |",
-        "| 0.1 | 0.9 | 0.33 |",
-        "| 0.2 | 0.8 | 1.29 |",
-        "| 0.2 | 0.9 | 0.89 |",
-    ] {
-        assert!(md.contains(row), "missing {row}\n{md}");
-    }
+    assert_contains_all(
+        &md,
+        &[
+            "| 0.05 | 0.8 | 0.21 |",
+            "| 0.05 | 0.9 | 0.14 |",
+            "| 0.1 | 0.8 | 0.48 |",
+            "| 0.1 | 0.9 | 0.33 |",
+            "| 0.2 | 0.8 | 1.29 |",
+            "| 0.2 | 0.9 | 0.89 |",
+        ],
+    );
 }
 
 #[test]
 fn transport_rows_of_theory_md_3d() {
     let md = paper_markdown();
     // theory.md §3d: η, ε, then D_T and ν_l of Brilliantov, Dufty, Garzó (four decimals).
-    for row in [
-        "| 0.05 | 0.8 | 3.1929 | 2.2636 | 4.7052 | 2.8156 | 5.6181 | 2.7831 |",
-        "| 0.05 | 0.9 | 3.5420 | 2.2514 | 4.0709 | 2.7750 | 5.0575 | 2.6681 |",
-        "| 0.1 | 0.8 | 1.3931 | 1.1305 | 2.6664 | 1.6897 | 2.8091 | 1.5296 |",
-        "| 0.1 | 0.9 | 1.5455 | 1.1332 | 2.4167 | 1.7119 | 2.5288 | 1.4798 |",
-        "| 0.2 | 0.8 | 0.5164 | 0.8297 | 2.0271 | 1.6290 | 1.4045 | 1.1529 |",
-        "| 0.2 | 0.9 | 0.5729 | 0.8535 | 2.0099 | 1.7179 | 1.2644 | 1.1496 |",
-    ] {
-        assert!(md.contains(row), "missing {row}\n{md}");
-    }
+    assert_contains_all(
+        &md,
+        &[
+            "| 0.05 | 0.8 | 3.1929 | 2.2636 | 4.7052 | 2.8156 | 5.6181 | 2.7831 |",
+            "| 0.05 | 0.9 | 3.5420 | 2.2514 | 4.0709 | 2.7750 | 5.0575 | 2.6681 |",
+            "| 0.1 | 0.8 | 1.3931 | 1.1305 | 2.6664 | 1.6897 | 2.8091 | 1.5296 |",
+            "| 0.1 | 0.9 | 1.5455 | 1.1332 | 2.4167 | 1.7119 | 2.5288 | 1.4798 |",
+            "| 0.2 | 0.8 | 0.5164 | 0.8297 | 2.0271 | 1.6290 | 1.4045 | 1.1529 |",
+            "| 0.2 | 0.9 | 0.5729 | 0.8535 | 2.0099 | 1.7179 | 1.2644 | 1.1496 |",
+        ],
+    );
 }
 
 #[test]
 fn sound_speed_examples_of_theory_md_2() {
     let md = paper_markdown();
     // theory.md §2: (ε, η) = (0.8, 0.05): c1 = 0.7260, c2 = 1.5505; (0.9, 0.2): 1.4047, 2.8571.
-    for row in [
-        "| 0.8 | 0.05 | 0.7260 | 1.5505 |",
-        "| 0.9 | 0.2 | 1.4047 | 2.8571 |",
-    ] {
-        assert!(md.contains(row), "missing {row}\n{md}");
-    }
+    assert_contains_all(
+        &md,
+        &[
+            "| 0.8 | 0.05 | 0.7260 | 1.5505 |",
+            "| 0.9 | 0.2 | 1.4047 | 2.8571 |",
+        ],
+    );
 }
 
 #[test]

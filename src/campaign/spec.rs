@@ -287,30 +287,17 @@ impl Campaign {
         let mut points = Vec::new();
         for (k, pt) in raw.point.iter().enumerate() {
             let key = |f: &str| format!("point[{k}].{f}");
-            let p_eta = pt
-                .eta
-                .as_ref()
-                .map(|v| {
-                    ck.f64_in(
-                        &key("eta"),
-                        v,
-                        |x| eta.contains(&x),
-                        &format!("one of eta = {eta:?}"),
-                    )
-                })
-                .transpose()?;
-            let p_eps = pt
-                .eps
-                .as_ref()
-                .map(|v| {
-                    ck.f64_in(
-                        &key("eps"),
-                        v,
-                        |x| eps.contains(&x),
-                        &format!("one of eps = {eps:?}"),
-                    )
-                })
-                .transpose()?;
+            // A point names one of the campaign's values of η or ε.
+            let member = |name: &str, v: &Option<Spanned<f64>>, list: &[f64]| {
+                v.as_ref()
+                    .map(|v| {
+                        let range = format!("one of {name} = {list:?}");
+                        ck.f64_in(&key(name), v, |x| list.contains(&x), &range)
+                    })
+                    .transpose()
+            };
+            let p_eta = member("eta", &pt.eta, &eta)?;
+            let p_eps = member("eps", &pt.eps, &eps)?;
             let p_runs = pt
                 .runs
                 .as_ref()
@@ -446,34 +433,21 @@ impl Campaign {
                 ))
             }
         };
-        same("name", self.name.clone(), old.name.clone())?;
-        same("seed", self.seed.to_string(), old.seed.to_string())?;
-        same("n", self.n.to_string(), old.n.to_string())?;
-        same(
-            "phases",
-            format!("{:?}", self.phases),
-            format!("{:?}", old.phases),
-        )?;
-        same(
-            "point",
-            format!("{:?}", self.points),
-            format!("{:?}", old.points),
-        )?;
-        same(
-            "driving",
-            format!("{:?}", self.driving),
-            format!("{:?}", old.driving),
-        )?;
-        same(
-            "engine",
-            format!("{:?}", self.engine),
-            format!("{:?}", old.engine),
-        )?;
-        same(
-            "observe",
-            format!("{:?}", self.observe),
-            format!("{:?}", old.observe),
-        )?;
+        let settings = |c: &Campaign| {
+            [
+                ("name", c.name.clone()),
+                ("seed", c.seed.to_string()),
+                ("n", c.n.to_string()),
+                ("phases", format!("{:?}", c.phases)),
+                ("point", format!("{:?}", c.points)),
+                ("driving", format!("{:?}", c.driving)),
+                ("engine", format!("{:?}", c.engine)),
+                ("observe", format!("{:?}", c.observe)),
+            ]
+        };
+        for ((what, a), (_, b)) in settings(self).into_iter().zip(settings(old)) {
+            same(what, a, b)?;
+        }
         if let Some(x) = old.eta.iter().find(|x| !self.eta.contains(x)) {
             return Err(format!(
                 "eta = {x} is in the results folder but not in the file (values may only be added)"

@@ -49,11 +49,11 @@ pub struct ObserveArgs {
     pub max_lag_cap: Option<f64>,
     /// Sample interval per shell: `inv-q` (⌊q-ref/q⌋·sample-dt below q-ref, a fixed number of
     /// samples per sound period) or `fixed` (every shell every sample-dt).
-    #[arg(long = "interval-scaling", default_value = "inv-q", value_parser = parse_interval)]
+    #[arg(long = "interval-scaling", value_enum, default_value_t = IntervalScaling::InvQ)]
     pub interval_scaling: IntervalScaling,
     /// Maximum lag per shell: `inv-q2` (max-lag·(q-ref/q)² below q-ref, capped by max-lag-cap)
     /// or `fixed`.
-    #[arg(long = "lag-scaling", default_value = "inv-q2", value_parser = parse_lag)]
+    #[arg(long = "lag-scaling", value_enum, default_value_t = LagScaling::InvQ2)]
     pub lag_scaling: LagScaling,
     /// Truncation window of the spectra, applied to F and C_l before the transform, written in
     /// addition to the unwindowed spectrum: none, hann, or gaussian:SIGMA (SIGMA in time units).
@@ -81,26 +81,6 @@ pub struct ObserveArgs {
     /// Run index written into every table (for ensembles).
     #[arg(long, default_value_t = 0)]
     pub run: u64,
-}
-
-fn parse_interval(s: &str) -> Result<IntervalScaling, String> {
-    match s {
-        "inv-q" => Ok(IntervalScaling::InvQ),
-        "fixed" => Ok(IntervalScaling::Fixed),
-        _ => Err(format!(
-            "invalid interval-scaling = {s}: allowed values are inv-q, fixed"
-        )),
-    }
-}
-
-fn parse_lag(s: &str) -> Result<LagScaling, String> {
-    match s {
-        "inv-q2" => Ok(LagScaling::InvQ2),
-        "fixed" => Ok(LagScaling::Fixed),
-        _ => Err(format!(
-            "invalid lag-scaling = {s}: allowed values are inv-q2, fixed"
-        )),
-    }
 }
 
 impl ObserveArgs {
@@ -173,10 +153,10 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
     if a.n == 0 || a.samples == 0 {
         bail!("invalid --n/--samples: both must be ≥ 1");
     }
-    if !(a.eta > 0.0 && a.eta < 0.74) {
-        bail!("invalid --eta = {}: allowed range is 0 < eta < 0.74", a.eta);
-    }
-    let l = (a.n as f64 * std::f64::consts::PI / (6.0 * a.eta)).cbrt();
+    granfluid::limits::ETA.check(a.eta, |name, v, range| {
+        anyhow::anyhow!("invalid --{name} = {v}: allowed range is {range}")
+    })?;
+    let l = granfluid::sim::geometry::PeriodicBox::side_for(a.n, a.eta);
     let grid = QGrid::new(l, &a.q, None, a.q_cap).context("q shells")?;
     let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
     let kern = PhaseKernel::new(&sets);

@@ -60,6 +60,7 @@ use super::phase::{C64, PhaseKernel};
 use super::qgrid::QGrid;
 use super::spectrum::{Window, spectrum};
 use super::{RunMeta, meta_table};
+use crate::schema::CorrelationRows;
 use crate::sim::{Observer, Snapshot};
 use granfluid_io::Table;
 
@@ -71,22 +72,28 @@ pub const DEFAULT_MAX_LAG: f64 = 10.0;
 pub const DEFAULT_Q_REF: f64 = 3.0;
 
 /// How the sample interval of a shell depends on its |q|.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum IntervalScaling {
     /// Every shell every `sample_dt`.
     Fixed,
     /// stride ⌊q_ref/q⌋: the interval grows like 1/q.
+    #[value(name = "inv-q")]
     InvQ,
 }
 
 /// How the maximum lag of a shell depends on its |q|.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum LagScaling {
     /// Every shell up to `max_lag`.
     Fixed,
     /// max_lag·(q_ref/q)², capped: the lag grows like 1/q².
+    #[value(name = "inv-q2")]
     InvQ2,
 }
 
@@ -319,37 +326,20 @@ impl CollectiveCorrelator {
 
     fn time_table(&self, meta: &RunMeta, cur: bool) -> Table {
         let red = self.reduce(cur);
-        let (mut qt, mut qm, mut nv, mut t, mut no, mut re, mut im, mut se) = (
-            vec![],
-            vec![],
-            vec![],
-            vec![],
-            vec![],
-            vec![],
-            vec![],
-            vec![],
-        );
+        let mut rows = CorrelationRows::default();
         for (sh, r) in self.grid.shells.iter().zip(&red) {
             for k in 0..r.t.len() {
-                qt.push(sh.q_target);
-                qm.push(sh.q_mean);
-                nv.push(sh.n.len() as u64);
-                t.push(r.t[k]);
-                no.push(r.n_origins[k]);
-                re.push(r.re[k]);
-                im.push(r.im[k]);
-                se.push(r.stderr[k]);
+                rows.push_with_error(
+                    sh.key(),
+                    r.t[k],
+                    r.n_origins[k],
+                    (r.re[k], r.im[k]),
+                    r.stderr[k],
+                );
             }
         }
-        meta_table(meta, t.len())
-            .f64("q_target", qt)
-            .f64("q", qm)
-            .u64("n_vectors", nv)
-            .f64("t", t)
-            .u64("n_origins", no)
-            .f64("value", re)
-            .f64("im", im)
-            .f64("stderr", se)
+        let n = rows.len();
+        rows.into_table(meta_table(meta, n))
     }
 
     fn spectrum_table(&self, meta: &RunMeta, cur: bool) -> Table {

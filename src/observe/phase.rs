@@ -141,19 +141,6 @@ impl PhaseKernel {
         rho: &mut [C64],
         cur: &mut [C64],
     ) {
-        self.accumulate_impl(pos, vel, box_l, active, rho, cur);
-    }
-
-    #[inline(always)]
-    fn accumulate_impl(
-        &self,
-        pos: &[[f64; 3]],
-        vel: Option<&[[f64; 3]]>,
-        box_l: f64,
-        active: &[bool],
-        rho: &mut [C64],
-        cur: &mut [C64],
-    ) {
         assert_eq!(active.len(), self.sets.len());
         assert!(rho.len() >= self.n_out);
         if vel.is_some() {

@@ -14,6 +14,7 @@
 //! `n_vectors`, alongside the requested `q_target`.
 
 use super::error::ObserveError;
+use crate::schema::ShellKey;
 use std::f64::consts::PI;
 
 /// One shell: the kept lattice vectors around one requested |q|.
@@ -30,6 +31,15 @@ pub struct Shell {
 }
 
 impl Shell {
+    /// The shell's columns in the correlation tables.
+    pub fn key(&self) -> ShellKey {
+        ShellKey {
+            q_target: self.q_target,
+            q: self.q_mean,
+            n_vectors: self.n.len() as u64,
+        }
+    }
+
     /// Number of kept vectors.
     pub fn n_vectors(&self) -> usize {
         self.n.len()

@@ -37,6 +37,7 @@ use super::error::ObserveError;
 use super::phase::{C64, PhaseKernel};
 use super::qgrid::QGrid;
 use super::{RunMeta, meta_table};
+use crate::schema::CorrelationRows;
 use crate::sim::{Observer, Snapshot};
 use granfluid_io::Table;
 
@@ -300,34 +301,19 @@ impl SelfCorrelator {
         let (g, _) = self.fs.as_ref()?;
         let lags = self.lags();
         let ns = g.shells.len();
-        let (mut qt, mut qm, mut nv, mut t, mut no, mut re, mut im) =
-            (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
+        let mut rows = CorrelationRows::default();
         for (s, sh) in g.shells.iter().enumerate() {
             for k in 0..lags.len() {
                 if self.count[k] == 0 {
                     continue;
                 }
                 let c = self.count[k] as f64;
-                qt.push(sh.q_target);
-                qm.push(sh.q_mean);
-                nv.push(sh.n.len() as u64);
-                t.push(lags[k]);
-                no.push(self.count[k]);
-                re.push(self.fs_acc[k * ns + s][0] / c);
-                im.push(self.fs_acc[k * ns + s][1] / c);
+                let acc = self.fs_acc[k * ns + s];
+                rows.push(sh.key(), lags[k], self.count[k], acc[0] / c, acc[1] / c);
             }
         }
-        let rows = t.len();
-        Some(
-            meta_table(meta, rows)
-                .f64("q_target", qt)
-                .f64("q", qm)
-                .u64("n_vectors", nv)
-                .f64("t", t)
-                .u64("n_origins", no)
-                .f64("value", re)
-                .f64("im", im),
-        )
+        let n = rows.len();
+        Some(rows.into_table(meta_table(meta, n)))
     }
 
     /// The configuration.

@@ -3,7 +3,8 @@
 //! physics: every number comes from the tables.
 
 use super::PaperError;
-use granfluid_io::{ColumnData, Table, read_parquet};
+use crate::schema::DerivedRow;
+use granfluid_io::{Table, read_parquet};
 use std::path::{Path, PathBuf};
 
 /// One reduced table with its file name for messages.
@@ -67,10 +68,7 @@ impl Tab {
 
     /// The string column `name`, if the table has one.
     pub fn strs(&self, name: &str) -> Option<&[String]> {
-        match self.table.column(name)? {
-            ColumnData::Str(v) => Some(v),
-            _ => None,
-        }
+        self.table.str_column(name)
     }
 
     /// Distinct `q_target` values at (η, ε), ascending.
@@ -150,31 +148,6 @@ impl Tab {
     }
 }
 
-/// One row of `tables/derived.parquet`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DerivedRow {
-    /// Volume fraction.
-    pub eta: f64,
-    /// Restitution.
-    pub eps: f64,
-    /// `D`, `tau`, `omega_max`, `c`, `D_T`, `nu_l`.
-    pub quantity: String,
-    /// Requested |q| (NaN for D and c).
-    pub q_target: f64,
-    /// Mean |q| of the shell.
-    pub q: f64,
-    /// Value (NaN if the estimator failed).
-    pub value: f64,
-    /// Jackknife error over runs (the one to quote).
-    pub err: f64,
-    /// Covariance error.
-    pub err_cov: f64,
-    /// Runs used.
-    pub n_runs: f64,
-    /// Fit window or why there is no value.
-    pub note: String,
-}
-
 /// All rows of a campaign's `tables/derived.parquet`.
 #[derive(Debug, Clone, Default)]
 pub struct Derived {
@@ -188,40 +161,10 @@ impl Derived {
         let Some(t) = Tab::read(path)? else {
             return Ok(Derived::default());
         };
-        let (e, p, qt, q) = (
-            t.f64s("eta")?,
-            t.f64s("eps")?,
-            t.f64s("q_target")?,
-            t.f64s("q")?,
-        );
-        let (v, sj, sc) = (
-            t.f64s("value")?,
-            t.f64s("sigma_jackknife")?,
-            t.f64s("sigma_cov")?,
-        );
-        let nr: Vec<f64> = match t.table.column("n_runs") {
-            Some(ColumnData::F64(x)) => x.clone(),
-            Some(ColumnData::U64(x)) => x.iter().map(|&n| n as f64).collect(),
-            Some(ColumnData::I64(x)) => x.iter().map(|&n| n as f64).collect(),
-            _ => vec![f64::NAN; e.len()],
-        };
-        let empty = vec![String::new(); e.len()];
-        let quantity = t.strs("quantity").unwrap_or(&empty).to_vec();
-        let note = t.strs("note").unwrap_or(&empty).to_vec();
-        let rows = (0..e.len())
-            .map(|i| DerivedRow {
-                eta: e[i],
-                eps: p[i],
-                quantity: quantity[i].clone(),
-                q_target: qt[i],
-                q: q[i],
-                value: v[i],
-                err: sj[i],
-                err_cov: sc[i],
-                n_runs: nr[i],
-                note: note[i].clone(),
-            })
-            .collect();
+        let rows = DerivedRow::from_table(&t.table).map_err(|e| PaperError::Column {
+            path: t.path.clone(),
+            column: e.column.to_string(),
+        })?;
         Ok(Derived { rows })
     }
 

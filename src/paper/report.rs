@@ -3,9 +3,10 @@
 //! Eq. c2; Table cvalues), D_T and ν_l at the three smallest q against the three theories
 //! (Table DTnultable), and D and τ per (η, ε) — each with its jackknife error over the runs.
 
-use super::data::DerivedRow;
 use super::figures::Part;
 use super::{PaperError, Sources};
+use crate::render::MdTable;
+use crate::schema::DerivedRow;
 use crate::theory::{TransportTheory, c1, c2, d_enskog_driven, d_enskog_elastic, d_garzo, q_c};
 use granfluid_io::{Table, write_atomic, write_parquet};
 use std::fmt::Write as _;
@@ -31,7 +32,51 @@ fn pm(v: f64, e: f64) -> String {
 }
 
 fn row_pm(r: Option<&DerivedRow>) -> String {
-    r.map_or("–".into(), |r| pm(r.value, r.err))
+    r.map_or("–".into(), |r| pm(r.est.value, r.est.sigma_jackknife))
+}
+
+/// (value, jackknife error) of a derived row, NaN when absent.
+fn value_err(r: Option<&DerivedRow>) -> (f64, f64) {
+    r.map_or((f64::NAN, f64::NAN), |r| {
+        (r.est.value, r.est.sigma_jackknife)
+    })
+}
+
+/// One table of the report, written twice: as Markdown rows of formatted cells into the
+/// report, and as numbers into `tables/STEM.parquet`.
+struct Twin {
+    md: MdTable,
+    columns: Vec<(&'static str, Vec<f64>)>,
+}
+
+impl Twin {
+    fn new(header: &[&str], columns: &[&'static str]) -> Twin {
+        Twin {
+            md: MdTable::new(header),
+            columns: columns.iter().map(|&c| (c, Vec::new())).collect(),
+        }
+    }
+
+    fn row(&mut self, cells: &[String], values: &[f64]) {
+        assert_eq!(values.len(), self.columns.len());
+        self.md.row(cells);
+        for (c, &v) in self.columns.iter_mut().zip(values) {
+            c.1.push(v);
+        }
+    }
+
+    /// Append the Markdown table and a blank line to `md`; write the Parquet table.
+    fn finish(self, md: &mut String, dir: &Path, stem: &str) -> Result<PathBuf, PaperError> {
+        md.push_str(&self.md.finish());
+        md.push('\n');
+        let table = self
+            .columns
+            .into_iter()
+            .fold(Table::new(), |t, (name, v)| t.f64(name, v));
+        let path = dir.join(format!("{stem}.parquet"));
+        write_parquet(&path, &table, &meta())?;
+        Ok(path)
+    }
 }
 
 fn meta() -> Vec<(String, String)> {
@@ -97,9 +142,10 @@ fn qc_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperError
         md,
         "## Crossover wave number q_c (Table qcvalues, Eq. qc)\n"
     );
-    let _ = writeln!(md, "| η | ε | q_c a (Eq. qc) | paper |");
-    let _ = writeln!(md, "|---|---|---|---|");
-    let (mut e, mut p, mut q, mut qp) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut t = Twin::new(
+        &["η", "ε", "q_c a (Eq. qc)", "paper"],
+        &["eta", "eps", "q_c", "q_c_paper"],
+    );
     for &eta in &c.eta {
         for &eps in c.eps.iter().filter(|&&x| x < 1.0) {
             let paper = PAPER_QC
@@ -107,22 +153,18 @@ fn qc_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperError
                 .find(|r| r.0 == eta && r.1 == eps)
                 .map_or(f64::NAN, |r| r.2);
             let v = q_c(eta, eps);
-            let _ = writeln!(md, "| {eta} | {eps} | {v:.3} | {} |", fmt_opt(paper, 2));
-            e.push(eta);
-            p.push(eps);
-            q.push(v);
-            qp.push(paper);
+            t.row(
+                &[
+                    eta.to_string(),
+                    eps.to_string(),
+                    format!("{v:.3}"),
+                    fmt_opt(paper, 2),
+                ],
+                &[eta, eps, v, paper],
+            );
         }
     }
-    let _ = writeln!(md);
-    let t = Table::new()
-        .f64("eta", e)
-        .f64("eps", p)
-        .f64("q_c", q)
-        .f64("q_c_paper", qp);
-    let path = dir.join("qc.parquet");
-    write_parquet(&path, &t, &meta())?;
-    Ok(path)
+    t.finish(md, dir, "qc")
 }
 
 fn fmt_opt(v: f64, digits: usize) -> String {
@@ -139,39 +181,29 @@ fn sound_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperEr
         md,
         "c from the linear fit ω_max = c q of the peak of C_l(q,ω) over the smallest q (fit range in the last column), against Eqs. (c1) and (c2).\n"
     );
-    let _ = writeln!(md, "| η | ε | c (ω_max) | Eq. c1 | Eq. c2 | fit |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
-    let mut t: [Vec<f64>; 6] = Default::default();
+    let mut t = Twin::new(
+        &["η", "ε", "c (ω_max)", "Eq. c1", "Eq. c2", "fit"],
+        &["eta", "eps", "c", "c_err", "c1", "c2"],
+    );
     for &eta in &c.eta {
         for &eps in &c.eps {
             let r = c.derived.one(eta, eps, "c", None);
             let (v1, v2) = (c1(eta, eps, 1.0), c2(eta, eps, 1.0));
-            let _ = writeln!(
-                md,
-                "| {eta} | {eps} | {} | {v1:.3} | {v2:.3} | {} |",
-                row_pm(r),
-                r.map_or("", |r| r.note.as_str())
+            let (v, ve) = value_err(r);
+            t.row(
+                &[
+                    eta.to_string(),
+                    eps.to_string(),
+                    row_pm(r),
+                    format!("{v1:.3}"),
+                    format!("{v2:.3}"),
+                    r.map_or("", |r| r.note.as_str()).to_string(),
+                ],
+                &[eta, eps, v, ve, v1, v2],
             );
-            t[0].push(eta);
-            t[1].push(eps);
-            t[2].push(r.map_or(f64::NAN, |r| r.value));
-            t[3].push(r.map_or(f64::NAN, |r| r.err));
-            t[4].push(v1);
-            t[5].push(v2);
         }
     }
-    let _ = writeln!(md);
-    let [e, p, v, ve, v1, v2] = t;
-    let table = Table::new()
-        .f64("eta", e)
-        .f64("eps", p)
-        .f64("c", v)
-        .f64("c_err", ve)
-        .f64("c1", v1)
-        .f64("c2", v2);
-    let path = dir.join("sound.parquet");
-    write_parquet(&path, &table, &meta())?;
-    Ok(path)
+    t.finish(md, dir, "sound")
 }
 
 fn transport_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperError> {
@@ -181,28 +213,32 @@ fn transport_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, Pap
         "Fits of D_T and ν_l to S(q,ω) at the three smallest q, and the predictions of the three kinetic theories \
          (B = Brilliantov et al., D = Dufty et al., G = Garzó et al.). q_c of Eq. (qc) for reference.\n"
     );
-    let _ = writeln!(
-        md,
-        "| η | ε | q_c | q | D_T (fit) | ν_l (fit) | D_T B / D / G | ν_l B / D / G |"
+    let mut t = Twin::new(
+        &[
+            "η",
+            "ε",
+            "q_c",
+            "q",
+            "D_T (fit)",
+            "ν_l (fit)",
+            "D_T B / D / G",
+            "ν_l B / D / G",
+        ],
+        &["eta", "eps", "q", "D_T", "D_T_err", "nu_l", "nu_l_err"],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
-    let mut t: [Vec<f64>; 7] = Default::default();
     for &eta in &c.eta {
         for &eps in &c.eps {
             let th: Vec<_> = TransportTheory::ALL
                 .iter()
                 .map(|th| th.coefficients(eta, eps, 1.0))
                 .collect();
-            let th_dt = th
-                .iter()
-                .map(|x| format!("{:.3}", x.d_t))
-                .collect::<Vec<_>>()
-                .join(" / ");
-            let th_nu = th
-                .iter()
-                .map(|x| format!("{:.3}", x.nu_l))
-                .collect::<Vec<_>>()
-                .join(" / ");
+            let join = |f: &dyn Fn(&crate::theory::Transport) -> f64| {
+                th.iter()
+                    .map(|x| format!("{:.3}", f(x)))
+                    .collect::<Vec<_>>()
+                    .join(" / ")
+            };
+            let (th_dt, th_nu) = (join(&|x| x.d_t), join(&|x| x.nu_l));
             let dts = c.derived.of(eta, eps, "D_T");
             for (k, dt) in dts.iter().take(3).enumerate() {
                 let nu = c.derived.one(eta, eps, "nu_l", Some(dt.q_target));
@@ -216,38 +252,25 @@ fn transport_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, Pap
                 } else {
                     String::new()
                 };
-                let _ = writeln!(
-                    md,
-                    "| {eta} | {eps} | {qc} | {:.3} | {} | {} | {} | {} |",
-                    dt.q,
-                    pm(dt.value, dt.err),
-                    row_pm(nu),
-                    theory.0,
-                    theory.1
+                let (v, ve) = value_err(Some(dt));
+                let (n, ne) = value_err(nu);
+                t.row(
+                    &[
+                        eta.to_string(),
+                        eps.to_string(),
+                        qc,
+                        format!("{:.3}", dt.q),
+                        row_pm(Some(dt)),
+                        row_pm(nu),
+                        theory.0.to_string(),
+                        theory.1.to_string(),
+                    ],
+                    &[eta, eps, dt.q, v, ve, n, ne],
                 );
-                t[0].push(eta);
-                t[1].push(eps);
-                t[2].push(dt.q);
-                t[3].push(dt.value);
-                t[4].push(dt.err);
-                t[5].push(nu.map_or(f64::NAN, |r| r.value));
-                t[6].push(nu.map_or(f64::NAN, |r| r.err));
             }
         }
     }
-    let _ = writeln!(md);
-    let [e, p, q, d, de, n, ne] = t;
-    let table = Table::new()
-        .f64("eta", e)
-        .f64("eps", p)
-        .f64("q", q)
-        .f64("D_T", d)
-        .f64("D_T_err", de)
-        .f64("nu_l", n)
-        .f64("nu_l_err", ne);
-    let path = dir.join("transport.parquet");
-    write_parquet(&path, &table, &meta())?;
-    Ok(path)
+    t.finish(md, dir, "transport")
 }
 
 fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperError> {
@@ -257,9 +280,12 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
         "D from the linear fit to the long-time MSD (window in the last column); τ from F_incoh(q,τ) = 1/e at the main q. \
          Enskog: elastic D_E for ε = 1, the driven 3T/[(1+ε)ω_E] otherwise.\n"
     );
-    let _ = writeln!(md, "| η | ε | runs | D | Enskog | Garzó | q | τ | D fit |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
-    let mut t: [Vec<f64>; 8] = Default::default();
+    let mut t = Twin::new(
+        &["η", "ε", "runs", "D", "Enskog", "Garzó", "q", "τ", "D fit"],
+        &[
+            "eta", "eps", "D", "D_err", "D_enskog", "D_garzo", "tau", "tau_err",
+        ],
+    );
     for &eta in &s.eta {
         for &eps in &s.eps {
             let d = s.derived.one(eta, eps, "D", None);
@@ -271,26 +297,24 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
                 d_enskog_driven(eta, eps, 1.0)
             };
             let ga = d_garzo(eta, eps, 1.0);
-            let _ = writeln!(
-                md,
-                "| {eta} | {eps} | {} | {} | {en:.4} | {ga:.4} | {} | {} | {} |",
-                d.or(tau).map_or(f64::NAN, |r| r.n_runs),
-                row_pm(d),
-                tau.map_or("–".into(), |r| format!("{:.2}", r.q)),
-                row_pm(tau),
-                d.map_or("", |r| r.note.as_str())
+            let ((dv, de), (tv, te)) = (value_err(d), value_err(tau));
+            t.row(
+                &[
+                    eta.to_string(),
+                    eps.to_string(),
+                    d.or(tau).map_or(f64::NAN, |r| r.n_runs as f64).to_string(),
+                    row_pm(d),
+                    format!("{en:.4}"),
+                    format!("{ga:.4}"),
+                    tau.map_or("–".into(), |r| format!("{:.2}", r.q)),
+                    row_pm(tau),
+                    d.map_or("", |r| r.note.as_str()).to_string(),
+                ],
+                &[eta, eps, dv, de, en, ga, tv, te],
             );
-            t[0].push(eta);
-            t[1].push(eps);
-            t[2].push(d.map_or(f64::NAN, |r| r.value));
-            t[3].push(d.map_or(f64::NAN, |r| r.err));
-            t[4].push(en);
-            t[5].push(ga);
-            t[6].push(tau.map_or(f64::NAN, |r| r.value));
-            t[7].push(tau.map_or(f64::NAN, |r| r.err));
         }
     }
-    let _ = writeln!(md);
+    let path = t.finish(md, dir, "self")?;
     // The paper's text: τ grows from the lowest to the highest η by a factor of 12 (ε = 0.9)
     // and 7 (ε = 0.8), more for ε = 1; its q is not stated, so give the ratio at every q.
     if let (Some(&lo), Some(&hi)) = (s.eta.first(), s.eta.last()) {
@@ -322,9 +346,12 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
                 let b = s.derived.one(hi, eps, "tau", Some(qt));
                 qshow = a.map_or(qshow, |r| r.q);
                 cells.push(match (a, b) {
-                    (Some(a), Some(b)) if a.value > 0.0 && b.value.is_finite() => {
-                        let r = b.value / a.value;
-                        let e = r * ((a.err / a.value).powi(2) + (b.err / b.value).powi(2)).sqrt();
+                    (Some(a), Some(b)) if a.est.value > 0.0 && b.est.value.is_finite() => {
+                        let r = b.est.value / a.est.value;
+                        let e = r
+                            * ((a.est.sigma_jackknife / a.est.value).powi(2)
+                                + (b.est.sigma_jackknife / b.est.value).powi(2))
+                            .sqrt();
                         pm(r, e)
                     }
                     _ => "–".into(),
@@ -334,18 +361,6 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
         }
         let _ = writeln!(md);
     }
-    let [e, p, d, de, en, ga, ta, tae] = t;
-    let table = Table::new()
-        .f64("eta", e)
-        .f64("eps", p)
-        .f64("D", d)
-        .f64("D_err", de)
-        .f64("D_enskog", en)
-        .f64("D_garzo", ga)
-        .f64("tau", ta)
-        .f64("tau_err", tae);
-    let path = dir.join("self.parquet");
-    write_parquet(&path, &table, &meta())?;
     Ok(path)
 }
 

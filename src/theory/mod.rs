@@ -68,6 +68,13 @@ pub fn validate_state(eta: f64, eps: f64, t0: f64) -> Result<(), TheoryError> {
     Ok(())
 }
 
+/// For the tests of the closed forms against printed tables: true if `x` rounds to `printed`
+/// at `decimals` decimals, |x − printed| ≤ half a unit of the last printed digit.
+#[cfg(test)]
+pub(crate) fn agrees(x: f64, printed: f64, decimals: i32) -> bool {
+    (x - printed).abs() <= 0.5 * 10f64.powi(-decimals) * (1.0 + 1e-9)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

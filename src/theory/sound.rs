@@ -41,12 +41,7 @@ pub fn sound_damping(eta: f64, eps: f64, t0: f64, nu_l: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// True if `x` rounds to `printed` at `decimals` decimals: |x − printed| ≤ half a unit of
-    /// the last printed digit.
-    fn agrees(x: f64, printed: f64, decimals: i32) -> bool {
-        (x - printed).abs() <= 0.5 * 10f64.powi(-decimals) * (1.0 + 1e-9)
-    }
+    use crate::theory::agrees;
 
     #[test]
     fn examples_of_theory_md_section_2() {

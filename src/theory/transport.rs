@@ -154,12 +154,7 @@ pub fn garzo(eta: f64, eps: f64, temperature: f64) -> Transport {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// True if `x` rounds to `printed` at `decimals` decimals: |x − printed| ≤ half a unit of
-    /// the last printed digit.
-    fn agrees(x: f64, printed: f64, decimals: i32) -> bool {
-        (x - printed).abs() <= 0.5 * 10f64.powi(-decimals) * (1.0 + 1e-9)
-    }
+    use crate::theory::agrees;
 
     #[test]
     fn table_of_theory_md_section_3d() {

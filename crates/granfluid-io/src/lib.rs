@@ -348,6 +348,20 @@ pub fn read_parquet(path: &Path) -> Result<(Table, Vec<(String, String)>), IoErr
 mod tests {
     use super::*;
 
+    /// Temporary files (`*.tmp`) left in `dir`.
+    fn temporaries(dir: &Path) -> usize {
+        fs::read_dir(dir)
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .path()
+                    .to_string_lossy()
+                    .ends_with(".tmp")
+            })
+            .count()
+    }
+
     #[test]
     fn roundtrip_is_exact_and_deterministic() {
         let dir = std::env::temp_dir().join(format!("granfluid-io-test-{}", std::process::id()));
@@ -366,17 +380,7 @@ mod tests {
         write_parquet(&p1, &t, &meta).unwrap();
         write_parquet(&p2, &t, &meta).unwrap();
         assert_eq!(fs::read(&p1).unwrap(), fs::read(&p2).unwrap());
-        let leftovers = fs::read_dir(&dir)
-            .unwrap()
-            .filter(|e| {
-                e.as_ref()
-                    .unwrap()
-                    .path()
-                    .to_string_lossy()
-                    .ends_with(".tmp")
-            })
-            .count();
-        assert_eq!(leftovers, 0);
+        assert_eq!(temporaries(&dir), 0);
         let (back, m) = read_parquet(&p1).unwrap();
         assert_eq!(back, t);
         assert_eq!(m, meta);
@@ -389,17 +393,7 @@ mod tests {
         let p3 = dir.join("c.parquet");
         assert!(write_parquet(&p3, &bad, &[]).is_err());
         assert!(!p3.exists());
-        let leftovers = fs::read_dir(&dir)
-            .unwrap()
-            .filter(|e| {
-                e.as_ref()
-                    .unwrap()
-                    .path()
-                    .to_string_lossy()
-                    .ends_with(".tmp")
-            })
-            .count();
-        assert_eq!(leftovers, 0);
+        assert_eq!(temporaries(&dir), 0);
         fs::remove_dir_all(&dir).unwrap();
     }
 }

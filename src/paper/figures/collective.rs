@@ -35,7 +35,7 @@ fn runs(c: &Part, eta: f64, eps: f64) -> f64 {
         .rows
         .iter()
         .find(|r| r.eta == eta && r.eps == eps)
-        .map_or(f64::NAN, |r| r.n_runs)
+        .map_or(f64::NAN, |r| r.n_runs as f64)
 }
 
 /// Fig. Fqt: the coherent intermediate scattering function F(q,t) at η = 0.1, ε = 0.9 for
@@ -145,8 +145,8 @@ fn omegamax(c: &Part) -> Result<Option<Fig>, PaperError> {
         qmax = w.x.iter().copied().fold(qmax, f64::max);
         sv.push(with_err(format!("η = {eta}"), &w, Style::LinePoints, ci));
         if let Some(r) = c.derived.one(eta, eps_main, "c", None) {
-            let (label, q) = (format!("c = {:.3}", r.value), vec![0.0, qmax.max(1.0)]);
-            sv.push(line(label, q, |q| r.value * q, Style::Dashed, ci));
+            let (label, q) = (format!("c = {:.3}", r.est.value), vec![0.0, qmax.max(1.0)]);
+            sv.push(line(label, q, |q| r.est.value * q, Style::Dashed, ci));
         }
     }
     let (x, y) = (Axis::lin("q"), Axis::lin("ω_max"));

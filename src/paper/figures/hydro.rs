@@ -8,7 +8,8 @@ use super::{
     with_err,
 };
 use crate::paper::PaperError;
-use crate::paper::data::{DerivedRow, XY};
+use crate::paper::data::XY;
+use crate::schema::DerivedRow;
 use crate::theory::hydro::HydroModel;
 use crate::theory::q_c;
 use granfluid_plot::{Arrow, Axis, LegendPos, Panel, Style};
@@ -109,14 +110,14 @@ fn sqw_panel(
     let mut sv = vec![with_err("simulation", &dk, Style::OpenPoints, 0)];
     let mut note = None;
     if let (Some(a), Some(b)) = fit
-        && a.value.is_finite()
-        && b.value.is_finite()
+        && a.est.value.is_finite()
+        && b.est.value.is_finite()
     {
-        let s = |w: f64| model.s_closed(qm, w, a.value, b.value);
+        let s = |w: f64| model.s_closed(qm, w, a.est.value, b.est.value);
         sv.push(line("fit", lin_grid(0.0, w_hi, 200), s, Style::Line, 1));
         note = Some(format!(
             "D_T = {:.2} ± {:.2}\nν_l = {:.2} ± {:.2}",
-            a.value, a.err, b.value, b.err
+            a.est.value, a.est.sigma_jackknife, b.est.value, b.est.sigma_jackknife
         ));
     }
     let title = format!("q = {qm:.2}");

@@ -21,8 +21,9 @@ mod speed;
 
 pub use speed::speed_accuracy;
 
-use super::data::{Derived, DerivedRow, Tab, XY};
+use super::data::{Derived, Tab, XY};
 use super::{PaperError, Sources};
+use crate::schema::DerivedRow;
 use granfluid_plot::{Axis, Figure, Inset, LegendPos, Panel, Series, Style};
 
 /// A finished figure: file stem, caption for the report, and the figure.
@@ -255,8 +256,8 @@ fn has(p: &Part, quantity: &str) -> bool {
 fn rows_xy(rows: &[&DerivedRow], x: impl Fn(&DerivedRow) -> f64) -> XY {
     XY {
         x: rows.iter().map(|&r| x(r)).collect(),
-        y: rows.iter().map(|r| r.value).collect(),
-        err: rows.iter().map(|r| r.err).collect(),
+        y: rows.iter().map(|r| r.est.value).collect(),
+        err: rows.iter().map(|r| r.est.sigma_jackknife).collect(),
     }
 }
 

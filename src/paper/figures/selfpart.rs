@@ -187,7 +187,7 @@ fn gaussian(s: &Part) -> Result<Option<Fig>, PaperError> {
     let runs = s
         .derived
         .one(eta, eps, "D", None)
-        .map_or(f64::NAN, |r| r.n_runs);
+        .map_or(f64::NAN, |r| r.n_runs as f64);
     let caption = format!(
         "F_incoh(q,t) (solid) and its Gaussian approximation exp(−q²⟨Δr²(t)⟩/6) (dashed) at η = {eta}, ε = {eps}, {runs} runs of N = {}; inset: the non-Gaussian parameter α2(t).",
         s.n
@@ -261,12 +261,12 @@ fn superpos(s: &Part) -> Result<Option<Fig>, PaperError> {
             continue;
         };
         let tau = s.derived.one(eta, eps, "tau", Some(q));
-        let Some(r) = tau.filter(|r| r.value.is_finite()) else {
+        let Some(r) = tau.filter(|r| r.est.value.is_finite()) else {
             continue;
         };
         qn = r.q;
         let c = positive_x(of_t(fs, eta, eps, q)?);
-        let x = c.x.iter().map(|t| t / r.value).collect();
+        let x = c.x.iter().map(|t| t / r.est.value).collect();
         sv.push(Series::new(format!("η = {eta}"), x, c.y, Style::Line, ci));
     }
     let title = format!("Time–density superposition, ε = {eps}");
