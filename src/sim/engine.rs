@@ -1,5 +1,7 @@
-//! The event loop (Lubachevsky 1991 with the refinements of methods.md §1(c)): it pops the next
-//! event and dispatches it to the module that knows its physics.
+//! The engine's state and its event loop (Lubachevsky 1991 with the refinements of methods.md
+//! §1(c)): [`Engine::run`] pops the next event and dispatches it to the module that knows its
+//! physics — [`super::events`] (crossings, pair events, kicks), [`super::systems`] (samples,
+//! synchronisation points) — while [`super::predict`] schedules what comes next.
 //!
 //! * Local clocks ([`super::particle`]): particle i stores (r_i, t_i, v_i).
 //! * One scheduled event per particle, the earlier of its next pair event (core collision or hull
@@ -15,17 +17,17 @@
 //!
 //! No allocation happens in the event loop.
 
-use super::cells::{CellList, unpack};
+use super::cells::CellList;
 use super::drive::PairDriving;
 use super::error::SimError;
 use super::geometry::PeriodicBox;
 use super::init;
-use super::kernel::{Kernel, NONE};
+use super::kernel::Kernel;
 use super::observer::Observer;
 use super::params::{QueueKind, SimParams};
-use super::particle::{PairKind, Particle, Scheduled, dot, sub};
+use super::particle::{Particle, Scheduled, dot};
 use super::queue::{CalendarQueue, Queue, TreeQueue};
-use super::rules::{Contact, Rules, apply_normal_impulse, hull_exit_time};
+use super::rules::Rules;
 use super::stats::PhaseStats;
 use super::systems::{EnergyBooks, SnapshotBuffers};
 use rand::SeedableRng;
@@ -326,7 +328,8 @@ impl Engine {
         self.queue.update(self.n, tg);
     }
 
-    fn next_global(&self) -> f64 {
+    /// Time of the earliest global event: kick, synchronisation point, sample or end of run.
+    pub(super) fn next_global(&self) -> f64 {
         self.driving
             .next_kick
             .min(self.next_sync)
@@ -350,261 +353,5 @@ impl Engine {
         if self.next_sample < self.t_now {
             self.next_sample = self.t_now;
         }
-    }
-
-    #[inline(always)]
-    fn schedule(&mut self, i: usize) {
-        let k = self.scheduled[i].key();
-        self.queue.update(i, k);
-    }
-
-    /// Rebuild the queue from every particle's key and the global slot (at set-up and at
-    /// synchronisation points).
-    pub(super) fn rebuild_queue(&mut self) {
-        let mut sum = 0.0;
-        let mut cnt = 0usize;
-        for i in 0..self.n {
-            let k = self.scheduled[i].key();
-            self.queue_keys[i] = k;
-            if k.is_finite() {
-                sum += k - self.t_now;
-                cnt += 1;
-            }
-        }
-        self.queue_keys[self.n] = self.next_global();
-        // Calendar bucket width: about two events per bucket (speed.md; 0.5–4 measured flat).
-        let mean = if cnt > 0 { sum / cnt as f64 } else { 1.0 };
-        let width = (2.0 * mean / self.n as f64).max(1e-12);
-        self.queue.rebuild(&self.queue_keys, width);
-    }
-
-    /// Predict the next pair event of i from the current time: core collisions with everyone
-    /// in the 27 surrounding cells and hull exits of pending pairs.
-    fn predict_pair(&mut self, i: usize) {
-        let t = self.t_now;
-        let ri = self.particles[i].position_at(t);
-        let vi = self.particles[i].v;
-        let ncand = self
-            .cells
-            .gather27(self.particles[i].cell, &mut self.candidates);
-        let (dt, j) = self.scan_candidates(i, ncand, ri, vi, t);
-        let mut best = dt;
-        let mut partner = j;
-        let mut kind = if dt.is_finite() {
-            PairKind::Core
-        } else {
-            PairKind::None
-        };
-        for &k in self.rules.pending.of(i) {
-            let pk = &self.particles[k as usize];
-            let r = self.geom.separation(ri, pk.position_at(t));
-            let dth = hull_exit_time(r, sub(vi, pk.v), self.rules.hull2);
-            if dth < best {
-                best = dth;
-                partner = k;
-                kind = PairKind::HullExit;
-            }
-        }
-        let e = &mut self.scheduled[i];
-        if kind == PairKind::None {
-            e.t_pair = f64::INFINITY;
-            e.partner = NONE;
-            e.kind = PairKind::None;
-        } else {
-            e.t_pair = t + best;
-            e.partner = partner;
-            e.partner_counter = self.particles[partner as usize].counter;
-            e.kind = kind;
-        }
-    }
-
-    /// Earliest core collision of i (at `ri`, `vi`, time `t`) with the first `ncand` gathered
-    /// candidates: (time from now, partner).
-    #[inline(always)]
-    fn scan_candidates(
-        &self,
-        i: usize,
-        ncand: usize,
-        ri: [f64; 3],
-        vi: [f64; 3],
-        t: f64,
-    ) -> (f64, u32) {
-        self.kernel.scan(
-            &self.particles,
-            &self.candidates[..ncand],
-            i as u32,
-            ri,
-            vi,
-            t,
-            self.geom.side,
-            self.geom.inv_side,
-        )
-    }
-
-    /// Predict the next cell crossing of i.
-    fn predict_cross(&mut self, i: usize) {
-        let q = &self.particles[i];
-        let (cx, cy, cz) = unpack(q.cell);
-        let cc = [cx, cy, cz];
-        let side = self.cells.side;
-        let mut best = f64::INFINITY;
-        let mut dir = 0u8;
-        for k in 0..3 {
-            let v = q.v[k];
-            if v == 0.0 {
-                continue;
-            }
-            let (wall, neg) = if v > 0.0 {
-                ((cc[k] + 1) as f64 * side, 0)
-            } else {
-                (cc[k] as f64 * side, 4)
-            };
-            let tk = q.t + (wall - q.r[k]) / v;
-            if tk < best {
-                best = tk;
-                dir = k as u8 | neg;
-            }
-        }
-        let e = &mut self.scheduled[i];
-        e.t_cross = best.max(self.t_now);
-        e.cross_dir = dir;
-    }
-
-    /// Cell crossing of particle i.
-    fn cross(&mut self, i: usize, e: Scheduled) {
-        let t = e.t_cross;
-        self.t_now = t;
-        self.stats.crossings += 1;
-        let axis = (e.cross_dir & 3) as usize;
-        let sign = if e.cross_dir & 4 != 0 { -1 } else { 1 };
-        let old = self.particles[i].cell;
-        let coord = [unpack(old).0, unpack(old).1, unpack(old).2][axis];
-        let new = self.cells.step(old, axis, sign);
-        if sign > 0 && coord == self.cells.m - 1 {
-            self.particles[i].r[axis] -= self.geom.side;
-            self.images[i][axis] += 1;
-        } else if sign < 0 && coord == 0 {
-            self.particles[i].r[axis] += self.geom.side;
-            self.images[i][axis] -= 1;
-        }
-        self.cells.remove(old, i as u32);
-        self.cells.insert(new, i as u32);
-        self.particles[i].cell = new;
-        // Only the newly adjacent layer can hold new partners.
-        let ri = self.particles[i].position_at(t);
-        let vi = self.particles[i].v;
-        let ncand = self.cells.gather9(new, axis, sign, &mut self.candidates);
-        let (dt, j) = self.scan_candidates(i, ncand, ri, vi, t);
-        if t + dt < self.scheduled[i].t_pair {
-            let ev = &mut self.scheduled[i];
-            ev.t_pair = t + dt;
-            ev.partner = j;
-            ev.partner_counter = self.particles[j as usize].counter;
-            ev.kind = PairKind::Core;
-        }
-        self.predict_cross(i);
-        self.schedule(i);
-    }
-
-    /// A popped pair event of i: execute it if still valid, else re-predict i.
-    fn pair_event(&mut self, i: usize, e: Scheduled) {
-        let t = e.t_pair;
-        self.t_now = t;
-        let j = e.partner as usize;
-        if self.particles[j].counter != e.partner_counter {
-            self.stats.invalid += 1;
-            self.predict_pair(i);
-            self.schedule(i);
-            return;
-        }
-        self.particles[i].stream_to(t);
-        self.particles[j].stream_to(t);
-        let (lo, hi) = if i < j { (i, j) } else { (j, i) };
-        if e.kind == PairKind::Core {
-            self.core_collision(lo, hi, t);
-        } else {
-            self.hull_exit(lo, hi, t);
-        }
-        self.particles[lo].bump();
-        self.particles[hi].bump();
-        self.repredict_pair(lo, hi);
-    }
-
-    /// Re-predict both particles of a pair whose trajectories just changed (both counters
-    /// bumped first, so that neither prediction records a stale counter of the other).
-    fn repredict_pair(&mut self, a: usize, b: usize) {
-        for k in [a, b] {
-            self.predict_pair(k);
-            self.predict_cross(k);
-            self.schedule(k);
-        }
-    }
-
-    /// The contact of (lo, hi), both streamed to the same time.
-    #[inline(always)]
-    fn contact(&self, lo: usize, hi: usize) -> Contact {
-        let (pl, ph) = (&self.particles[lo], &self.particles[hi]);
-        Contact::new(self.geom.separation(pl.r, ph.r), pl, ph)
-    }
-
-    /// Core contact of (lo, hi), both streamed to t (paper Eqs. for v₁′, v₂′ with the
-    /// restitution the rule chooses).
-    fn core_collision(&mut self, lo: usize, hi: usize, t: f64) {
-        self.stats.collisions += 1;
-        let c = self.contact(lo, hi);
-        self.stats.gn2_core += c.g_n * c.g_n;
-        let e = self.rules.core_restitution(lo, hi, t, &mut self.stats);
-        apply_normal_impulse(
-            &mut self.particles,
-            lo,
-            hi,
-            &c,
-            0.5 * (1.0 + e) * c.g_n,
-            &mut self.stats,
-        );
-        if e < 1.0 {
-            self.books
-                .lose(0.25 * (1.0 - e * e) * c.g_n * c.g_n, t, &mut self.stats);
-        }
-    }
-
-    /// Hull exit of the pending pair (lo, hi): g_n → ε g_n on the receding normal velocity.
-    fn hull_exit(&mut self, lo: usize, hi: usize, t: f64) {
-        self.stats.hull_exits += 1;
-        self.rules.pending.unmark(lo, hi);
-        let c = self.contact(lo, hi);
-        let eps = self.rules.eps;
-        if c.g_n > 0.0 && eps < 1.0 {
-            apply_normal_impulse(
-                &mut self.particles,
-                lo,
-                hi,
-                &c,
-                0.5 * (1.0 - eps) * c.g_n,
-                &mut self.stats,
-            );
-            self.books
-                .lose(0.25 * (1.0 - eps * eps) * c.g_n * c.g_n, t, &mut self.stats);
-        }
-    }
-
-    /// One pair kick at time t: v_a += Δv, v_b −= Δv with Δv ~ N(0, v_Dr² I₃).
-    fn kick(&mut self, t: f64) {
-        self.t_now = t;
-        self.stats.kicks += 1;
-        let (a, b, dv) = self.driving.draw_kick();
-        self.particles[a].stream_to(t);
-        self.particles[b].stream_to(t);
-        let g = sub(self.particles[a].v, self.particles[b].v);
-        let gain = dot(g, dv) + dot(dv, dv);
-        for k in 0..3 {
-            self.particles[a].v[k] += dv[k];
-            self.particles[b].v[k] -= dv[k];
-        }
-        self.books.gain(gain, t, &mut self.stats);
-        self.particles[a].bump();
-        self.particles[b].bump();
-        self.repredict_pair(a, b);
-        self.driving.schedule(self.t_now);
     }
 }

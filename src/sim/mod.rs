@@ -4,11 +4,13 @@
 //! - [`params`]: inputs, their ranges and defaults; [`init`]: lattice, velocities, pairing;
 //! - [`particle`]: one sphere's state at its local clock and its scheduled events;
 //! - [`geometry`]: the periodic box; [`cells`]: the cell list; [`queue`]: event queues;
-//! - [`kernel`]: pair prediction (when two spheres meet);
+//! - [`kernel`]: pair prediction (when two spheres meet); [`predict`]: every particle's next
+//!   pair event and cell crossing, and the queue;
 //! - [`rules`]: what happens when they do (restitution, virtual hulls, the TC model);
 //! - [`drive`]: momentum-conserving pair kicks;
 //! - [`systems`]: synchronisation points, observer samples, energy books, diagnostics;
-//! - [`engine`]: the event loop that dispatches to all of the above;
+//! - [`engine`]: the state and the event loop, which dispatches to [`events`] (crossings, pair
+//!   events, kicks) and [`systems`];
 //! - [`observer`]: the sampling hook; [`stats`]: on-the-fly scalars; [`run`]: the three phases
 //!   of a run.
 
@@ -16,12 +18,14 @@ pub mod cells;
 pub mod drive;
 pub mod engine;
 pub mod error;
+pub mod events;
 pub mod geometry;
 pub mod init;
 pub mod kernel;
 pub mod observer;
 pub mod params;
 pub mod particle;
+pub mod predict;
 pub mod queue;
 pub mod rules;
 pub mod run;
