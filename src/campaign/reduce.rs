@@ -5,10 +5,10 @@
 //! s (n − 1 in the denominator); SEM is NaN for a single run. Runs are combined in run-index
 //! order, so the result is bit-identical whatever the number of workers or interruptions.
 //!
-//! Per-run tables other than `summary` are reduced generically: the Parquet key–value entry
-//! `granfluid.value_columns` (comma-separated) names the value columns; every other column is a
-//! key that must agree row by row across runs (except the run identity `seed`, `run`, which is
-//! dropped). Each value column `v` becomes `v_mean`, `v_sem`.
+//! Per-run tables other than `summary` are reduced by their observable's schema: the value
+//! columns ([`Observable::value_columns`]) are averaged; every other column is a key that must
+//! agree row by row across runs (except the run identity `seed`, `run`, which is dropped). Each
+//! value column `v` becomes `v_mean`, `v_sem`.
 
 use super::error::CampaignError;
 use super::plan::{Task, tasks};
@@ -18,6 +18,7 @@ use super::store::{RunRecord, Store};
 use granfluid_io::{ColumnData, Table};
 
 use crate::analysis::mean_sem;
+use crate::observe::Observable;
 
 /// Complete runs of one state point, in run order.
 pub fn complete_runs(store: &Store, c: &Campaign, eta: f64, eps: f64) -> Vec<(Task, RunRecord)> {
@@ -137,20 +138,22 @@ fn reduce_table(
     eta: f64,
     eps: f64,
 ) -> Result<Table, CampaignError> {
+    let shape_err =
+        |msg: String| CampaignError::Table(granfluid_io::IoError::Shape(format!("{stem}: {msg}")));
+    let value_cols: Vec<String> = Observable::from_name(stem)
+        .ok_or_else(|| shape_err("not a table of an observable".into()))?
+        .value_columns()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     let mut tables = Vec::new();
-    let mut value_cols: Vec<String> = Vec::new();
     for (t, _) in runs {
-        let (tab, meta) =
+        let (tab, _) =
             granfluid_io::read_parquet(&store.run_dir(t).join(format!("{stem}.parquet")))?;
-        if let Some((_, v)) = meta.iter().find(|(k, _)| k == "granfluid.value_columns") {
-            value_cols = v.split(',').map(|s| s.trim().to_string()).collect();
-        }
         tables.push(tab);
     }
     let first = &tables[0];
     let rows = first.rows();
-    let shape_err =
-        |msg: String| CampaignError::Table(granfluid_io::IoError::Shape(format!("{stem}: {msg}")));
     let mut out = Table::new()
         .f64("eta", vec![eta; rows])
         .f64("eps", vec![eps; rows]);

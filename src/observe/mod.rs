@@ -103,6 +103,24 @@ impl Observable {
         }
     }
 
+    /// The observable of file stem `name` (`msd`, `fs`, …), if any.
+    pub fn from_name(name: &str) -> Option<Observable> {
+        Observable::ALL.into_iter().find(|o| o.name() == name)
+    }
+
+    /// The value columns of its per-run table: what an ensemble averages (every other column
+    /// is a key that agrees between runs of one configuration). The schema's one definition,
+    /// used by the reducer and written into every file as `granfluid.value_columns`.
+    pub fn value_columns(self) -> &'static [&'static str] {
+        match self {
+            Observable::Msd => &["msd", "r4", "alpha2"],
+            Observable::Fs => &["value", "im"],
+            Observable::Fqt | Observable::Cl => &["value", "im", "stderr"],
+            Observable::Sq => &["value", "stderr"],
+            Observable::Sqw | Observable::Clw => &["value"],
+        }
+    }
+
     /// Parse a comma-separated list (`all` = every observable); sorted, without duplicates.
     pub fn parse_list(s: &str) -> Result<Vec<Observable>, ObserveError> {
         let mut v = Vec::new();
@@ -111,9 +129,7 @@ impl Observable {
                 v.extend(Observable::ALL);
                 continue;
             }
-            let o = Observable::ALL
-                .into_iter()
-                .find(|o| o.name() == name)
+            let o = Observable::from_name(name)
                 .ok_or_else(|| ObserveError::UnknownObservable(name.to_string()))?;
             v.push(o);
         }
@@ -287,8 +303,8 @@ impl Correlators {
     /// As [`Correlators::tables`]; with `identity = false` the [`RunMeta`] columns
     /// (eta, eps, n, seed, run) are left out, for stores whose hive-style folders
     /// (`eta=…/eps=…/run=…`) already carry them. Every table's metadata names its value
-    /// columns under `granfluid.value_columns` (comma-separated; all other columns are keys that
-    /// agree between runs of the same configuration).
+    /// columns under `granfluid.value_columns` ([`Observable::value_columns`], comma-separated,
+    /// for readers outside granfluid).
     pub fn tables_with(&mut self, identity: bool) -> Vec<ObservableTable> {
         self.finish();
         let m = &self.meta;
@@ -338,16 +354,12 @@ impl Correlators {
                 "value = C_l(q,w) = int dt exp(i w t) C_l(q,t) (no 1/2pi), mirrored real FFT of Re C_l times dt"
             }
         };
-        let values = match o {
-            Observable::Msd => "msd,r4,alpha2",
-            Observable::Fs => "value,im",
-            Observable::Fqt | Observable::Cl => "value,im,stderr",
-            Observable::Sq => "value,stderr",
-            Observable::Sqw | Observable::Clw => "value",
-        };
         vec![
             ("observable".into(), o.name().into()),
-            ("granfluid.value_columns".into(), values.into()),
+            (
+                "granfluid.value_columns".into(),
+                o.value_columns().join(","),
+            ),
             ("definition".into(), def.into()),
             ("units".into(), "m = a = T = 1 (time a*sqrt(m/T))".into()),
             ("granfluid_version".into(), env!("CARGO_PKG_VERSION").into()),
