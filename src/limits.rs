@@ -75,17 +75,13 @@ impl Limit {
 impl fmt::Display for Limit {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let n = self.name;
-        let lo = |e: End| match e {
-            End::Closed(a) => Some((a, "≤")),
-            End::Open(a) => Some((a, "<")),
+        // An end as (bound, relation read from left to right).
+        let end = |e: End| match e {
+            End::Closed(x) => Some((x, "≤")),
+            End::Open(x) => Some((x, "<")),
             End::Unbounded => None,
         };
-        let hi = |e: End| match e {
-            End::Closed(b) => Some((b, "≤")),
-            End::Open(b) => Some((b, "<")),
-            End::Unbounded => None,
-        };
-        match (lo(self.lo), hi(self.hi)) {
+        match (end(self.lo), end(self.hi)) {
             (Some((a, la)), Some((b, lb))) => write!(f, "{a} {la} {n} {lb} {b}"),
             (Some((a, "≤")), None) => write!(f, "{n} ≥ {a}"),
             (Some((a, _)), None) => write!(f, "{n} > {a}"),

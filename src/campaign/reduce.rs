@@ -140,12 +140,9 @@ fn reduce_table(
 ) -> Result<Table, CampaignError> {
     let shape_err =
         |msg: String| CampaignError::Table(granfluid_io::IoError::Shape(format!("{stem}: {msg}")));
-    let value_cols: Vec<String> = Observable::from_name(stem)
+    let value_cols = Observable::from_name(stem)
         .ok_or_else(|| shape_err("not a table of an observable".into()))?
-        .value_columns()
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+        .value_columns();
     let mut tables = Vec::new();
     for (t, _) in runs {
         let (tab, _) =
@@ -160,7 +157,7 @@ fn reduce_table(
     for col in &first.columns {
         // Value columns are averaged; the run identity (seed, run) differs by construction and
         // the state point is written anew.
-        if value_cols.contains(&col.name)
+        if value_cols.contains(&col.name.as_str())
             || ["seed", "run", "eta", "eps"].contains(&col.name.as_str())
         {
             continue;
@@ -175,7 +172,7 @@ fn reduce_table(
         }
         out.columns.push(col.clone());
     }
-    for v in &value_cols {
+    for &v in value_cols {
         let cols: Vec<&[f64]> = tables
             .iter()
             .map(|t| {

@@ -186,7 +186,12 @@ impl Checker<'_> {
 
     /// A number against its limit in the validation table; `key` is its path in the file.
     fn limit(&self, key: &str, v: &Spanned<f64>, limit: &Limit) -> Result<f64, CampaignError> {
-        self.f64_in(key, v, |x| limit.contains(x), &limit.range())
+        let x = *v.get_ref();
+        if limit.contains(x) {
+            Ok(x)
+        } else {
+            Err(self.err(key, v, &limit.range()))
+        }
     }
 
     /// An integer against its limit in the validation table.

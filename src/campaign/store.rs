@@ -266,12 +266,14 @@ impl Store {
 
 /// Write the tables of a finished run into `dir`, then its `run.json` (last, atomically), with
 /// the files' sizes and checksums added to `rec`: the one format of a run folder, for campaign
-/// runs and `granfluid simulate --out` alike. Returns the record as written.
+/// runs and `granfluid simulate --out` alike. A record that carries timings gets the time spent
+/// writing the tables as `write_s`. Returns the record as written.
 pub fn write_run_folder(
     dir: &Path,
     mut rec: RunRecord,
     tables: &[RunFile],
 ) -> Result<RunRecord, CampaignError> {
+    let t0 = std::time::Instant::now();
     rec.files.clear();
     for f in tables {
         let fname = format!("{}.parquet", f.stem);
@@ -283,6 +285,9 @@ pub fn write_run_folder(
             bytes: bytes.len() as u64,
             fnv64: format!("{:016x}", fnv64(&bytes)),
         });
+    }
+    if let Some(t) = rec.timings.as_mut() {
+        t.write_s = t0.elapsed().as_secs_f64();
     }
     let json = serde_json::to_string_pretty(&rec).expect("record serialises");
     // A record that cannot be read back would make the run look unfinished forever.

@@ -10,8 +10,6 @@ use granfluid::sim::{
     Dissipation, KernelKind, Phases, QueueKind, RunSummary, SimParams, run_phases,
 };
 use granfluid::theory;
-use granfluid_io::write_atomic;
-use std::time::Instant;
 
 /// Options of `granfluid simulate`. Units: m = a = T = 1, times in a√(m/T).
 #[derive(Debug, Args)]
@@ -141,8 +139,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let s = &out.summary;
     let observe_s = out.observe_s + out.finish_s;
     let sim_s = (s.wall_s - out.observe_s).max(0.0);
-    let t_write = Instant::now();
-    let mut timings = RunTimings {
+    let timings = RunTimings {
         wall_total_s: s.wall_total_s,
         production_wall_s: s.wall_s,
         simulation_s: sim_s,
@@ -152,7 +149,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         overhead_fraction: observe_s / sim_s,
         write_s: 0.0,
     };
-    let record = |timings| RunRecord {
+    let record = RunRecord {
         task,
         summary: s.clone(),
         files: Vec::new(),
@@ -165,15 +162,8 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         }),
         timings: Some(timings),
     };
-    // The write time is known only after writing: the tables are written with write_s = 0,
-    // then run.json is rewritten (atomically) with the measured time.
-    let mut rec = write_run_folder(&dir, record(timings), &out.files)?;
-    timings.write_s = t_write.elapsed().as_secs_f64();
-    rec.timings = Some(timings);
-    write_atomic(
-        &dir.join("run.json"),
-        serde_json::to_string_pretty(&rec)?.as_bytes(),
-    )?;
+    // write_run_folder fills in write_s.
+    let rec = write_run_folder(&dir, record, &out.files)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&rec)?);
     } else {
@@ -182,7 +172,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             "observe: {} samples, {:.3} s ({:.1} % of the {:.3} s simulation), memory {:.1} MiB; wrote {} files and run.json to {}",
             out.observe_calls,
             observe_s,
-            100.0 * timings.overhead_fraction,
+            100.0 * rec.timings.map_or(f64::NAN, |t| t.overhead_fraction),
             sim_s,
             out.observe_memory_bytes as f64 / 1048576.0,
             out.files.len(),
