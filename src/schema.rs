@@ -2,8 +2,18 @@
 //! into a [`Table`] and back in this module only, so that a writer and its readers cannot drift
 //! apart.
 //!
-//! Per-run correlation tables `fs`, `fqt`, `cl` ([`CorrelationRows`]): one row per q shell
-//! and lag, after the run's identity columns (eta, eps, n, seed, run).
+//! Per-run tables, one typed result per observable ([`ObservableRows`]), each after the run's
+//! identity columns (eta, eps, n, seed, run) of [`RunMeta`]:
+//!
+//! | file | rows | one row per |
+//! |---|---|---|
+//! | `msd` | [`MsdRow`] | lag |
+//! | `fs`, `fqt`, `cl` | [`CorrelationRows`] | q shell and lag |
+//! | `sq` | [`StaticRow`] | q shell |
+//! | `sqw`, `clw` | [`SpectrumRows`] | q shell, window and ω |
+//!
+//! The observation layer ([`crate::observe`]) fills these types; only this module turns them
+//! into [`Table`]s.
 //!
 //! `tables/derived.parquet` ([`DerivedRow`]): the derived quantities of a campaign (paper,
 //! Secs. III, IV, VI), one row per (η, ε, quantity, q shell), with both error bars; written by
@@ -11,7 +21,172 @@
 
 use crate::analysis::Estimate;
 use granfluid_io::Table;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+/// Identity of a run, written as the first columns of every per-run table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunMeta {
+    /// Volume fraction η.
+    pub eta: f64,
+    /// Restitution ε.
+    pub eps: f64,
+    /// Number of particles N.
+    pub n: usize,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Run index within an ensemble (0 for a single run).
+    pub run: u64,
+}
+
+/// The identity columns of [`RunMeta`], in the order every per-run table starts with.
+pub const IDENTITY_COLUMNS: [&str; 5] = ["eta", "eps", "n", "seed", "run"];
+
+impl RunMeta {
+    /// A table with the identity columns repeated over `rows` rows.
+    pub fn table(&self, rows: usize) -> Table {
+        Table::new()
+            .f64("eta", vec![self.eta; rows])
+            .f64("eps", vec![self.eps; rows])
+            .u64("n", vec![self.n as u64; rows])
+            .u64("seed", vec![self.seed; rows])
+            .u64("run", vec![self.run; rows])
+    }
+}
+
+/// The typed result of one observable of one run (the rows of its per-run table).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ObservableRows {
+    /// `msd`: ⟨Δr²⟩, ⟨Δr⁴⟩, α₂ per lag.
+    Msd(Vec<MsdRow>),
+    /// `fs`, `fqt`, `cl`: a time correlation per shell and lag.
+    Correlation(CorrelationRows),
+    /// `sq`: S(q) per shell.
+    Static(Vec<StaticRow>),
+    /// `sqw`, `clw`: a spectrum per shell, window and ω.
+    Spectrum(SpectrumRows),
+}
+
+impl ObservableRows {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        match self {
+            ObservableRows::Msd(r) => r.len(),
+            ObservableRows::Correlation(r) => r.len(),
+            ObservableRows::Static(r) => r.len(),
+            ObservableRows::Spectrum(r) => r.omega.len(),
+        }
+    }
+
+    /// True without rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The table: the identity columns of `identity` first (left out with None, for stores
+    /// whose hive-style folders `eta=…/eps=…/run=…` already carry them), then the rows.
+    pub fn into_table(self, identity: Option<&RunMeta>) -> Table {
+        let n = self.len();
+        let head = identity.map_or_else(Table::new, |m| m.table(n));
+        match self {
+            ObservableRows::Msd(r) => MsdRow::table(&r, head),
+            ObservableRows::Correlation(r) => r.into_table(head),
+            ObservableRows::Static(r) => StaticRow::table(&r, head),
+            ObservableRows::Spectrum(r) => r.into_table(head),
+        }
+    }
+}
+
+/// One row of `msd`: per lag `t`, `n_origins` (time origins averaged), `msd` = ⟨Δr²⟩ (paper,
+/// Eq. msd) and `r4` = ⟨Δr⁴⟩; the table adds `alpha2` ([`MsdRow::alpha2`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MsdRow {
+    /// Lag.
+    pub t: f64,
+    /// Time origins averaged.
+    pub n_origins: u64,
+    /// ⟨Δr²(t)⟩.
+    pub msd: f64,
+    /// ⟨Δr⁴(t)⟩.
+    pub r4: f64,
+}
+
+impl MsdRow {
+    /// The non-Gaussian parameter α₂ = 3⟨Δr⁴⟩/(5⟨Δr²⟩²) − 1 (0 for Gaussian displacements).
+    pub fn alpha2(&self) -> f64 {
+        3.0 * self.r4 / (5.0 * self.msd * self.msd) - 1.0
+    }
+
+    fn table(rows: &[MsdRow], head: Table) -> Table {
+        let col = |f: fn(&MsdRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+        head.f64("t", col(|r| r.t))
+            .u64("n_origins", rows.iter().map(|r| r.n_origins).collect())
+            .f64("msd", col(|r| r.msd))
+            .f64("r4", col(|r| r.r4))
+            .f64("alpha2", col(MsdRow::alpha2))
+    }
+}
+
+/// The shell columns `q_target`, `q`, `n_vectors` of `keys`, appended to `head`.
+fn shell_columns(head: Table, keys: &[ShellKey]) -> Table {
+    head.f64("q_target", keys.iter().map(|s| s.q_target).collect())
+        .f64("q", keys.iter().map(|s| s.q).collect())
+        .u64("n_vectors", keys.iter().map(|s| s.n_vectors).collect())
+}
+
+/// One row of `sq`: per shell, `n_samples` (samples averaged), `value` = S(q) = F(q, 0) and
+/// `stderr` (standard error over the shell's vectors).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaticRow {
+    /// The shell.
+    pub shell: ShellKey,
+    /// Samples averaged.
+    pub n_samples: u64,
+    /// S(q).
+    pub value: f64,
+    /// Standard error of `value` over the shell's vectors.
+    pub stderr: f64,
+}
+
+impl StaticRow {
+    fn table(rows: &[StaticRow], head: Table) -> Table {
+        let keys: Vec<ShellKey> = rows.iter().map(|r| r.shell).collect();
+        shell_columns(head, &keys)
+            .u64("n_samples", rows.iter().map(|r| r.n_samples).collect())
+            .f64("value", rows.iter().map(|r| r.value).collect())
+            .f64("stderr", rows.iter().map(|r| r.stderr).collect())
+    }
+}
+
+/// The rows of `sqw`, `clw`: per shell, `window` (label of the window applied before the
+/// transform) and `omega`, the spectrum `value` (paper, Eqs. for S(q,ω) and C_l(q,ω), no 1/2π).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SpectrumRows {
+    shell: Vec<ShellKey>,
+    window: Vec<String>,
+    omega: Vec<f64>,
+    value: Vec<f64>,
+}
+
+impl SpectrumRows {
+    /// Append one spectrum of `shell` under `window`: `value[k]` at `omega[k]`.
+    pub fn push_spectrum(&mut self, shell: ShellKey, window: &str, omega: &[f64], value: &[f64]) {
+        assert_eq!(omega.len(), value.len());
+        let n = omega.len();
+        self.shell.extend(std::iter::repeat_n(shell, n));
+        self.window
+            .extend(std::iter::repeat_n(window.to_string(), n));
+        self.omega.extend_from_slice(omega);
+        self.value.extend_from_slice(value);
+    }
+
+    fn into_table(self, head: Table) -> Table {
+        shell_columns(head, &self.shell)
+            .str("window", self.window)
+            .f64("omega", self.omega)
+            .f64("value", self.value)
+    }
+}
 
 /// A table that lacks a column of its schema (or has it with another type).
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
@@ -86,16 +261,10 @@ impl CorrelationRows {
 
     /// The table: `head` (the identity columns, one value per row) followed by the columns
     /// above; `stderr` only when every row has one.
-    pub fn into_table(self, head: Table) -> Table {
+    fn into_table(self, head: Table) -> Table {
         let with_err = !self.stderr.is_empty();
         assert!(!with_err || self.stderr.len() == self.t.len());
-        let t = head
-            .f64("q_target", self.shell.iter().map(|s| s.q_target).collect())
-            .f64("q", self.shell.iter().map(|s| s.q).collect())
-            .u64(
-                "n_vectors",
-                self.shell.iter().map(|s| s.n_vectors).collect(),
-            )
+        let t = shell_columns(head, &self.shell)
             .f64("t", self.t)
             .u64("n_origins", self.n_origins)
             .f64("value", self.value)

@@ -34,8 +34,8 @@ fn d_of_run(seed: u64) -> (f64, f64, f64) {
     let l = p.box_side();
     let mut c = Correlators::new(cfg, meta, l).unwrap();
     let out = run_phases(&p, &phases, &mut [&mut c]).unwrap();
-    let tables = c.tables();
-    let msd = &tables[0].1;
+    let results = c.results();
+    let msd = &results[0].rows.clone().into_table(Some(&results[0].meta));
     let t = msd.f64_column("t").unwrap();
     let m = msd.f64_column("msd").unwrap();
     let (x, y): (Vec<f64>, Vec<f64>) = t

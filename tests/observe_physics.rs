@@ -43,7 +43,11 @@ fn elastic_run(
     };
     let mut c = Correlators::new(cfg, meta, p.box_side()).unwrap();
     let out = run_phases(&p, &phases, &mut [&mut c]).unwrap();
-    let tables = c.tables().into_iter().map(|(o, t, _)| (o, t)).collect();
+    let tables = c
+        .results()
+        .into_iter()
+        .map(|r| (r.observable, r.rows.into_table(Some(&r.meta))))
+        .collect();
     Run {
         summary: out.summary,
         tables,

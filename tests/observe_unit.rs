@@ -138,15 +138,17 @@ fn self_part_memory_formula() {
 #[test]
 fn tables_without_identity_columns() {
     let cfg = ObserveConfig::new(vec![Observable::Msd, Observable::Sq], vec![1.0], 1.0);
-    let mut c = Correlators::new(cfg.clone(), meta(), 10.0).unwrap();
-    let with = c.tables_with(true);
     let mut c = Correlators::new(cfg, meta(), 10.0).unwrap();
-    let without = c.tables_with(false);
-    for ((o, a, _), (_, b, _)) in with.iter().zip(&without) {
-        for id in granfluid::observe::IDENTITY_COLUMNS {
+    let results = c.results();
+    assert_eq!(results.len(), 2);
+    for r in results {
+        let a = r.rows.clone().into_table(Some(&r.meta));
+        let b = r.rows.into_table(None);
+        for id in granfluid::schema::IDENTITY_COLUMNS {
             assert!(
                 a.column(id).is_some() && b.column(id).is_none(),
-                "{o:?} {id}"
+                "{:?} {id}",
+                r.observable
             );
         }
         assert_eq!(a.columns.len(), b.columns.len() + 5);

@@ -27,7 +27,7 @@
 
 use super::ensemble::{Ensemble, Estimate, jackknife};
 use super::linear::fit_line;
-use super::{AnalysisError, check_curve};
+use super::{AnalysisError, check_shape, check_sigma};
 
 const Q_D: &str = "D";
 
@@ -101,7 +101,8 @@ fn window(
     secant_sigma: &dyn Fn(usize) -> f64,
     opts: &DiffusionOptions,
 ) -> Result<(usize, usize), AnalysisError> {
-    check_curve(Q_D, t, msd, sigma, opts.min_points.max(opts.stencil + 2))?;
+    check_shape(Q_D, t, msd, sigma, opts.min_points.max(opts.stencil + 2))?;
+    check_sigma(Q_D, sigma, 0)?;
     let n = t.len();
     let m = opts.stencil.max(1);
     let n_tail = ((n as f64 * opts.tail_fraction).round() as usize).clamp(3, n);

@@ -1,6 +1,6 @@
 //! Weighted least-squares straight lines.
 
-use super::{AnalysisError, check_curve};
+use super::{AnalysisError, check_shape, check_sigma};
 
 /// y = slope·x + intercept fitted with weights 1/σ².
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,7 +40,8 @@ pub fn fit_line(
     through_origin: bool,
 ) -> Result<LineFit, AnalysisError> {
     let min = if through_origin { 1 } else { 2 };
-    check_curve(quantity, x, y, sigma, min)?;
+    check_shape(quantity, x, y, sigma, min)?;
+    check_sigma(quantity, sigma, 0)?;
     let (mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for k in 0..x.len() {
         let w = 1.0 / (sigma[k] * sigma[k]);

@@ -134,19 +134,8 @@ pub(crate) fn bad(quantity: &'static str, reason: impl Into<String>) -> Analysis
     }
 }
 
-/// Checks that `x`, `y`, `sigma` have equal length n ≥ `min_len`, are finite, and σ > 0.
-pub(crate) fn check_curve(
-    quantity: &'static str,
-    x: &[f64],
-    y: &[f64],
-    sigma: &[f64],
-    min_len: usize,
-) -> Result<(), AnalysisError> {
-    check_shape(quantity, x, y, sigma, min_len)?;
-    check_sigma(quantity, sigma, 0)
-}
-
-/// Checks equal lengths n ≥ `min_len`, finite x and y, x strictly increasing (not the σ).
+/// Checks equal lengths n ≥ `min_len`, finite x and y, x strictly increasing (the σ are checked
+/// by [`check_sigma`], over the whole curve or over the window an estimator uses).
 pub(crate) fn check_shape(
     quantity: &'static str,
     x: &[f64],

@@ -10,7 +10,7 @@
 //! crossing (σ_F interpolated like F) and the slope of the bracketing segment.
 
 use super::ensemble::{Ensemble, Estimate, jackknife};
-use super::{AnalysisError, check_curve};
+use super::{AnalysisError, check_shape, check_sigma};
 
 const Q_TAU: &str = "tau";
 
@@ -27,7 +27,8 @@ pub struct TauFit {
 
 /// τ where F(t) first drops through 1/e (module docs). `t` strictly increasing and ≥ 0.
 pub fn tau_one_over_e(t: &[f64], f: &[f64], sigma: &[f64]) -> Result<TauFit, AnalysisError> {
-    check_curve(Q_TAU, t, f, sigma, 2)?;
+    check_shape(Q_TAU, t, f, sigma, 2)?;
+    check_sigma(Q_TAU, sigma, 0)?;
     if t[0] < 0.0 {
         return Err(AnalysisError::BadInput {
             quantity: Q_TAU,

@@ -36,7 +36,7 @@
 
 use super::ensemble::{Ensemble, Estimate, jackknife};
 use super::linear::fit_line;
-use super::{AnalysisError, check_curve, check_shape, check_sigma};
+use super::{AnalysisError, check_shape, check_sigma};
 use nalgebra::{Matrix4, Vector4};
 
 const Q_PEAK: &str = "omega_max";
@@ -333,7 +333,8 @@ pub fn sound_speed(
     sigma: &[f64],
     opts: &SoundSpeedOptions,
 ) -> Result<SoundSpeedFit, AnalysisError> {
-    check_curve(Q_C, q, omega_max, sigma, 1)?;
+    check_shape(Q_C, q, omega_max, sigma, 1)?;
+    check_sigma(Q_C, sigma, 0)?;
     let used: Vec<usize> = (0..q.len())
         .filter(|&k| q[k] >= opts.q_min && q[k] <= opts.q_max)
         .collect();

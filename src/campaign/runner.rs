@@ -139,12 +139,12 @@ pub fn execute_run(
     if let Some(k) = corr.as_mut() {
         // The per-run files keep their identity columns (eta, eps, n, seed, run), so that a glob
         // over the runs folder reads as one dataset; the reducer treats seed and run as identity.
-        for (o, table, m) in k.inner.tables_with(true) {
+        for r in k.inner.results() {
             let mut md = spec.provenance.clone();
-            md.extend(m);
+            md.extend(r.metadata);
             files.push(RunFile {
-                stem: o.name().into(),
-                table,
+                stem: r.observable.name().into(),
+                table: r.rows.into_table(Some(&r.meta)),
                 meta: md,
             });
         }

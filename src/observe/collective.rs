@@ -59,10 +59,8 @@ use super::error::ObserveError;
 use super::phase::{C64, PhaseKernel};
 use super::qgrid::QGrid;
 use super::spectrum::{Window, spectrum};
-use super::{RunMeta, meta_table};
-use crate::schema::CorrelationRows;
+use crate::schema::{CorrelationRows, SpectrumRows, StaticRow};
 use crate::sim::{Observer, Snapshot};
-use granfluid_io::Table;
 
 /// Default base sample interval (at q ≥ q_ref); see the efficiency table in the module docs.
 pub const DEFAULT_SAMPLE_DT: f64 = 0.1;
@@ -324,7 +322,7 @@ impl CollectiveCorrelator {
             .collect()
     }
 
-    fn time_table(&self, meta: &RunMeta, cur: bool) -> Table {
+    fn time_rows(&self, cur: bool) -> CorrelationRows {
         let red = self.reduce(cur);
         let mut rows = CorrelationRows::default();
         for (sh, r) in self.grid.shells.iter().zip(&red) {
@@ -338,89 +336,67 @@ impl CollectiveCorrelator {
                 );
             }
         }
-        let n = rows.len();
-        rows.into_table(meta_table(meta, n))
+        rows
     }
 
-    fn spectrum_table(&self, meta: &RunMeta, cur: bool) -> Table {
+    fn spectrum_rows(&self, cur: bool) -> SpectrumRows {
         let red = self.reduce(cur);
         let mut windows = vec![Window::None];
         if self.cfg.window != Window::None {
             windows.push(self.cfg.window);
         }
-        let (mut qt, mut qm, mut nv, mut w, mut om, mut val) =
-            (vec![], vec![], vec![], vec![], vec![], vec![]);
+        let mut rows = SpectrumRows::default();
         for ((sh, r), p) in self.grid.shells.iter().zip(&red).zip(&self.plans) {
             let dt = p.stride as f64 * self.cfg.sample_dt;
             for win in &windows {
-                let (o, s) = spectrum(&r.re, dt, *win);
-                for (oj, sj) in o.into_iter().zip(s) {
-                    qt.push(sh.q_target);
-                    qm.push(sh.q_mean);
-                    nv.push(sh.n.len() as u64);
-                    w.push(win.label());
-                    om.push(oj);
-                    val.push(sj);
-                }
+                let (omega, value) = spectrum(&r.re, dt, *win);
+                rows.push_spectrum(sh.key(), &win.label(), &omega, &value);
             }
         }
-        meta_table(meta, om.len())
-            .f64("q_target", qt)
-            .f64("q", qm)
-            .u64("n_vectors", nv)
-            .str("window", w)
-            .f64("omega", om)
-            .f64("value", val)
+        rows
     }
 
-    /// F(q,t): columns (meta…, q_target, q, n_vectors, t, n_origins, value, im, stderr).
-    pub fn fqt_table(&self, meta: &RunMeta) -> Option<Table> {
-        self.want_rho.then(|| self.time_table(meta, false))
+    /// F(q,t) per shell and lag, with the standard error over the shell's vectors.
+    pub fn fqt_rows(&self) -> Option<CorrelationRows> {
+        self.want_rho.then(|| self.time_rows(false))
     }
 
-    /// C_l(q,t): columns as [`CollectiveCorrelator::fqt_table`].
-    pub fn cl_table(&self, meta: &RunMeta) -> Option<Table> {
-        self.want_cur.then(|| self.time_table(meta, true))
+    /// C_l(q,t), as [`CollectiveCorrelator::fqt_rows`].
+    pub fn cl_rows(&self) -> Option<CorrelationRows> {
+        self.want_cur.then(|| self.time_rows(true))
     }
 
-    /// S(q) = F(q,0): columns (meta…, q_target, q, n_vectors, n_samples, value, stderr).
-    pub fn sq_table(&self, meta: &RunMeta) -> Option<Table> {
+    /// S(q) = F(q,0) per shell (shells without a sample are left out).
+    pub fn sq_rows(&self) -> Option<Vec<StaticRow>> {
         if !self.want_rho {
             return None;
         }
         let red = self.reduce(false);
-        let (mut qt, mut qm, mut nv, mut ns, mut v, mut se) =
-            (vec![], vec![], vec![], vec![], vec![], vec![]);
-        for (sh, r) in self.grid.shells.iter().zip(&red) {
-            if r.t.is_empty() {
-                continue;
-            }
-            qt.push(sh.q_target);
-            qm.push(sh.q_mean);
-            nv.push(sh.n.len() as u64);
-            ns.push(r.n_origins[0]);
-            v.push(r.re[0]);
-            se.push(r.stderr[0]);
-        }
+        let rows = self
+            .grid
+            .shells
+            .iter()
+            .zip(&red)
+            .filter(|(_, r)| !r.t.is_empty());
         Some(
-            meta_table(meta, v.len())
-                .f64("q_target", qt)
-                .f64("q", qm)
-                .u64("n_vectors", nv)
-                .u64("n_samples", ns)
-                .f64("value", v)
-                .f64("stderr", se),
+            rows.map(|(sh, r)| StaticRow {
+                shell: sh.key(),
+                n_samples: r.n_origins[0],
+                value: r.re[0],
+                stderr: r.stderr[0],
+            })
+            .collect(),
         )
     }
 
-    /// S(q,ω): columns (meta…, q_target, q, n_vectors, window, omega, value).
-    pub fn sqw_table(&self, meta: &RunMeta) -> Option<Table> {
-        self.want_rho.then(|| self.spectrum_table(meta, false))
+    /// S(q,ω) per shell, window and ω.
+    pub fn sqw_rows(&self) -> Option<SpectrumRows> {
+        self.want_rho.then(|| self.spectrum_rows(false))
     }
 
-    /// C_l(q,ω): columns as [`CollectiveCorrelator::sqw_table`].
-    pub fn clw_table(&self, meta: &RunMeta) -> Option<Table> {
-        self.want_cur.then(|| self.spectrum_table(meta, true))
+    /// C_l(q,ω), as [`CollectiveCorrelator::sqw_rows`].
+    pub fn clw_rows(&self) -> Option<SpectrumRows> {
+        self.want_cur.then(|| self.spectrum_rows(true))
     }
 
     /// The configuration.

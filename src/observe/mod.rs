@@ -1,5 +1,5 @@
-//! Correlation functions computed on the fly during production (paper, Secs. III–IV), and their
-//! conversion to tidy tables for Parquet.
+//! Correlation functions computed on the fly during production (paper, Secs. III–IV), returned
+//! as typed results ([`crate::schema::ObservableRows`]).
 //!
 //! Nothing is dumped: the correlators are [`Observer`]s fed by the engine
 //! at exact sample times, and only the requested observables are computed.
@@ -17,7 +17,8 @@
 //! Every table starts with the columns (eta, eps, n, seed, run) of [`RunMeta`]; the q tables then
 //! carry (q_target, q, n_vectors): the requested |q|, the mean |q| of the shell's lattice vectors
 //! and their number ([`qgrid`]). Units m = a = T = 1. The conventions are also written into each
-//! file's Parquet key–value metadata ([`Correlators::tables`]).
+//! file's Parquet key–value metadata ([`Correlators::results`]); [`crate::schema`] defines the
+//! columns.
 //!
 //! Cost: only what is requested runs (msd alone is ≈ 1 % of the simulation; `fs` evaluates
 //! O(N·n_vectors) per (origin, lag); `fqt`/`sq`/`sqw` need ρ_q, `cl`/`clw` add j_q). The
@@ -46,8 +47,8 @@ pub use selfpart::{SelfConfig, SelfCorrelator};
 pub use settings::ObserveSettings;
 pub use spectrum::Window;
 
+use crate::schema::ObservableRows;
 use crate::sim::{Observer, Snapshot};
-use granfluid_io::Table;
 use serde::{Deserialize, Serialize};
 
 /// Default cap on vectors per shell of the collective part.
@@ -139,33 +140,7 @@ impl Observable {
     }
 }
 
-/// Identity of a run, written as the first columns of every table.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RunMeta {
-    /// Volume fraction η.
-    pub eta: f64,
-    /// Restitution ε.
-    pub eps: f64,
-    /// Number of particles N.
-    pub n: usize,
-    /// Seed of the run.
-    pub seed: u64,
-    /// Run index within an ensemble (0 for a single run).
-    pub run: u64,
-}
-
-/// The identity columns [`meta_table`] puts first.
-pub const IDENTITY_COLUMNS: [&str; 5] = ["eta", "eps", "n", "seed", "run"];
-
-/// A table with the [`RunMeta`] columns repeated over `rows` rows.
-pub fn meta_table(meta: &RunMeta, rows: usize) -> Table {
-    Table::new()
-        .f64("eta", vec![meta.eta; rows])
-        .f64("eps", vec![meta.eps; rows])
-        .u64("n", vec![meta.n as u64; rows])
-        .u64("seed", vec![meta.seed; rows])
-        .u64("run", vec![meta.run; rows])
-}
+pub use crate::schema::{IDENTITY_COLUMNS, RunMeta};
 
 /// Everything a run asks the observation layer for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -205,8 +180,19 @@ impl ObserveConfig {
     }
 }
 
-/// One output table: the observable, its tidy table and its Parquet key–value metadata.
-pub type ObservableTable = (Observable, Table, Vec<(String, String)>);
+/// The result of one observable of a run: its typed rows ([`crate::schema`] turns them into a
+/// table) and the Parquet key–value metadata that documents them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservableResult {
+    /// The observable.
+    pub observable: Observable,
+    /// The identity of the run.
+    pub meta: RunMeta,
+    /// Its rows.
+    pub rows: ObservableRows,
+    /// Key–value metadata: definition, units, value columns, configuration, run.
+    pub metadata: Vec<(String, String)>,
+}
 
 /// The correlators of one run, bundled into one [`Observer`].
 #[derive(Debug)]
@@ -275,7 +261,7 @@ impl Correlators {
         &self.cfg
     }
 
-    /// Process buffered samples (idempotent); [`Correlators::tables`] calls it.
+    /// Process buffered samples (idempotent); [`Correlators::results`] calls it.
     pub fn finish(&mut self) {
         if !self.finished {
             if let Some(c) = &mut self.collective {
@@ -293,38 +279,32 @@ impl Correlators {
             + self.collective.as_ref().map_or(0, |c| c.memory_bytes())
     }
 
-    /// One (name, table, Parquet metadata) per requested observable, in the order of
-    /// [`Observable::ALL`], with the identity columns of [`RunMeta`] first (the form
-    /// `granfluid simulate --out` writes).
-    pub fn tables(&mut self) -> Vec<ObservableTable> {
-        self.tables_with(true)
-    }
-
-    /// As [`Correlators::tables`]; with `identity = false` the [`RunMeta`] columns
-    /// (eta, eps, n, seed, run) are left out, for stores whose hive-style folders
-    /// (`eta=…/eps=…/run=…`) already carry them. Every table's metadata names its value
-    /// columns under `granfluid.value_columns` ([`Observable::value_columns`], comma-separated,
-    /// for readers outside granfluid).
-    pub fn tables_with(&mut self, identity: bool) -> Vec<ObservableTable> {
+    /// One result per requested observable, in the order of [`Observable::ALL`]. Each result's
+    /// metadata names its value columns under `granfluid.value_columns`
+    /// ([`Observable::value_columns`], comma-separated, for readers outside granfluid).
+    pub fn results(&mut self) -> Vec<ObservableResult> {
         self.finish();
-        let m = &self.meta;
         let mut out = Vec::new();
         for o in self.cfg.observables.clone() {
-            let t = match o {
-                Observable::Msd => self.self_part.as_ref().map(|s| s.msd_table(m)),
-                Observable::Fs => self.self_part.as_ref().and_then(|s| s.fs_table(m)),
-                Observable::Fqt => self.collective.as_ref().and_then(|c| c.fqt_table(m)),
-                Observable::Cl => self.collective.as_ref().and_then(|c| c.cl_table(m)),
-                Observable::Sq => self.collective.as_ref().and_then(|c| c.sq_table(m)),
-                Observable::Sqw => self.collective.as_ref().and_then(|c| c.sqw_table(m)),
-                Observable::Clw => self.collective.as_ref().and_then(|c| c.clw_table(m)),
+            let (s, c) = (self.self_part.as_ref(), self.collective.as_ref());
+            let rows = match o {
+                Observable::Msd => s.map(|s| ObservableRows::Msd(s.msd_rows())),
+                Observable::Fs => s.and_then(|s| s.fs_rows()).map(ObservableRows::Correlation),
+                Observable::Fqt => c
+                    .and_then(|c| c.fqt_rows())
+                    .map(ObservableRows::Correlation),
+                Observable::Cl => c.and_then(|c| c.cl_rows()).map(ObservableRows::Correlation),
+                Observable::Sq => c.and_then(|c| c.sq_rows()).map(ObservableRows::Static),
+                Observable::Sqw => c.and_then(|c| c.sqw_rows()).map(ObservableRows::Spectrum),
+                Observable::Clw => c.and_then(|c| c.clw_rows()).map(ObservableRows::Spectrum),
             };
-            if let Some(mut t) = t {
-                if !identity {
-                    t.columns
-                        .retain(|c| !IDENTITY_COLUMNS.contains(&c.name.as_str()));
-                }
-                out.push((o, t, self.metadata(o)));
+            if let Some(rows) = rows {
+                out.push(ObservableResult {
+                    observable: o,
+                    meta: self.meta,
+                    rows,
+                    metadata: self.metadata(o),
+                });
             }
         }
         out

@@ -36,10 +36,8 @@
 use super::error::ObserveError;
 use super::phase::{C64, PhaseKernel};
 use super::qgrid::QGrid;
-use super::{RunMeta, meta_table};
-use crate::schema::CorrelationRows;
+use crate::schema::{CorrelationRows, MsdRow};
 use crate::sim::{Observer, Snapshot};
-use granfluid_io::Table;
 
 /// Default smallest lag and tick quantum.
 pub const DEFAULT_LAG_MIN: f64 = 1e-3;
@@ -271,33 +269,25 @@ impl SelfCorrelator {
         }
     }
 
-    /// MSD, ⟨Δr⁴⟩ and α₂ per lag: columns (meta…, t, n_origins, msd, r4, alpha2). Lags that no
-    /// origin reached are left out.
-    pub fn msd_table(&self, meta: &RunMeta) -> Table {
+    /// MSD and ⟨Δr⁴⟩ per lag. Lags that no origin reached are left out.
+    pub fn msd_rows(&self) -> Vec<MsdRow> {
         let lags = self.lags();
-        let idx: Vec<usize> = (0..lags.len()).filter(|&k| self.count[k] > 0).collect();
-        let mut t = Vec::new();
-        let (mut no, mut msd, mut r4, mut a2) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for &k in &idx {
-            let c = self.count[k] as f64;
-            let (m2, m4) = (self.r2[k] / c, self.r4[k] / c);
-            t.push(lags[k]);
-            no.push(self.count[k]);
-            msd.push(m2);
-            r4.push(m4);
-            a2.push(3.0 * m4 / (5.0 * m2 * m2) - 1.0);
-        }
-        meta_table(meta, idx.len())
-            .f64("t", t)
-            .u64("n_origins", no)
-            .f64("msd", msd)
-            .f64("r4", r4)
-            .f64("alpha2", a2)
+        (0..lags.len())
+            .filter(|&k| self.count[k] > 0)
+            .map(|k| {
+                let c = self.count[k] as f64;
+                MsdRow {
+                    t: lags[k],
+                    n_origins: self.count[k],
+                    msd: self.r2[k] / c,
+                    r4: self.r4[k] / c,
+                }
+            })
+            .collect()
     }
 
-    /// F_incoh per shell and lag: columns (meta…, q_target, q, n_vectors, t, n_origins, value,
-    /// im). None without F_incoh.
-    pub fn fs_table(&self, meta: &RunMeta) -> Option<Table> {
+    /// F_incoh per shell and lag ([`CorrelationRows`] without `stderr`). None without F_incoh.
+    pub fn fs_rows(&self) -> Option<CorrelationRows> {
         let (g, _) = self.fs.as_ref()?;
         let lags = self.lags();
         let ns = g.shells.len();
@@ -312,8 +302,7 @@ impl SelfCorrelator {
                 rows.push(sh.key(), lags[k], self.count[k], acc[0] / c, acc[1] / c);
             }
         }
-        let n = rows.len();
-        Some(rows.into_table(meta_table(meta, n)))
+        Some(rows)
     }
 
     /// The configuration.

@@ -13,8 +13,22 @@
 //! choice of kernel never changes a trajectory.
 
 use super::error::SimError;
+use super::geometry::PeriodicBox;
 use super::params::KernelKind;
 use super::particle::Particle;
+
+/// The particle a prediction is made for, streamed to the current time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Probe {
+    /// Its index (never its own partner).
+    pub i: u32,
+    /// Position at time `t` [a].
+    pub r: [f64; 3],
+    /// Velocity [a·√(T/m)/a].
+    pub v: [f64; 3],
+    /// The current time [a√(m/T)].
+    pub t: f64,
+}
 
 /// Set (to anything) to make the AVX-512 tests fail instead of skipping on a processor without
 /// AVX-512; see [`Kernel::avx512_testable`].
@@ -92,43 +106,24 @@ impl Kernel {
         }
     }
 
-    /// Earliest core collision of particle `i` (at `ri`, `vi`, time `t`) with the candidates:
-    /// (time from now, partner) or (+∞, [`NONE`]).
+    /// Earliest core collision of the probe with the candidates `cand` (indices into `p`) in
+    /// the box `geom`: (time from now, partner) or (+∞, [`NONE`]).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    pub fn scan(
-        self,
-        p: &[Particle],
-        cand: &[u32],
-        i: u32,
-        ri: [f64; 3],
-        vi: [f64; 3],
-        t: f64,
-        l: f64,
-        inv_l: f64,
-    ) -> (f64, u32) {
+    pub fn scan(self, p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> (f64, u32) {
         match self {
-            Kernel::Scalar => scan_scalar(p, cand, i, ri, vi, t, l, inv_l),
+            Kernel::Scalar => scan_scalar(p, cand, probe, geom),
             // SAFETY: this variant is only constructed after `avx512_available()` returned true.
             #[cfg(target_arch = "x86_64")]
-            Kernel::Avx512 => unsafe { scan_avx512(p, cand, i, ri, vi, t, l, inv_l) },
+            Kernel::Avx512 => unsafe { scan_avx512(p, cand, probe, geom) },
         }
     }
 }
 
 /// The scalar kernel.
 #[inline]
-#[allow(clippy::too_many_arguments)]
-pub fn scan_scalar(
-    p: &[Particle],
-    cand: &[u32],
-    i: u32,
-    ri: [f64; 3],
-    vi: [f64; 3],
-    t: f64,
-    l: f64,
-    inv_l: f64,
-) -> (f64, u32) {
+pub fn scan_scalar(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> (f64, u32) {
+    let Probe { i, r: ri, v: vi, t } = probe;
+    let (l, inv_l) = (geom.side, geom.inv_side);
     let mut best = f64::INFINITY;
     let mut bj = NONE;
     for &j in cand {
@@ -165,18 +160,15 @@ pub fn scan_scalar(
 /// and p.len() < 2²⁸ (gather offsets are 32-bit multiples of 8).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
-#[allow(clippy::too_many_arguments)]
 pub unsafe fn scan_avx512(
     p: &[Particle],
     cand: &[u32],
-    i: u32,
-    ri: [f64; 3],
-    vi: [f64; 3],
-    t: f64,
-    l: f64,
-    inv_l: f64,
+    probe: Probe,
+    geom: PeriodicBox,
 ) -> (f64, u32) {
     use std::arch::x86_64::*;
+    let Probe { i, r: ri, v: vi, t } = probe;
+    let (l, inv_l) = (geom.side, geom.inv_side);
     const _: () = assert!(std::mem::size_of::<Particle>() == 64);
     let base = p.as_ptr() as *const f64;
     let inf = _mm512_set1_pd(f64::INFINITY);
@@ -299,8 +291,17 @@ mod tests {
             for k in 0..3 {
                 ri[k] = qi.r[k] + qi.v[k] * dt;
             }
-            let a = scan_scalar(&p, &cand, i, ri, qi.v, t, l, 1.0 / l);
-            let b = unsafe { scan_avx512(&p, &cand, i, ri, qi.v, t, l, 1.0 / l) };
+            let (probe, geom) = (
+                Probe {
+                    i,
+                    r: ri,
+                    v: qi.v,
+                    t,
+                },
+                PeriodicBox::new(l),
+            );
+            let a = scan_scalar(&p, &cand, probe, geom);
+            let b = unsafe { scan_avx512(&p, &cand, probe, geom) };
             assert_eq!(
                 (a.0.to_bits() & !(1 << 63), a.1),
                 (b.0.to_bits() & !(1 << 63), b.1),

@@ -5,7 +5,7 @@
 
 use super::cells::unpack;
 use super::engine::Engine;
-use super::kernel::NONE;
+use super::kernel::{NONE, Probe};
 use super::particle::{PairKind, sub};
 use super::rules::hull_exit_time;
 
@@ -87,16 +87,14 @@ impl Engine {
         vi: [f64; 3],
         t: f64,
     ) -> (f64, u32) {
-        self.kernel.scan(
-            &self.particles,
-            &self.candidates[..ncand],
-            i as u32,
-            ri,
-            vi,
+        let probe = Probe {
+            i: i as u32,
+            r: ri,
+            v: vi,
             t,
-            self.geom.side,
-            self.geom.inv_side,
-        )
+        };
+        self.kernel
+            .scan(&self.particles, &self.candidates[..ncand], probe, self.geom)
     }
 
     /// Predict the next cell crossing of i.
