@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use granfluid::observe::phase::{PhaseKernel, direct_sums};
+use granfluid::observe::phase::{PhaseKernel, SimdPath, direct_sums};
 use granfluid::observe::selfpart::{
     DEFAULT_LAG_MIN, DEFAULT_LAGS_PER_DECADE, DEFAULT_SELF_MEM_MIB,
 };
@@ -142,16 +142,92 @@ pub struct BenchObserveArgs {
     /// Vectors per shell.
     #[arg(long = "q-cap", default_value_t = DEFAULT_Q_CAP)]
     pub q_cap: usize,
-    /// Samples (repetitions of the full phase sum) to time.
+    /// Samples (repetitions of the full phase sum) per timing.
     #[arg(long, default_value_t = 20)]
     pub samples: usize,
+    /// Timings per figure; the median is reported (and the fastest).
+    #[arg(long, default_value_t = 7)]
+    pub repeats: usize,
+    /// Instruction-set path of the phase sums (default: the fastest this processor runs).
+    #[arg(long, value_enum)]
+    pub path: Option<PathArg>,
+    /// Also measure the observation overhead of whole runs at the paper-collective settings
+    /// (N = --n, ε = 0.9, η = 0.2 and 0.05, 40 time units of production; --repeats runs each,
+    /// at most 3).
+    #[arg(long)]
+    pub overhead: bool,
 }
 
+/// The paper-collective shells (`campaigns/paper-collective.toml`).
+const PAPER_SHELLS: [f64; 13] = [
+    0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0,
+];
+
+/// Issue 12's goals for the observation overhead (observation / simulation time) of a run at
+/// the paper-collective settings: (η, goal).
+const GOAL_OVERHEAD: [(f64, f64); 2] = [(0.2, 0.25), (0.05, 0.6)];
+
+/// Observation / simulation time of one run: N particles at η, ε = 0.9, production of 40 time
+/// units observing fqt, cl, sqw, clw on the paper-collective shells with `--sample-dt 0.1
+/// --max-lag 10 --max-lag-cap 10` (the issue's command). Returns (fraction, simulation s,
+/// observation s).
+fn overhead_run(n: usize, eta: f64, seed: u64) -> Result<(f64, f64, f64)> {
+    use granfluid::campaign::plan::Task;
+    use granfluid::campaign::runner::{RunSpec, execute_run};
+    use granfluid::sim::{Phases, SimParams};
+    let t_run = 40.0;
+    let params = SimParams::new(n, eta, 0.9, seed);
+    let obs = vec![
+        Observable::Fqt,
+        Observable::Cl,
+        Observable::Sqw,
+        Observable::Clw,
+    ];
+    let mut cfg = ObserveConfig::new(obs, PAPER_SHELLS.to_vec(), t_run);
+    cfg.collective.sample_dt = 0.1;
+    cfg.collective.max_lag = 10.0;
+    cfg.collective.max_lag_cap = 10.0;
+    let task = Task {
+        eta,
+        eps: 0.9,
+        run: 0,
+        seed,
+        id: 0,
+    };
+    let spec = RunSpec {
+        task,
+        params,
+        phases: Phases::new(5.0, 10.0, t_run),
+        observe: Some(cfg),
+        provenance: Vec::new(),
+    };
+    let out = execute_run(&spec, &mut |_, _, _| true).context("overhead run")?;
+    let observe_s = out.observe_s + out.finish_s;
+    let sim_s = (out.summary.wall_s - out.observe_s).max(1e-9);
+    Ok((observe_s / sim_s, sim_s, observe_s))
+}
+
+/// `--path` of `granfluid bench-observe`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum PathArg {
+    /// AVX-512F.
+    Avx512,
+    /// AVX2 + FMA.
+    Avx2,
+    /// Portable code.
+    Portable,
+}
+
+/// The goal of issue 12 for ρ_q + j_l: ≥ 4× faster than the double-precision kernel it replaced
+/// (1.21 ns per particle·vector·sample, median, on this project's 2-vCPU AMD EPYC Zen 4 test
+/// machine, commit 18874e4).
+const GOAL_RHO_J_NS: f64 = 1.21 / 4.0;
+
 /// Time the phase kernel: ns per particle per vector per sample, ρ only and ρ + j, against one
-/// sin_cos per particle per vector.
+/// sin_cos per particle per vector, and its largest deviation from that reference.
 pub fn bench(a: &BenchObserveArgs) -> Result<()> {
-    if a.n == 0 || a.samples == 0 {
-        bail!("invalid --n/--samples: both must be ≥ 1");
+    if a.n == 0 || a.samples == 0 || a.repeats == 0 {
+        bail!("invalid --n/--samples/--repeats: all must be ≥ 1");
     }
     granfluid::limits::ETA.check(a.eta, |name, v, range| {
         anyhow::anyhow!("invalid --{name} = {v}: allowed range is {range}")
@@ -159,7 +235,26 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
     let l = granfluid::sim::geometry::PeriodicBox::side_for(a.n, a.eta);
     let grid = QGrid::new(l, &a.q, None, a.q_cap).context("q shells")?;
     let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
-    let kern = PhaseKernel::new(&sets);
+    let mut kern = PhaseKernel::new(&sets);
+    if let Some(p) = a.path {
+        let path = match p {
+            PathArg::Avx512 => SimdPath::Avx512,
+            PathArg::Avx2 => SimdPath::Avx2,
+            PathArg::Portable => SimdPath::Portable,
+        };
+        if !SimdPath::available().contains(&path) {
+            bail!(
+                "invalid --path = {}: this processor runs {}",
+                path.name(),
+                SimdPath::available()
+                    .iter()
+                    .map(|p| p.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        kern = kern.with_path(path);
+    }
     let nv = kern.n_vectors();
     // Deterministic pseudo-random state (a simple LCG; the figures do not depend on it).
     let mut x: u64 = 0x9E3779B97F4A7C15;
@@ -177,38 +272,68 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
     let mut rho = vec![[0.0; 2]; nv];
     let mut cur = vec![[0.0; 2]; nv];
     let per = |secs: f64, samples: usize| secs * 1e9 / (a.n as f64 * nv as f64 * samples as f64);
-    // Warm-up, then ρ + j and ρ only.
+    // Accuracy against the direct double-precision sums, once.
     kern.accumulate(&pos, Some(&vel), l, &active, &mut rho, &mut cur);
-    let t0 = Instant::now();
-    for _ in 0..a.samples {
-        kern.accumulate(&pos, Some(&vel), l, &active, &mut rho, &mut cur);
-    }
-    let both = per(t0.elapsed().as_secs_f64(), a.samples);
-    let t0 = Instant::now();
-    for _ in 0..a.samples {
-        kern.accumulate(&pos, None, l, &active, &mut rho, &mut []);
-    }
-    let dens = per(t0.elapsed().as_secs_f64(), a.samples);
     let all: Vec<[i32; 3]> = sets.concat();
-    let reps = a.samples.div_ceil(10).max(1);
     let t0 = Instant::now();
-    let mut sink = 0.0;
-    for _ in 0..reps {
-        let (r, _) = direct_sums(&all, &pos, &vel, l);
-        sink += r[0][0];
-    }
-    let direct = per(t0.elapsed().as_secs_f64(), reps);
+    let (r0, c0) = direct_sums(&all, &pos, &vel, l);
+    let direct = per(t0.elapsed().as_secs_f64(), 1);
+    let dev = |x: &[[f64; 2]], y: &[[f64; 2]]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+            .fold(0.0, f64::max)
+    };
+    let (dev_rho, dev_cur) = (dev(&rho, &r0), dev(&cur, &c0));
+    let time = |with_j: bool, rho: &mut [[f64; 2]], cur: &mut [[f64; 2]]| {
+        let mut v: Vec<f64> = (0..a.repeats)
+            .map(|_| {
+                let t0 = Instant::now();
+                for _ in 0..a.samples {
+                    let vel = with_j.then_some(vel.as_slice());
+                    kern.accumulate(&pos, vel, l, &active, rho, cur);
+                }
+                per(t0.elapsed().as_secs_f64(), a.samples)
+            })
+            .collect();
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2], v[0])
+    };
+    let (both, both_min) = time(true, &mut rho, &mut cur);
+    let (dens, dens_min) = time(false, &mut rho, &mut cur);
     println!(
-        "N = {}, L = {l:.4}, {} shells, {nv} vectors (cap {}), {} samples",
+        "N = {}, L = {l:.4}, {} shells, {nv} vectors (cap {}), {} samples × {} repeats, path {}",
         a.n,
         grid.shells.len(),
         a.q_cap,
-        a.samples
+        a.samples,
+        a.repeats,
+        kern.path().name()
     );
-    println!("recurrence, rho + j_l : {both:.3} ns per particle per vector per sample");
-    println!("recurrence, rho only  : {dens:.3} ns per particle per vector per sample");
     println!(
-        "direct sin_cos, rho+j : {direct:.3} ns per particle per vector per sample (checksum {sink:.3e})"
+        "phase sums, rho + j_l : {both:.3} ns per particle·vector·sample (median; fastest {both_min:.3}); goal ≤ {GOAL_RHO_J_NS:.3} on the AMD EPYC Zen 4 test machine"
     );
+    println!(
+        "phase sums, rho only  : {dens:.3} ns per particle·vector·sample (median; fastest {dens_min:.3})"
+    );
+    println!("direct sin_cos, rho+j : {direct:.3} ns per particle·vector·sample (one timing)");
+    println!(
+        "largest |Δρ_q| = {dev_rho:.2e}, |Δj_q| = {dev_cur:.2e} against the direct sums (|ρ_q| ~ √N = {:.0})",
+        (a.n as f64).sqrt()
+    );
+    if a.overhead {
+        for (eta, goal) in GOAL_OVERHEAD {
+            let mut runs = (0..a.repeats.min(3))
+                .map(|r| overhead_run(a.n, eta, 12 + r as u64))
+                .collect::<Result<Vec<_>>>()?;
+            runs.sort_by(|x, y| x.0.total_cmp(&y.0));
+            let (f, sim, obs) = runs[runs.len() / 2];
+            println!(
+                "observation overhead, eta = {eta}: {f:.3} of the simulation (median of {}; {obs:.2} s observing, {sim:.2} s simulating, N = {}, paper-collective shells); goal ≤ {goal}",
+                runs.len(),
+                a.n
+            );
+        }
+    }
     Ok(())
 }

@@ -1,67 +1,132 @@
 //! Phase factors exp(i q·r_j) on the reciprocal lattice by recurrence, and the sums
 //! ρ_q = Σ_j exp(i q·r_j) and j_q = Σ_j (q̂·v_j) exp(i q·r_j) over all particles.
 //!
-//! For q = (2π/L)(n_x, n_y, n_z), exp(i q·r) = X^{n_x} Y^{n_y} Z^{n_z} with
-//! X = exp(2πi x/L) etc. Per particle the kernel takes three `sin_cos` (one per axis) and
-//! builds the powers X^k, k = 0…n_max, by repeated complex multiplication (negative powers are
-//! complex conjugates). Vectors are grouped by (n_x, n_y): the partial product X^{n_x} Y^{n_y}
-//! is formed once per group and each member costs one more complex multiplication by Z^{n_z}.
-//! Particles are processed in blocks of [`BLOCK`] in structure-of-arrays form, as explicit SIMD
-//! vectors of four f64 (`wide::f64x4`, no fused multiply–add, so results do not depend on the
-//! instruction set). The recurrence loses about k·2⁻⁵³ relative accuracy at power k
-//! (≈ 10⁻¹⁴ for k ≤ 100).
+//! For q = (2π/L)(n_x, n_y, n_z), exp(i q·r) = X^{n_x} Y^{n_y} Z^{n_z} with X = exp(2πi x/L)
+//! etc. Per block of [`BLOCK`] particles the kernel evaluates X, Y, Z by a polynomial sine and
+//! cosine ([`sincos_turns`]) and builds the powers X^p, p = 0…n_max, by repeated complex
+//! multiplication (negative powers are complex conjugates, taken in the product's formula).
+//! The vectors of all shells are merged and grouped by (n_x, n_y): T = X^{n_x} Y^{n_y} and the
+//! partial projection n_x v_x + n_y v_y are formed once per group, and each member then costs
+//! one complex product T·Z^{n_z} by three multiplications ([`gauss`]), two additions for ρ,
+//! and three fused multiply–adds for n·v and j. j_q is accumulated with the unnormalised n·v
+//! and scaled by 1/|n| once per sample.
 //!
-//! Cost (`granfluid bench-observe`, N = 10⁴, 297 vectors, this 2-core machine under load):
-//! ≈ 0.8 ns per particle per vector per sample for ρ_q and j_q together, ≈ 0.6 ns for ρ_q alone,
-//! plus three `sin_cos` per particle per sample; one `sin_cos` per particle per vector costs
-//! ≈ 23 ns.
+//! **Precision.** The phase factors and the sums within [`FLUSH`] blocks are single precision
+//! (f32); positions are reduced to the unit cell in double precision first, and the partial sums
+//! are added in double precision. Each phase factor is then accurate to ≈ (Σ|n_a| + 4)·2⁻²⁴
+//! relative, so |Δρ_q| ≈ 10⁻⁶·√N against the double-precision reference ([`direct_sums`];
+//! `granfluid bench-observe` prints it): relative to |ρ_q| ≈ √(N S(q)) that is ≤ 10⁻⁵, and
+//! the relative error of F(q,t) = ⟨ρ_q(t)ρ*_q(0)⟩/N is ≤ 2·10⁻⁵, three orders below the
+//! statistical error of any run (1/√(vectors × independent origins) ≳ 10⁻²). Tested in
+//! `phase_sums_match_double_precision_on_paper_shells`.
+//!
+//! **Speed and portability.** The loops are plain arrays with `mul_add`, compiled for each
+//! instruction set and chosen at run time ([`SimdPath`]: AVX-512, AVX2 + FMA, portable); the
+//! AVX-512 member loop is written with 512-bit intrinsics (module `avx512`), because the compiler's
+//! auto-vectoriser keeps to 256-bit vectors on processors tuned that way. All paths perform the
+//! same IEEE-754 operations in the same order (a fused multiply–add is exactly rounded
+//! everywhere; the portable build calls the correctly rounded library `fma` where the processor
+//! has none), so the sums are bit-for-bit the same on every path and machine and do not depend
+//! on `target-cpu` (tested: `every_instruction_set_gives_the_same_bits`). Measured with
+//! `granfluid bench-observe` (N = 10⁴, 297 vectors at q = 0.2…3, 2-vCPU Intel Xeon with
+//! AVX-512 at 2.6 GHz): see the README's speed table.
 //!
 //! The summation order is fixed (blocks in particle order, lanes summed in a fixed tree), so the
 //! sums are bit-for-bit reproducible.
 
 use std::f64::consts::PI;
-use wide::f64x4;
 
+/// Lanes of the partial sums (one AVX-512 vector of f32).
+pub const W: usize = 16;
+/// Vectors of [`W`] lanes per block.
+const CH: usize = 4;
 /// Particles per block.
-pub const BLOCK: usize = 16;
-const LANES: usize = 4;
+pub const BLOCK: usize = CH * W;
 
 /// A complex number as (re, im).
 pub type C64 = [f64; 2];
 
-/// Four particles of a block.
-type V = f64x4;
-/// One value per particle of a block, as SIMD vectors of four.
-type Lane = [V; CHUNKS];
-const CHUNKS: usize = BLOCK / LANES;
-const ZERO: Lane = [V::ZERO; CHUNKS];
+/// The instruction set the phase sums run on, chosen at run time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimdPath {
+    /// AVX-512F (x86_64).
+    Avx512,
+    /// AVX2 with FMA (x86_64).
+    Avx2,
+    /// Portable code (any processor; slow where the processor has no fused multiply–add).
+    Portable,
+}
 
-#[derive(Debug, Clone)]
+impl SimdPath {
+    /// The fastest path this processor supports.
+    pub fn detect() -> SimdPath {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return SimdPath::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return SimdPath::Avx2;
+            }
+        }
+        SimdPath::Portable
+    }
+
+    /// Every path this processor can run, fastest first (for tests and benchmarks).
+    pub fn available() -> Vec<SimdPath> {
+        let best = SimdPath::detect();
+        [SimdPath::Avx512, SimdPath::Avx2, SimdPath::Portable]
+            .into_iter()
+            .skip_while(|p| *p != best)
+            .collect()
+    }
+
+    /// Its name, for benchmark output.
+    pub fn name(self) -> &'static str {
+        match self {
+            SimdPath::Avx512 => "avx512",
+            SimdPath::Avx2 => "avx2+fma",
+            SimdPath::Portable => "portable",
+        }
+    }
+}
+
+/// The kernel's vectors merged over all sets: one group per distinct (n_x, n_y).
+#[derive(Debug, Clone, Copy)]
 struct Group {
     nx: usize,
     ny: i32,
-    /// Range into `members`.
-    start: usize,
-    end: usize,
 }
 
 #[derive(Debug, Clone, Copy)]
 struct Member {
-    nz: i32,
+    /// Index of its (n_x, n_y) group.
+    group: usize,
+    /// |n_z|.
+    nz_abs: usize,
+    /// n_z as a float (for n·v).
+    nz: f32,
+    /// Set (shell) the vector belongs to.
+    set: usize,
     /// Output index of the vector.
     out: usize,
-    /// q̂ of the vector.
-    qhat: [f64; 3],
+    /// 1/|n| (0 for n = 0), scales n·v to q̂·v.
+    inv_norm: f64,
 }
 
 /// The phase-sum kernel for a list of vector sets (one set per shell).
 #[derive(Debug, Clone)]
 pub struct PhaseKernel {
+    /// Distinct (n_x, n_y) over all sets, sorted.
     groups: Vec<Group>,
+    /// All vectors, sorted by (group, n_z).
     members: Vec<Member>,
-    /// Per set: range of groups, and the largest |n| component (recurrence depth).
-    sets: Vec<(usize, usize, usize)>,
+    /// Largest |n| component per set (recurrence depth).
+    set_nmax: Vec<usize>,
     n_out: usize,
+    path: SimdPath,
 }
 
 impl PhaseKernel {
@@ -69,53 +134,68 @@ impl PhaseKernel {
     /// running count over the sets (set 0 first, in the given order). Every n must have
     /// n_x ≥ 0 (the canonical member of a ±q pair, see [`super::qgrid`]).
     pub fn new(sets: &[Vec<[i32; 3]>]) -> PhaseKernel {
-        let mut groups = Vec::new();
-        let mut members = Vec::new();
-        let mut out_sets = Vec::new();
+        let mut all = Vec::new();
+        let mut set_nmax = Vec::new();
         let mut out = 0;
-        for set in sets {
-            let g0 = groups.len();
-            let mut idx: Vec<usize> = (0..set.len()).collect();
-            idx.sort_by_key(|&i| (set[i][0], set[i][1], set[i][2]));
+        for (s, set) in sets.iter().enumerate() {
             let mut nmax = 0usize;
-            let mut last: Option<(i32, i32)> = None;
-            for &i in &idx {
-                let n = set[i];
+            for (i, &n) in set.iter().enumerate() {
                 assert!(n[0] >= 0, "phase kernel needs n_x ≥ 0, got {n:?}");
                 for c in n {
                     nmax = nmax.max(c.unsigned_abs() as usize);
                 }
-                if last != Some((n[0], n[1])) {
-                    groups.push(Group {
-                        nx: n[0] as usize,
-                        ny: n[1],
-                        start: members.len(),
-                        end: members.len(),
-                    });
-                    last = Some((n[0], n[1]));
-                }
-                let norm = ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) as f64).sqrt();
-                let qhat = if norm > 0.0 {
-                    [n[0] as f64 / norm, n[1] as f64 / norm, n[2] as f64 / norm]
-                } else {
-                    [0.0; 3]
-                };
-                members.push(Member {
-                    nz: n[2],
-                    out: out + i,
-                    qhat,
-                });
-                groups.last_mut().expect("just pushed").end = members.len();
+                all.push((n, s, out + i));
             }
             out += set.len();
-            out_sets.push((g0, groups.len(), nmax));
+            set_nmax.push(nmax);
+        }
+        all.sort_by_key(|&(n, s, o)| (n[0], n[1], n[2], s, o));
+        let mut groups: Vec<Group> = Vec::new();
+        let mut members = Vec::with_capacity(all.len());
+        for (n, set, out) in all {
+            if groups
+                .last()
+                .is_none_or(|g| (g.nx, g.ny) != (n[0] as usize, n[1]))
+            {
+                groups.push(Group {
+                    nx: n[0] as usize,
+                    ny: n[1],
+                });
+            }
+            let norm = ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) as f64).sqrt();
+            members.push(Member {
+                group: groups.len() - 1,
+                nz_abs: n[2].unsigned_abs() as usize,
+                nz: n[2] as f32,
+                set,
+                out,
+                inv_norm: if norm > 0.0 { 1.0 / norm } else { 0.0 },
+            });
         }
         PhaseKernel {
             groups,
             members,
-            sets: out_sets,
+            set_nmax,
             n_out: out,
+            path: SimdPath::detect(),
         }
+    }
+
+    /// The same kernel on another instruction-set path (tests and benchmarks; the results do
+    /// not depend on it). Panics if this processor cannot run `path`.
+    pub fn with_path(mut self, path: SimdPath) -> PhaseKernel {
+        assert!(
+            SimdPath::available().contains(&path),
+            "this processor cannot run the {} phase sums",
+            path.name()
+        );
+        self.path = path;
+        self
+    }
+
+    /// The instruction-set path in use.
+    pub fn path(&self) -> SimdPath {
+        self.path
     }
 
     /// Total number of vectors (length of the output slices).
@@ -125,7 +205,7 @@ impl PhaseKernel {
 
     /// Number of vector sets.
     pub fn n_sets(&self) -> usize {
-        self.sets.len()
+        self.set_nmax.len()
     }
 
     /// Add ρ_q = Σ_j exp(i q·r_j) to `rho[v]` and, if `vel` is given, j_q = Σ_j (q̂·v_j)
@@ -141,130 +221,540 @@ impl PhaseKernel {
         rho: &mut [C64],
         cur: &mut [C64],
     ) {
-        assert_eq!(active.len(), self.sets.len());
+        assert_eq!(active.len(), self.n_sets());
         assert!(rho.len() >= self.n_out);
-        if vel.is_some() {
+        if let Some(v) = vel {
             assert!(cur.len() >= self.n_out);
-            assert_eq!(vel.map(<[_]>::len), Some(pos.len()));
+            assert_eq!(v.len(), pos.len());
         }
-        let nmax = self
-            .sets
-            .iter()
-            .zip(active)
-            .filter(|(_, a)| **a)
-            .map(|(s, _)| s.2)
-            .max();
-        let Some(nmax) = nmax else { return };
-        let np = nmax + 1;
-        let k = 2.0 * PI / box_l;
-        // Powers X^p of axis a for the BLOCK particles of a block: pr/pi[a * np + p].
-        let mut pr: Vec<Lane> = vec![ZERO; 3 * np];
-        let mut pi: Vec<Lane> = vec![ZERO; 3 * np];
-        let mut vx: [Lane; 3] = [ZERO; 3];
-        let mut xr: Lane = ZERO;
-        let mut xi: Lane = ZERO;
-        for start in (0..pos.len()).step_by(BLOCK) {
-            let nb = BLOCK.min(pos.len() - start);
-            for a in 0..3 {
-                let b0 = a * np;
-                let (mut one, mut c1, mut s1) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
-                for l in 0..nb {
-                    // Padding lanes keep X^0 = 0, so they contribute nothing.
-                    let (s, c) = (k * pos[start + l][a]).sin_cos();
-                    one[l] = 1.0;
-                    c1[l] = c;
-                    s1[l] = s;
-                }
-                for ch in 0..CHUNKS {
-                    let r = ch * LANES..(ch + 1) * LANES;
-                    pr[b0][ch] = V::from(<[f64; LANES]>::try_from(&one[r.clone()]).unwrap());
-                    pi[b0][ch] = V::ZERO;
-                    if np > 1 {
-                        pr[b0 + 1][ch] = V::from(<[f64; LANES]>::try_from(&c1[r.clone()]).unwrap());
-                        pi[b0 + 1][ch] = V::from(<[f64; LANES]>::try_from(&s1[r]).unwrap());
-                    }
-                }
-                for p in 2..np {
-                    let (br, bi) = (pr[b0 + 1], pi[b0 + 1]);
-                    let (ar, ai) = (pr[b0 + p - 1], pi[b0 + p - 1]);
-                    for ch in 0..CHUNKS {
-                        pr[b0 + p][ch] = ar[ch] * br[ch] - ai[ch] * bi[ch];
-                        pi[b0 + p][ch] = ar[ch] * bi[ch] + ai[ch] * br[ch];
-                    }
-                }
+        let on: Vec<usize> = (0..self.members.len())
+            .filter(|&m| active[self.members[m].set])
+            .collect();
+        let Some(nmax) = (0..self.n_sets())
+            .filter(|&s| active[s])
+            .map(|s| self.set_nmax[s])
+            .max()
+        else {
+            return;
+        };
+        // Runs of `on` that share a group (members are sorted by group).
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+        for (i, &m) in on.iter().enumerate() {
+            let g = self.members[m].group;
+            match runs.last_mut() {
+                Some(r) if r.0 == g => r.2 = i + 1,
+                _ => runs.push((g, i, i + 1)),
             }
-            if let Some(v) = vel {
-                for a in 0..3 {
-                    let mut t = [0.0; BLOCK];
+        }
+        let job = Job {
+            k: self,
+            pos,
+            vel,
+            inv_l: 1.0 / box_l,
+            on: &on,
+            runs: &runs,
+            np: nmax + 1,
+        };
+        let acc = match self.path {
+            // SAFETY: `with_path` and `detect` only select a path this processor supports.
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => unsafe { job.run_avx512() },
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => unsafe { job.run_avx2() },
+            _ => job.run(),
+        };
+        for (a, &mi) in acc.iter().zip(&on) {
+            let m = &self.members[mi];
+            let o = &mut rho[m.out];
+            o[0] += lane_sum(&a[0]);
+            o[1] += lane_sum(&a[1]);
+            if vel.is_some() {
+                let o = &mut cur[m.out];
+                o[0] += lane_sum(&a[2]) * m.inv_norm;
+                o[1] += lane_sum(&a[3]) * m.inv_norm;
+            }
+        }
+    }
+}
+
+/// One value per particle of a block, single precision.
+type L32 = [f32; BLOCK];
+const ZERO32: L32 = [0.0; BLOCK];
+/// Lane-wise partial sums of one vector within a flush interval: Re ρ, Im ρ, Re Σ(n·v)e,
+/// Im Σ(n·v)e.
+type Acc32 = [[f32; W]; 4];
+/// The same in double precision, over the whole sample.
+type Acc = [[f64; W]; 4];
+
+/// Blocks summed in single precision before the partial sums are added to the double-precision
+/// ones (each f32 lane then holds ≤ CH·FLUSH unit-modulus terms).
+pub const FLUSH: usize = 32;
+
+/// One call of [`PhaseKernel::accumulate`], compiled once per [`SimdPath`].
+struct Job<'a> {
+    k: &'a PhaseKernel,
+    pos: &'a [[f64; 3]],
+    vel: Option<&'a [[f64; 3]]>,
+    inv_l: f64,
+    /// Members of the active sets.
+    on: &'a [usize],
+    /// (group, start, end): the members `on[start..end]` share the group.
+    runs: &'a [(usize, usize, usize)],
+    /// Powers 0..np of each axis.
+    np: usize,
+}
+
+/// Per block: the powers of each axis and the group products, single precision.
+struct Tables {
+    /// Re of X^p (a = 0), Y^p (1), Z^p (2) at a * np + p.
+    pr: Vec<L32>,
+    /// Im X^p.
+    pi: Vec<L32>,
+    /// For the three-multiplication products ([`gauss`]), at a * np + p: Re X^p + Im X^p
+    /// (a = 0) and −(Re + Im) of Y^p, Z^p (a = 1, 2).
+    sum: Vec<L32>,
+    /// Im − Re of Y^p, Z^p at (a − 1) * np + p.
+    diff: Vec<L32>,
+    /// p·v_x per particle, p < np (with `CUR`).
+    vxp: Vec<L32>,
+    /// Velocities per particle (with `CUR`).
+    v: [L32; 3],
+}
+
+impl Tables {
+    fn new(np: usize) -> Tables {
+        Tables {
+            pr: vec![ZERO32; 3 * np],
+            pi: vec![ZERO32; np],
+            sum: vec![ZERO32; 3 * np],
+            diff: vec![ZERO32; 2 * np],
+            vxp: vec![ZERO32; np],
+            v: [ZERO32; 3],
+        }
+    }
+
+    /// The factors of a product A·B^n by [`gauss`] for axis `a` (1 or 2) and the signed power
+    /// `n`: Re B^{|n|} and the two tables that make it A·B^{|n|} (n ≥ 0) or A·conj(B^{|n|}).
+    #[inline(always)]
+    fn factors(&self, np: usize, a: usize, n_abs: usize, negative: bool) -> (&L32, &L32, &L32) {
+        let (i, j) = (a * np + n_abs, (a - 1) * np + n_abs);
+        if negative {
+            (&self.pr[i], &self.diff[j], &self.sum[i])
+        } else {
+            (&self.pr[i], &self.sum[i], &self.diff[j])
+        }
+    }
+}
+
+impl Job<'_> {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn run_avx512(&self) -> Vec<Acc> {
+        self.run()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn run_avx2(&self) -> Vec<Acc> {
+        self.run()
+    }
+
+    /// The double-precision partial sums per active member.
+    #[inline(always)]
+    fn run(&self) -> Vec<Acc> {
+        if self.vel.is_some() {
+            self.sums::<true>()
+        } else {
+            self.sums::<false>()
+        }
+    }
+
+    #[inline(always)]
+    fn sums<const CUR: bool>(&self) -> Vec<Acc> {
+        let (k, np) = (self.k, self.np);
+        let mut t = Tables::new(np);
+        let mut acc: Vec<Acc> = vec![[[0.0; W]; 4]; self.on.len()];
+        let mut acc32: Vec<Acc32> = vec![[[0.0; W]; 4]; self.on.len()];
+        let n = self.pos.len();
+        let blocks = n.div_ceil(BLOCK);
+        for b in 0..blocks {
+            let start = b * BLOCK;
+            let nb = BLOCK.min(n - start);
+            self.powers(&mut t, start, nb);
+            if CUR {
+                let vel = self.vel.expect("CUR implies velocities");
+                for (a, va) in t.v.iter_mut().enumerate() {
+                    *va = ZERO32;
                     for l in 0..nb {
-                        t[l] = v[start + l][a];
+                        va[l] = vel[start + l][a] as f32;
                     }
-                    for ch in 0..CHUNKS {
-                        vx[a][ch] = V::from(
-                            <[f64; LANES]>::try_from(&t[ch * LANES..(ch + 1) * LANES]).unwrap(),
-                        );
+                }
+                for (p, vp) in t.vxp.iter_mut().enumerate() {
+                    for l in 0..BLOCK {
+                        vp[l] = p as f32 * t.v[0][l];
                     }
                 }
             }
-            for (s, &(g0, g1, _)) in self.sets.iter().enumerate() {
-                if !active[s] {
-                    continue;
+            match self.k.path {
+                // SAFETY: the AVX-512 path is only selected where the processor has AVX-512F.
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => unsafe {
+                    avx512::block_members::<CUR>(k, &t, np, self.runs, self.on, &mut acc32)
+                },
+                _ => block_members::<CUR>(k, &t, np, self.runs, self.on, &mut acc32),
+            }
+            if (b + 1) % FLUSH == 0 || b + 1 == blocks {
+                for (a, a32) in acc.iter_mut().zip(&mut acc32) {
+                    for c in 0..4 {
+                        for l in 0..W {
+                            a[c][l] += a32[c][l] as f64;
+                        }
+                    }
+                    *a32 = [[0.0; W]; 4];
                 }
-                for g in &self.groups[g0..g1] {
-                    let (ar, ai) = (pr[g.nx], pi[g.nx]);
-                    let oy = np + g.ny.unsigned_abs() as usize;
-                    let (br, bi0) = (pr[oy], pi[oy]);
-                    let sy = V::splat(if g.ny < 0 { -1.0 } else { 1.0 });
-                    for ch in 0..CHUNKS {
-                        let bi = sy * bi0[ch];
-                        xr[ch] = ar[ch] * br[ch] - ai[ch] * bi;
-                        xi[ch] = ar[ch] * bi + ai[ch] * br[ch];
-                    }
-                    for m in &self.members[g.start..g.end] {
-                        let oz = 2 * np + m.nz.unsigned_abs() as usize;
-                        let sz = V::splat(if m.nz < 0 { -1.0 } else { 1.0 });
-                        let (zr, zi) = (&pr[oz], &pi[oz]);
-                        let mut er: Lane = ZERO;
-                        let mut ei: Lane = ZERO;
-                        for ch in 0..CHUNKS {
-                            let (br, bi) = (zr[ch], sz * zi[ch]);
-                            er[ch] = xr[ch] * br - xi[ch] * bi;
-                            ei[ch] = xr[ch] * bi + xi[ch] * br;
-                        }
-                        if vel.is_some() {
-                            let q = m.qhat;
-                            let (q0, q1, q2) = (V::splat(q[0]), V::splat(q[1]), V::splat(q[2]));
-                            let mut jr: Lane = ZERO;
-                            let mut ji: Lane = ZERO;
-                            for ch in 0..CHUNKS {
-                                let w = q0 * vx[0][ch] + q1 * vx[1][ch] + q2 * vx[2][ch];
-                                jr[ch] = w * er[ch];
-                                ji[ch] = w * ei[ch];
-                            }
-                            let o = &mut cur[m.out];
-                            o[0] += lane_sum(&jr);
-                            o[1] += lane_sum(&ji);
-                        }
-                        let o = &mut rho[m.out];
-                        o[0] += lane_sum(&er);
-                        o[1] += lane_sum(&ei);
-                    }
+            }
+        }
+        acc
+    }
+
+    /// X, Y, Z of the block's particles and their powers (padding lanes are 0).
+    #[inline(always)]
+    fn powers(&self, t: &mut Tables, start: usize, nb: usize) {
+        let np = self.np;
+        for a in 0..3 {
+            let mut u = [0.0f64; BLOCK];
+            for l in 0..nb {
+                u[l] = self.pos[start + l][a] * self.inv_l;
+            }
+            let (mut c, mut s) = sincos_turns(&u);
+            // Padding lanes have X = 0 and X^0 = 0, so they contribute nothing.
+            let mut one = ZERO32;
+            for l in 0..BLOCK {
+                let pad = l >= nb;
+                one[l] = if pad { 0.0 } else { 1.0 };
+                c[l] = if pad { 0.0 } else { c[l] };
+                s[l] = if pad { 0.0 } else { s[l] };
+            }
+            let b0 = a * np;
+            let (mut ar, mut ai) = (one, ZERO32);
+            for p in 0..np {
+                if p == 1 {
+                    (ar, ai) = (c, s);
+                } else if p > 1 {
+                    (ar, ai) = cmul(&ar, &ai, &c, &s);
+                }
+                let (mut sum, mut diff) = (ZERO32, ZERO32);
+                for l in 0..BLOCK {
+                    sum[l] = ar[l] + ai[l];
+                    diff[l] = ai[l] - ar[l];
+                }
+                t.pr[b0 + p] = ar;
+                if a == 0 {
+                    t.pi[p] = ai;
+                    t.sum[p] = sum;
+                } else {
+                    t.sum[b0 + p] = sum.map(|x| -x);
+                    t.diff[b0 - np + p] = diff;
                 }
             }
         }
     }
 }
 
-/// Σ over the BLOCK particles in a fixed order: the four chunks in order (lane-wise), then
-/// the four lanes as (l0 + l1) + (l2 + l3).
+/// One block's contribution to the single-precision partial sums of the active members: for
+/// each run of members sharing a group, the group product once, then each member
+/// (the portable form; [`avx512::block_members`] performs the same operations).
 #[inline(always)]
-fn lane_sum(e: &Lane) -> f64 {
-    let mut s = e[0];
-    for c in &e[1..] {
-        s += *c;
+fn block_members<const CUR: bool>(
+    k: &PhaseKernel,
+    t: &Tables,
+    np: usize,
+    runs: &[(usize, usize, usize)],
+    on: &[usize],
+    acc32: &mut [Acc32],
+) {
+    for &(gi, m0, m1) in runs {
+        let g = k.groups[gi];
+        let (tr, ti, ts, wxy) = group_product::<CUR>(t, np, g);
+        for (a, &mi) in acc32[m0..m1].iter_mut().zip(&on[m0..m1]) {
+            let m = &k.members[mi];
+            let (zr, fa, fb) = t.z_factors(np, m);
+            let (er, ei) = gauss(&tr, &ti, &ts, zr, fa, fb);
+            add_member::<CUR>(a, &er, &ei, &wxy, m.nz, &t.v[2]);
+        }
     }
-    let a = s.to_array();
-    (a[0] + a[1]) + (a[2] + a[3])
+}
+
+impl Tables {
+    /// The factors of member `m`'s product T·Z^{n_z} by [`gauss`].
+    #[inline(always)]
+    fn z_factors(&self, np: usize, m: &Member) -> (&L32, &L32, &L32) {
+        self.factors(np, 2, m.nz_abs, m.nz < 0.0)
+    }
+}
+
+/// [`block_members`] in explicit 512-bit vectors (two per block), lane for lane the same
+/// IEEE-754 operations, so the results are bit-identical. Written with intrinsics because the
+/// compiler's auto-vectoriser keeps to 256-bit vectors on processors tuned that way.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{Acc32, BLOCK, CH, Group, L32, Member, PhaseKernel, Tables, W};
+    use std::arch::x86_64::*;
+
+    const _: () = assert!(BLOCK == CH * W && W == 16);
+
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn ld(x: &L32, c: usize) -> __m512 {
+        // SAFETY: `x` holds CH·W f32 and c < CH: 16 of them, read unaligned.
+        unsafe { _mm512_loadu_ps(x.as_ptr().add(c * W)) }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn ld1(x: &[f32; W]) -> __m512 {
+        // SAFETY: `x` holds W = 16 f32.
+        unsafe { _mm512_loadu_ps(x.as_ptr()) }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn st1(x: &mut [f32; W], v: __m512) {
+        // SAFETY: `x` holds W = 16 f32.
+        unsafe { _mm512_storeu_ps(x.as_mut_ptr(), v) }
+    }
+
+    /// See [`super::block_members`]: the members of a group in batches of up to four, whose
+    /// partial sums stay in registers while the block's chunks stream past.
+    ///
+    /// # Safety
+    /// The processor must support AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn block_members<const CUR: bool>(
+        k: &PhaseKernel,
+        t: &Tables,
+        np: usize,
+        runs: &[(usize, usize, usize)],
+        on: &[usize],
+        acc32: &mut [Acc32],
+    ) {
+        for &(gi, m0, m1) in runs {
+            let g = k.groups[gi];
+            let mut m = m0;
+            while m < m1 {
+                let nb = (m1 - m).min(4);
+                let (on, acc) = (&on[m..m + nb], &mut acc32[m..m + nb]);
+                match nb {
+                    1 => batch::<CUR, 1>(k, t, np, g, on, acc),
+                    2 => batch::<CUR, 2>(k, t, np, g, on, acc),
+                    3 => batch::<CUR, 3>(k, t, np, g, on, acc),
+                    _ => batch::<CUR, 4>(k, t, np, g, on, acc),
+                }
+                m += nb;
+            }
+        }
+    }
+
+    /// M members of group `g` over one block.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn batch<const CUR: bool, const M: usize>(
+        k: &PhaseKernel,
+        t: &Tables,
+        np: usize,
+        g: Group,
+        on: &[usize],
+        acc: &mut [Acc32],
+    ) {
+        let mem: [&Member; M] = std::array::from_fn(|i| &k.members[on[i]]);
+        let fac: [(&L32, &L32, &L32); M] = std::array::from_fn(|i| t.z_factors(np, mem[i]));
+        let nz: [__m512; M] = std::array::from_fn(|i| _mm512_set1_ps(mem[i].nz));
+        let mut r: [__m512; M] = std::array::from_fn(|i| ld1(&acc[i][0]));
+        let mut im: [__m512; M] = std::array::from_fn(|i| ld1(&acc[i][1]));
+        let mut jr: [__m512; M] = std::array::from_fn(|i| ld1(&acc[i][2]));
+        let mut ji: [__m512; M] = std::array::from_fn(|i| ld1(&acc[i][3]));
+        let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
+        let (yr, ya, yb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
+        let vxp = &t.vxp[g.nx];
+        let ny = _mm512_set1_ps(g.ny as f32);
+        for c in 0..CH {
+            // T = X^{n_x} Y^{n_y} of this chunk, as super::group_product.
+            let k0 = _mm512_mul_ps(ld(yr, c), ld(xs, c));
+            let tr = _mm512_fmadd_ps(ld(xi, c), ld(ya, c), k0);
+            let ti = _mm512_fmadd_ps(ld(xr, c), ld(yb, c), k0);
+            let ts = _mm512_add_ps(tr, ti);
+            let (wxy, vz) = if CUR {
+                (
+                    _mm512_fmadd_ps(ny, ld(&t.v[1], c), ld(vxp, c)),
+                    ld(&t.v[2], c),
+                )
+            } else {
+                (_mm512_setzero_ps(), _mm512_setzero_ps())
+            };
+            for i in 0..M {
+                // As super::gauss and super::add_member.
+                let (zr, fa, fb) = fac[i];
+                let k1 = _mm512_mul_ps(ld(zr, c), ts);
+                let er = _mm512_fmadd_ps(ti, ld(fa, c), k1);
+                let ei = _mm512_fmadd_ps(tr, ld(fb, c), k1);
+                r[i] = _mm512_add_ps(r[i], er);
+                im[i] = _mm512_add_ps(im[i], ei);
+                if CUR {
+                    let w = _mm512_fmadd_ps(nz[i], vz, wxy);
+                    jr[i] = _mm512_fmadd_ps(w, er, jr[i]);
+                    ji[i] = _mm512_fmadd_ps(w, ei, ji[i]);
+                }
+            }
+        }
+        for i in 0..M {
+            st1(&mut acc[i][0], r[i]);
+            st1(&mut acc[i][1], im[i]);
+            if CUR {
+                st1(&mut acc[i][2], jr[i]);
+                st1(&mut acc[i][3], ji[i]);
+            }
+        }
+    }
+}
+
+/// T = X^{n_x} Y^{n_y} of group `g` as (Re, Im, Re + Im), and with `CUR` the partial
+/// projection n_x v_x + n_y v_y.
+#[inline(always)]
+fn group_product<const CUR: bool>(t: &Tables, np: usize, g: Group) -> (L32, L32, L32, L32) {
+    let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
+    let (yr, fa, fb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
+    let (tr, ti) = gauss(xr, xi, xs, yr, fa, fb);
+    let (mut ts, mut w) = (ZERO32, ZERO32);
+    for l in 0..BLOCK {
+        ts[l] = tr[l] + ti[l];
+    }
+    if CUR {
+        let ny = g.ny as f32;
+        let vxp = &t.vxp[g.nx];
+        for l in 0..BLOCK {
+            w[l] = ny.mul_add(t.v[1][l], vxp[l]);
+        }
+    }
+    (tr, ti, ts, w)
+}
+
+/// (a_r + i a_i)(b_r + i b_i), lane-wise.
+#[inline(always)]
+fn cmul(ar: &L32, ai: &L32, br: &L32, bi: &L32) -> (L32, L32) {
+    let (mut cr, mut ci) = (ZERO32, ZERO32);
+    for l in 0..BLOCK {
+        cr[l] = ar[l].mul_add(br[l], -(ai[l] * bi[l]));
+        ci[l] = ar[l].mul_add(bi[l], ai[l] * br[l]);
+    }
+    (cr, ci)
+}
+
+/// T·Z by three multiplications: with k₁ = Re Z (Re T + Im T), Re = k₁ − Im T (Re Z + Im Z)
+/// and Im = k₁ + Re T (Im Z − Re Z), i.e. `fa` = −(Re Z + Im Z), `fb` = Im Z − Re Z; T·conj(Z)
+/// swaps them (`fa` = Im Z − Re Z, `fb` = −(Re Z + Im Z)) ([`Tables::z_factors`]).
+#[inline(always)]
+fn gauss(tr: &L32, ti: &L32, ts: &L32, zr: &L32, fa: &L32, fb: &L32) -> (L32, L32) {
+    let (mut er, mut ei) = (ZERO32, ZERO32);
+    for l in 0..BLOCK {
+        let k1 = zr[l] * ts[l];
+        er[l] = ti[l].mul_add(fa[l], k1);
+        ei[l] = tr[l].mul_add(fb[l], k1);
+    }
+    (er, ei)
+}
+
+/// Adds one block's phase factors e = `er` + i `ei` of a vector to its partial sums, and with
+/// `CUR` the products (n·v) e, where n·v = `nz` v_z + `wxy`.
+#[inline(always)]
+fn add_member<const CUR: bool>(acc: &mut Acc32, er: &L32, ei: &L32, wxy: &L32, nz: f32, vz: &L32) {
+    // The block's CH chunks are added one after the other.
+    for l in 0..W {
+        let (mut r, mut i) = (acc[0][l], acc[1][l]);
+        for c in 0..CH {
+            r += er[l + c * W];
+            i += ei[l + c * W];
+        }
+        acc[0][l] = r;
+        acc[1][l] = i;
+    }
+    if CUR {
+        for l in 0..W {
+            let (mut jr, mut ji) = (acc[2][l], acc[3][l]);
+            for c in 0..CH {
+                let i = l + c * W;
+                let w = nz.mul_add(vz[i], wxy[i]);
+                jr = w.mul_add(er[i], jr);
+                ji = w.mul_add(ei[i], ji);
+            }
+            acc[2][l] = jr;
+            acc[3][l] = ji;
+        }
+    }
+}
+
+/// Σ of the lanes in a fixed tree.
+#[inline(always)]
+fn lane_sum(e: &[f64; W]) -> f64 {
+    let mut h = *e;
+    let mut w = W;
+    while w > 1 {
+        w /= 2;
+        for l in 0..w {
+            h[l] = h[2 * l] + h[2 * l + 1];
+        }
+    }
+    h[0]
+}
+
+/// Taylor coefficients (−1)^k/(2k+1)! of sin θ/θ in θ², k = 1…5 (truncation < 10⁻¹⁰ for
+/// |θ| ≤ π/4, far below single precision).
+const SIN: [f32; 5] = [
+    -1.0 / 6.0,
+    1.0 / 120.0,
+    -1.0 / 5040.0,
+    1.0 / 362880.0,
+    -1.0 / 39916800.0,
+];
+/// Taylor coefficients (−1)^k/(2k)! of cos θ in θ², k = 1…6.
+const COS: [f32; 6] = [
+    -1.0 / 2.0,
+    1.0 / 24.0,
+    -1.0 / 720.0,
+    1.0 / 40320.0,
+    -1.0 / 3628800.0,
+    1.0 / 479001600.0,
+];
+
+/// (cos 2πu, sin 2πu) lane-wise for u in turns, in single precision: u is reduced in double
+/// precision to r = u − j/4 ∈ [−1/8, 1/8] (j = round(4u), so any |u| keeps its accuracy),
+/// θ = 2πr is evaluated by its Taylor polynomials and rotated by j quarter turns. Branch-free,
+/// so it vectorises; error ≈ 1 single-precision ulp (≈ 6·10⁻⁸).
+#[inline(always)]
+pub fn sincos_turns(u: &[f64; BLOCK]) -> (L32, L32) {
+    let (mut c, mut s) = (ZERO32, ZERO32);
+    for l in 0..BLOCK {
+        let j = (4.0 * u[l]).round_ties_even();
+        let r = (-0.25f64).mul_add(j, u[l]);
+        // Quadrant q = j mod 4, exactly.
+        let q = (-4.0f64).mul_add((0.25 * j).floor(), j);
+        let t = (r * (2.0 * PI)) as f32;
+        let z = t * t;
+        let mut ps = SIN[4];
+        for &a in SIN[..4].iter().rev() {
+            ps = ps.mul_add(z, a);
+        }
+        let sn = (t * z).mul_add(ps, t);
+        let mut pc = COS[5];
+        for &a in COS[..5].iter().rev() {
+            pc = pc.mul_add(z, a);
+        }
+        let cs = z.mul_add(pc, 1.0);
+        let swap = q == 1.0 || q == 3.0;
+        let (a, b) = if swap { (sn, cs) } else { (cs, sn) };
+        c[l] = if q == 1.0 || q == 2.0 { -a } else { a };
+        s[l] = if q >= 2.0 { -b } else { b };
+    }
+    (c, s)
 }
 
 /// Reference: ρ_q and j_q by one `sin_cos` per particle per vector (for tests and the benchmark).
@@ -297,10 +787,46 @@ mod tests {
     use super::*;
 
     #[test]
-    fn recurrence_matches_direct_sin_cos() {
-        let l = 7.3;
-        let n_p = 37; // not a multiple of the block
-        let pos: Vec<[f64; 3]> = (0..n_p)
+    fn polynomial_sincos_matches_the_library() {
+        let mut worst: f64 = 0.0;
+        for i in 0..200_000 {
+            let mut u = [0.0f64; BLOCK];
+            for (l, x) in u.iter_mut().enumerate() {
+                *x = (i * BLOCK + l) as f64 * 7.3e-6 - 12.0;
+            }
+            let (c, s) = sincos_turns(&u);
+            for l in 0..BLOCK {
+                let (s0, c0) = (2.0 * PI * u[l]).sin_cos();
+                worst = worst
+                    .max((c[l] as f64 - c0).abs())
+                    .max((s[l] as f64 - s0).abs());
+            }
+        }
+        // Single precision: the rounding of θ and of the result, ≈ 2 ulp of 2⁻²⁴.
+        assert!(worst < 1.2e-7, "worst {worst:e}");
+    }
+
+    #[test]
+    fn polynomial_sincos_is_accurate_on_the_reduced_interval() {
+        let mut worst: f64 = 0.0;
+        for i in 0..100_000 {
+            let mut u = [0.0f64; BLOCK];
+            for (l, x) in u.iter_mut().enumerate() {
+                *x = ((i * BLOCK + l) as f64 / (BLOCK * 100_000) as f64) - 0.5;
+            }
+            let (c, s) = sincos_turns(&u);
+            for l in 0..BLOCK {
+                let (s0, c0) = (2.0 * PI * u[l]).sin_cos();
+                worst = worst
+                    .max((c[l] as f64 - c0).abs())
+                    .max((s[l] as f64 - s0).abs());
+            }
+        }
+        assert!(worst < 1.2e-7, "worst {worst:e}");
+    }
+
+    fn state(n_p: usize, l: f64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let pos = (0..n_p)
             .map(|i| {
                 let f = i as f64;
                 [
@@ -310,30 +836,130 @@ mod tests {
                 ]
             })
             .collect();
-        let vel: Vec<[f64; 3]> = (0..n_p)
+        let vel = (0..n_p)
             .map(|i| {
                 let f = i as f64;
                 [(f * 0.3).sin(), (f * 0.7).cos(), (f * 1.1).sin()]
             })
             .collect();
-        let set_a = vec![[1, 0, 0], [0, 1, -1], [2, -3, 1], [2, -3, 4], [0, 0, 5]];
-        let set_b = vec![[7, 2, -6], [1, 1, 1]];
+        (pos, vel)
+    }
+
+    #[test]
+    fn recurrence_matches_direct_sin_cos() {
+        let l = 7.3;
+        let (pos, vel) = state(37, l); // not a multiple of the block
+        let set_a = vec![
+            [1, 0, 0],
+            [0, 1, -1],
+            [2, -3, 1],
+            [2, -3, 4],
+            [0, 0, 5],
+            [3, 2, -2],
+        ];
+        let set_b = vec![[7, 2, -6], [1, 1, 1], [0, -4, 0]];
         let kern = PhaseKernel::new(&[set_a.clone(), set_b.clone()]);
         let mut rho = vec![[0.0; 2]; kern.n_vectors()];
         let mut cur = vec![[0.0; 2]; kern.n_vectors()];
         kern.accumulate(&pos, Some(&vel), l, &[true, true], &mut rho, &mut cur);
         let all: Vec<[i32; 3]> = set_a.iter().chain(&set_b).copied().collect();
         let (r0, c0) = direct_sums(&all, &pos, &vel, l);
-        for v in 0..all.len() {
+        for (v, n) in all.iter().enumerate() {
+            // Worst case of single precision: each of the ≤ Σ|n_a| + 4 roundings of a phase
+            // factor costs ≤ 2⁻²⁴ relative, summed over the particles without cancellation
+            // (|v_a| ≤ 1 here, so |q̂·v| ≤ √3).
+            let roundings = (n.iter().map(|c| c.unsigned_abs()).sum::<u32>() + 4) as f64;
+            let tol = pos.len() as f64 * roundings * 2f64.powi(-24);
             for c in 0..2 {
-                assert!((rho[v][c] - r0[v][c]).abs() < 1e-12, "rho {v} {c}");
-                assert!((cur[v][c] - c0[v][c]).abs() < 1e-12, "cur {v} {c}");
+                assert!((rho[v][c] - r0[v][c]).abs() < tol, "rho {v} {c}");
+                assert!(
+                    (cur[v][c] - c0[v][c]).abs() < 3f64.sqrt() * tol,
+                    "cur {v} {c}"
+                );
             }
         }
         // Inactive sets are left alone; density-only mode gives the same ρ.
         let mut rho2 = vec![[0.0; 2]; kern.n_vectors()];
         kern.accumulate(&pos, None, l, &[false, true], &mut rho2, &mut []);
-        assert!(rho2[..5].iter().all(|z| *z == [0.0, 0.0]));
-        assert_eq!(&rho2[5..], &rho[5..]);
+        assert!(rho2[..6].iter().all(|z| *z == [0.0, 0.0]));
+        assert_eq!(&rho2[6..], &rho[6..]);
+    }
+
+    /// The single-precision sums against the double-precision reference on the shells of the
+    /// paper-collective campaign (q = 0.2…3, 48 vectors each) for N = 4000 particles at
+    /// η = 0.1 (n_max = 14). Tolerance: each phase factor is accurate to (Σ|n_a| + 4)·2⁻²⁴ ≤
+    /// 1.2·10⁻⁶ relative; the errors of N terms add like a random walk, so |Δρ_q| ≈ 1.2·10⁻⁶·√N,
+    /// and the test allows 10⁻⁵·√N (8σ). That bounds the relative error of F(q,t) by
+    /// 2·10⁻⁵/√S(q), far below its statistical error in any run (≳ 10⁻²).
+    #[test]
+    fn phase_sums_match_double_precision_on_paper_shells() {
+        let n = 4000;
+        let l = (n as f64 * PI / 0.6).cbrt();
+        let q = [0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 2.5, 3.0];
+        let grid = crate::observe::QGrid::new(l, &q, None, 48).unwrap();
+        let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
+        let mut x: u64 = 0x2545F4914F6CDD1D;
+        let mut u = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pos: Vec<[f64; 3]> = (0..n).map(|_| [u() * l, u() * l, u() * l]).collect();
+        let vel: Vec<[f64; 3]> = (0..n).map(|_| [u() - 0.5, u() - 0.5, u() - 0.5]).collect();
+        let k = PhaseKernel::new(&sets);
+        let mut rho = vec![[0.0; 2]; k.n_vectors()];
+        let mut cur = vec![[0.0; 2]; k.n_vectors()];
+        k.accumulate(
+            &pos,
+            Some(&vel),
+            l,
+            &vec![true; sets.len()],
+            &mut rho,
+            &mut cur,
+        );
+        let (r0, c0) = direct_sums(&sets.concat(), &pos, &vel, l);
+        let dev = |a: &[C64], b: &[C64]| {
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+                .fold(0.0, f64::max)
+        };
+        let tol = 1e-5 * (n as f64).sqrt();
+        let (dr, dc) = (dev(&rho, &r0), dev(&cur, &c0));
+        assert!(
+            dr < tol && dc < tol,
+            "|Δρ| = {dr:e}, |Δj| = {dc:e}, tolerance {tol:e}"
+        );
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let l = 11.0;
+        let (pos, vel) = state(1000, l);
+        let set: Vec<[i32; 3]> = (0..40)
+            .map(|i: i32| [i % 5, (i * 7) % 9 - 4, (i * 3) % 11 - 5])
+            .collect();
+        let paths = SimdPath::available();
+        let sums = |p: SimdPath| {
+            let k = PhaseKernel::new(std::slice::from_ref(&set)).with_path(p);
+            let mut rho = vec![[0.0; 2]; k.n_vectors()];
+            let mut cur = vec![[0.0; 2]; k.n_vectors()];
+            k.accumulate(&pos, Some(&vel), l, &[true], &mut rho, &mut cur);
+            (rho, cur)
+        };
+        let first = sums(paths[0]);
+        for &p in &paths[1..] {
+            assert!(
+                sums(p) == first,
+                "{} differs from {}",
+                p.name(),
+                paths[0].name()
+            );
+        }
+        eprintln!(
+            "phase sums compared on {:?}",
+            paths.iter().map(|p| p.name()).collect::<Vec<_>>()
+        );
     }
 }
