@@ -4,7 +4,7 @@
 #   make test-long   the long physics checks (marked #[ignore]), tens of minutes
 #   make bless-golden re-record the golden run summaries (tests/golden.rs) after an intended change
 #   make golden-hashes every output byte of campaign, paper-quick, simulate against the recorded hashes
-#   make bench       engine throughput table (median of 3 runs per point, one thread)
+#   make bench       engine throughput table (median of 3 runs per point, one thread), phase sums, observation overhead
 #   make test-slurm  the job-array path on a real single-node Slurm (installs Debian's slurm, as root)
 #   make campaign    the default campaign end to end: run → reduce → tables (results/default/)
 #   make paper       the paper at its N and runs (campaigns/paper-*.toml): ≈ 80 min on 2 cores,
@@ -47,6 +47,7 @@ lint:
 
 bench: build
 	$(BIN) bench --repeats 3 --large
+	$(BIN) bench-observe --repeats 7 --overhead
 
 campaign: build
 	$(BIN) campaign run campaigns/default.toml

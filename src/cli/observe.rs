@@ -219,9 +219,9 @@ pub enum PathArg {
 }
 
 /// The goal of issue 12 for ρ_q + j_l: ≥ 4× faster than the double-precision kernel it replaced
-/// (1.21 ns per particle·vector·sample, median, on this project's 2-vCPU AMD EPYC Zen 4 test
-/// machine, commit 18874e4).
-const GOAL_RHO_J_NS: f64 = 1.21 / 4.0;
+/// (1.23 ns per particle·vector·sample, median of 7, on the project's 2-vCPU Intel Xeon test
+/// machine with AVX-512 at 2.6 GHz, commit 3d4a7f3).
+const GOAL_RHO_J_NS: f64 = 1.23 / 4.0;
 
 /// Time the phase kernel: ns per particle per vector per sample, ρ only and ρ + j, against one
 /// sin_cos per particle per vector, and its largest deviation from that reference.
@@ -311,7 +311,7 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
         kern.path().name()
     );
     println!(
-        "phase sums, rho + j_l : {both:.3} ns per particle·vector·sample (median; fastest {both_min:.3}); goal ≤ {GOAL_RHO_J_NS:.3} on the AMD EPYC Zen 4 test machine"
+        "phase sums, rho + j_l : {both:.3} ns per particle·vector·sample (median; fastest {both_min:.3}); goal ≤ {GOAL_RHO_J_NS:.3} (4× the f64 kernel on the 2-vCPU Intel Xeon test machine)"
     );
     println!(
         "phase sums, rho only  : {dens:.3} ns per particle·vector·sample (median; fastest {dens_min:.3})"

@@ -371,7 +371,7 @@ impl Job<'_> {
 
     #[inline(always)]
     fn sums<const CUR: bool>(&self) -> Vec<Acc> {
-        let (k, np) = (self.k, self.np);
+        let np = self.np;
         let mut t = Tables::new(np);
         let mut acc: Vec<Acc> = vec![[[0.0; W]; 4]; self.on.len()];
         let mut acc32: Vec<Acc32> = vec![[[0.0; W]; 4]; self.on.len()];
@@ -398,19 +398,15 @@ impl Job<'_> {
             match self.k.path {
                 // SAFETY: the AVX-512 path is only selected where the processor has AVX-512F.
                 #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => unsafe {
-                    avx512::block_members::<CUR>(k, &t, np, self.runs, self.on, &mut acc32)
-                },
-                _ => block_members::<CUR>(k, &t, np, self.runs, self.on, &mut acc32),
+                SimdPath::Avx512 => unsafe { avx512::block_members::<CUR>(self, &t, &mut acc32) },
+                _ => block_members::<CUR>(self, &t, &mut acc32),
             }
             if (b + 1) % FLUSH == 0 || b + 1 == blocks {
-                for (a, a32) in acc.iter_mut().zip(&mut acc32) {
-                    for c in 0..4 {
-                        for l in 0..W {
-                            a[c][l] += a32[c][l] as f64;
-                        }
-                    }
-                    *a32 = [[0.0; W]; 4];
+                let wide = acc.as_flattened_mut().as_flattened_mut();
+                let narrow = acc32.as_flattened_mut().as_flattened_mut();
+                for (x, y) in wide.iter_mut().zip(narrow.iter_mut()) {
+                    *x += *y as f64;
+                    *y = 0.0;
                 }
             }
         }
@@ -420,42 +416,54 @@ impl Job<'_> {
     /// X, Y, Z of the block's particles and their powers (padding lanes are 0).
     #[inline(always)]
     fn powers(&self, t: &mut Tables, start: usize, nb: usize) {
-        let np = self.np;
         for a in 0..3 {
             let mut u = [0.0f64; BLOCK];
             for l in 0..nb {
                 u[l] = self.pos[start + l][a] * self.inv_l;
             }
-            let (mut c, mut s) = sincos_turns(&u);
-            // Padding lanes have X = 0 and X^0 = 0, so they contribute nothing.
-            let mut one = ZERO32;
-            for l in 0..BLOCK {
-                let pad = l >= nb;
-                one[l] = if pad { 0.0 } else { 1.0 };
-                c[l] = if pad { 0.0 } else { c[l] };
-                s[l] = if pad { 0.0 } else { s[l] };
+            match self.k.path {
+                // SAFETY: the AVX-512 path is only selected where the processor has AVX-512F.
+                #[cfg(target_arch = "x86_64")]
+                SimdPath::Avx512 => unsafe { avx512::axis_powers(t, self.np, a, &u, nb) },
+                _ => axis_powers(t, self.np, a, &u, nb),
             }
-            let b0 = a * np;
-            let (mut ar, mut ai) = (one, ZERO32);
-            for p in 0..np {
-                if p == 1 {
-                    (ar, ai) = (c, s);
-                } else if p > 1 {
-                    (ar, ai) = cmul(&ar, &ai, &c, &s);
-                }
-                let (mut sum, mut diff) = (ZERO32, ZERO32);
-                for l in 0..BLOCK {
-                    sum[l] = ar[l] + ai[l];
-                    diff[l] = ai[l] - ar[l];
-                }
-                t.pr[b0 + p] = ar;
-                if a == 0 {
-                    t.pi[p] = ai;
-                    t.sum[p] = sum;
-                } else {
-                    t.sum[b0 + p] = sum.map(|x| -x);
-                    t.diff[b0 - np + p] = diff;
-                }
+        }
+    }
+}
+
+/// The powers of axis `a` (X, Y or Z) of one block, from the positions `u` in turns (only the
+/// first `nb` lanes are particles; the others get X = 0 and X^0 = 0, so they contribute nothing):
+/// `pr`, and `pi` and `sum` for X, `sum` and `diff` for Y and Z ([`Tables`]).
+#[inline(always)]
+fn axis_powers(t: &mut Tables, np: usize, a: usize, u: &[f64; BLOCK], nb: usize) {
+    let (mut c, mut s) = sincos_turns(u);
+    let mut one = ZERO32;
+    for l in 0..BLOCK {
+        let pad = l >= nb;
+        one[l] = if pad { 0.0 } else { 1.0 };
+        c[l] = if pad { 0.0 } else { c[l] };
+        s[l] = if pad { 0.0 } else { s[l] };
+    }
+    let b0 = a * np;
+    let (mut ar, mut ai) = (one, ZERO32);
+    for p in 0..np {
+        if p == 1 {
+            (ar, ai) = (c, s);
+        } else if p > 1 {
+            (ar, ai) = cmul(&ar, &ai, &c, &s);
+        }
+        t.pr[b0 + p] = ar;
+        if a == 0 {
+            t.pi[p] = ai;
+            let sum = &mut t.sum[p];
+            for l in 0..BLOCK {
+                sum[l] = ar[l] + ai[l];
+            }
+        } else {
+            let (sum, diff) = (&mut t.sum[b0 + p], &mut t.diff[b0 - np + p]);
+            for l in 0..BLOCK {
+                sum[l] = -(ar[l] + ai[l]);
+                diff[l] = ai[l] - ar[l];
             }
         }
     }
@@ -465,15 +473,9 @@ impl Job<'_> {
 /// each run of members sharing a group, the group product once, then each member
 /// (the portable form; [`avx512::block_members`] performs the same operations).
 #[inline(always)]
-fn block_members<const CUR: bool>(
-    k: &PhaseKernel,
-    t: &Tables,
-    np: usize,
-    runs: &[(usize, usize, usize)],
-    on: &[usize],
-    acc32: &mut [Acc32],
-) {
-    for &(gi, m0, m1) in runs {
+fn block_members<const CUR: bool>(job: &Job, t: &Tables, acc32: &mut [Acc32]) {
+    let (k, np, on) = (job.k, job.np, job.on);
+    for &(gi, m0, m1) in job.runs {
         let g = k.groups[gi];
         let (tr, ti, ts, wxy) = group_product::<CUR>(t, np, g);
         for (a, &mi) in acc32[m0..m1].iter_mut().zip(&on[m0..m1]) {
@@ -498,7 +500,7 @@ impl Tables {
 /// compiler's auto-vectoriser keeps to 256-bit vectors on processors tuned that way.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{Acc32, BLOCK, CH, Group, L32, Member, PhaseKernel, Tables, W};
+    use super::{Acc32, BLOCK, CH, Group, Job, L32, Member, PhaseKernel, Tables, W};
     use std::arch::x86_64::*;
 
     const _: () = assert!(BLOCK == CH * W && W == 16);
@@ -524,6 +526,105 @@ mod avx512 {
         unsafe { _mm512_storeu_ps(x.as_mut_ptr(), v) }
     }
 
+    /// See [`super::axis_powers`] and [`super::sincos_turns`]: the same operations, sixteen
+    /// lanes at a time.
+    ///
+    /// # Safety
+    /// The processor must support AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn axis_powers(
+        t: &mut Tables,
+        np: usize,
+        a: usize,
+        u: &[f64; BLOCK],
+        nb: usize,
+    ) {
+        let b0 = a * np;
+        let sign = _mm512_set1_epi32(i32::MIN);
+        let neg = |x: __m512| _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(x), sign));
+        for c in 0..CH {
+            // SAFETY: `u` holds CH·W f64; lanes c·W .. c·W + 16 are read as two vectors of 8.
+            let (u0, u1) = unsafe {
+                (
+                    _mm512_loadu_pd(u.as_ptr().add(c * W)),
+                    _mm512_loadu_pd(u.as_ptr().add(c * W + 8)),
+                )
+            };
+            let half = |u: __m512d| {
+                let j = _mm512_roundscale_pd::<0x08>(_mm512_mul_pd(_mm512_set1_pd(4.0), u));
+                let r = _mm512_fnmadd_pd(_mm512_set1_pd(0.25), j, u);
+                let fl = _mm512_roundscale_pd::<0x09>(_mm512_mul_pd(_mm512_set1_pd(0.25), j));
+                let q = _mm512_fnmadd_pd(_mm512_set1_pd(4.0), fl, j);
+                let t = _mm512_cvtpd_ps(_mm512_mul_pd(r, _mm512_set1_pd(2.0 * super::PI)));
+                let eq = |v: f64| _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(q, _mm512_set1_pd(v));
+                let swap = eq(1.0) | eq(3.0);
+                let negc = eq(1.0) | eq(2.0);
+                let negs = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(q, _mm512_set1_pd(2.0));
+                (t, swap, negc, negs)
+            };
+            let (t0, sw0, nc0, ns0) = half(u0);
+            let (t1, sw1, nc1, ns1) = half(u1);
+            let th = _mm512_castpd_ps(_mm512_insertf64x4::<1>(
+                _mm512_castpd256_pd512(_mm256_castps_pd(t0)),
+                _mm256_castps_pd(t1),
+            ));
+            let m16 = |m0: __mmask8, m1: __mmask8| (m0 as u16) | ((m1 as u16) << 8);
+            let (swap, negc, negs) = (m16(sw0, sw1), m16(nc0, nc1), m16(ns0, ns1));
+            let z = _mm512_mul_ps(th, th);
+            let mut ps = _mm512_set1_ps(super::SIN[4]);
+            for &k in super::SIN[..4].iter().rev() {
+                ps = _mm512_fmadd_ps(ps, z, _mm512_set1_ps(k));
+            }
+            let sn = _mm512_fmadd_ps(_mm512_mul_ps(th, z), ps, th);
+            let mut pc = _mm512_set1_ps(super::COS[5]);
+            for &k in super::COS[..5].iter().rev() {
+                pc = _mm512_fmadd_ps(pc, z, _mm512_set1_ps(k));
+            }
+            let cs = _mm512_fmadd_ps(z, pc, _mm512_set1_ps(1.0));
+            let av = _mm512_mask_blend_ps(swap, cs, sn);
+            let bv = _mm512_mask_blend_ps(swap, sn, cs);
+            let cv = _mm512_mask_blend_ps(negc, av, neg(av));
+            let sv = _mm512_mask_blend_ps(negs, bv, neg(bv));
+            // Lanes at or beyond nb are padding.
+            let lane0 = c * W;
+            let valid: __mmask16 = if nb >= lane0 + W {
+                0xffff
+            } else if nb <= lane0 {
+                0
+            } else {
+                (1u16 << (nb - lane0)) - 1
+            };
+            let cv = _mm512_maskz_mov_ps(valid, cv);
+            let sv = _mm512_maskz_mov_ps(valid, sv);
+            let one = _mm512_maskz_mov_ps(valid, _mm512_set1_ps(1.0));
+            let (mut ar, mut ai) = (one, _mm512_setzero_ps());
+            for p in 0..np {
+                if p == 1 {
+                    (ar, ai) = (cv, sv);
+                } else if p > 1 {
+                    let nr = _mm512_fmsub_ps(ar, cv, _mm512_mul_ps(ai, sv));
+                    let ni = _mm512_fmadd_ps(ar, sv, _mm512_mul_ps(ai, cv));
+                    (ar, ai) = (nr, ni);
+                }
+                st(&mut t.pr[b0 + p], c, ar);
+                if a == 0 {
+                    st(&mut t.pi[p], c, ai);
+                    st(&mut t.sum[p], c, _mm512_add_ps(ar, ai));
+                } else {
+                    st(&mut t.sum[b0 + p], c, neg(_mm512_add_ps(ar, ai)));
+                    st(&mut t.diff[b0 - np + p], c, _mm512_sub_ps(ai, ar));
+                }
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn st(x: &mut L32, c: usize, v: __m512) {
+        // SAFETY: `x` holds CH·W f32 and c < CH: 16 of them, written unaligned.
+        unsafe { _mm512_storeu_ps(x.as_mut_ptr().add(c * W), v) }
+    }
+
     /// See [`super::block_members`]: the members of a group in batches of up to four, whose
     /// partial sums stay in registers while the block's chunks stream past.
     ///
@@ -531,14 +632,12 @@ mod avx512 {
     /// The processor must support AVX-512F.
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn block_members<const CUR: bool>(
-        k: &PhaseKernel,
+        job: &Job,
         t: &Tables,
-        np: usize,
-        runs: &[(usize, usize, usize)],
-        on: &[usize],
         acc32: &mut [Acc32],
     ) {
-        for &(gi, m0, m1) in runs {
+        let (k, np, on) = (job.k, job.np, job.on);
+        for &(gi, m0, m1) in job.runs {
             let g = k.groups[gi];
             let mut m = m0;
             while m < m1 {
@@ -568,11 +667,18 @@ mod avx512 {
     ) {
         let mem: [&Member; M] = std::array::from_fn(|i| &k.members[on[i]]);
         let fac: [(&L32, &L32, &L32); M] = std::array::from_fn(|i| t.z_factors(np, mem[i]));
-        let nz: [__m512; M] = std::array::from_fn(|i| _mm512_set1_ps(mem[i].nz));
-        let mut r: [__m512; M] = std::array::from_fn(|i| ld1(&acc[i][0]));
-        let mut im: [__m512; M] = std::array::from_fn(|i| ld1(&acc[i][1]));
-        let mut jr: [__m512; M] = std::array::from_fn(|i| ld1(&acc[i][2]));
-        let mut ji: [__m512; M] = std::array::from_fn(|i| ld1(&acc[i][3]));
+        let zero = _mm512_setzero_ps();
+        let (mut nz, mut r, mut im, mut jr, mut ji) =
+            ([zero; M], [zero; M], [zero; M], [zero; M], [zero; M]);
+        for i in 0..M {
+            nz[i] = _mm512_set1_ps(mem[i].nz);
+            r[i] = ld1(&acc[i][0]);
+            im[i] = ld1(&acc[i][1]);
+            if CUR {
+                jr[i] = ld1(&acc[i][2]);
+                ji[i] = ld1(&acc[i][3]);
+            }
+        }
         let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
         let (yr, ya, yb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
         let vxp = &t.vxp[g.nx];
@@ -786,14 +892,12 @@ pub fn direct_sums(
 mod tests {
     use super::*;
 
-    #[test]
-    fn polynomial_sincos_matches_the_library() {
+    /// Largest deviation of [`sincos_turns`] from the library's sin_cos(2πu) over `blocks`
+    /// blocks of arguments u(k), k = 0, 1, ….
+    fn sincos_worst(blocks: usize, u_of: impl Fn(usize) -> f64) -> f64 {
         let mut worst: f64 = 0.0;
-        for i in 0..200_000 {
-            let mut u = [0.0f64; BLOCK];
-            for (l, x) in u.iter_mut().enumerate() {
-                *x = (i * BLOCK + l) as f64 * 7.3e-6 - 12.0;
-            }
+        for i in 0..blocks {
+            let u: [f64; BLOCK] = std::array::from_fn(|l| u_of(i * BLOCK + l));
             let (c, s) = sincos_turns(&u);
             for l in 0..BLOCK {
                 let (s0, c0) = (2.0 * PI * u[l]).sin_cos();
@@ -802,27 +906,18 @@ mod tests {
                     .max((s[l] as f64 - s0).abs());
             }
         }
-        // Single precision: the rounding of θ and of the result, ≈ 2 ulp of 2⁻²⁴.
-        assert!(worst < 1.2e-7, "worst {worst:e}");
+        worst
     }
 
+    /// Single precision: the rounding of θ and of the result, ≈ 2 ulp of 2⁻²⁴, over twelve
+    /// turns either side of 0 (the reduction is in double precision) and finely over one turn.
     #[test]
-    fn polynomial_sincos_is_accurate_on_the_reduced_interval() {
-        let mut worst: f64 = 0.0;
-        for i in 0..100_000 {
-            let mut u = [0.0f64; BLOCK];
-            for (l, x) in u.iter_mut().enumerate() {
-                *x = ((i * BLOCK + l) as f64 / (BLOCK * 100_000) as f64) - 0.5;
-            }
-            let (c, s) = sincos_turns(&u);
-            for l in 0..BLOCK {
-                let (s0, c0) = (2.0 * PI * u[l]).sin_cos();
-                worst = worst
-                    .max((c[l] as f64 - c0).abs())
-                    .max((s[l] as f64 - s0).abs());
-            }
-        }
-        assert!(worst < 1.2e-7, "worst {worst:e}");
+    fn polynomial_sincos_matches_the_library() {
+        let wide = sincos_worst(200_000, |k| k as f64 * 7.3e-6 - 12.0);
+        assert!(wide < 1.2e-7, "worst {wide:e}");
+        let n = (BLOCK * 100_000) as f64;
+        let fine = sincos_worst(100_000, |k| k as f64 / n - 0.5);
+        assert!(fine < 1.2e-7, "worst {fine:e}");
     }
 
     fn state(n_p: usize, l: f64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {

@@ -109,12 +109,16 @@ pub fn write(
          Every ± is one standard error: the jackknife over the independent runs for fitted quantities. \
          Theory columns are the closed forms of `granfluid theory` (see `../shared/design/theory.md`).\n"
     );
-    let _ = writeln!(md, "| campaign | N | runs | CPU time [s] |");
-    let _ = writeln!(md, "|---|---|---|---|");
+    let mut costs = MdTable::new(&["campaign", "N", "runs", "CPU time [s]"]);
     for (name, n, runs, cpu) in &src.costs {
-        let _ = writeln!(md, "| {name} | {n} | {runs} | {cpu:.0} |");
+        costs.row(&[
+            name.clone(),
+            n.to_string(),
+            runs.to_string(),
+            format!("{cpu:.0}"),
+        ]);
     }
-    let _ = writeln!(md);
+    let _ = writeln!(md, "{}", costs.finish());
 
     if let Some(c) = &src.collective {
         files.push(qc_table(c, &tables, &mut md)?);
@@ -322,16 +326,10 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
             md,
             "Growth of τ from η = {lo} to η = {hi} at every q (paper text: a factor of 12 at ε = 0.9 and 7 at ε = 0.8, larger at ε = 1; the paper's q is not stated):\n"
         );
-        let _ = writeln!(
-            md,
-            "| q | {} |",
-            s.eps
-                .iter()
-                .map(|e| format!("ε = {e}"))
-                .collect::<Vec<_>>()
-                .join(" | ")
-        );
-        let _ = writeln!(md, "|---|{}", "---|".repeat(s.eps.len()));
+        let header: Vec<String> = std::iter::once("q".to_string())
+            .chain(s.eps.iter().map(|e| format!("ε = {e}")))
+            .collect();
+        let mut growth = MdTable::new(&header);
         let qts: Vec<f64> = s
             .derived
             .of(lo, s.eps[0], "tau")
@@ -339,7 +337,7 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
             .map(|r| r.q_target)
             .collect();
         for qt in qts {
-            let mut cells = Vec::new();
+            let mut cells = vec![String::new()];
             let mut qshow = f64::NAN;
             for &eps in &s.eps {
                 let a = s.derived.one(lo, eps, "tau", Some(qt));
@@ -357,9 +355,10 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
                     _ => "–".into(),
                 });
             }
-            let _ = writeln!(md, "| {qshow:.2} | {} |", cells.join(" | "));
+            cells[0] = format!("{qshow:.2}");
+            growth.row(&cells);
         }
-        let _ = writeln!(md);
+        let _ = writeln!(md, "{}", growth.finish());
     }
     Ok(path)
 }
