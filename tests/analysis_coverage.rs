@@ -105,29 +105,25 @@ impl Coverage {
     }
 }
 
-#[test]
-fn hydro_fit_jackknife_is_calibrated() {
-    hydro_fit_coverage(TRIALS).assert_calibrated(BAND);
-}
+/// The coverage study of one estimator over a number of trials.
+type Study = fn(usize) -> Pair;
 
-#[test]
-fn diffusion_jackknife_is_calibrated() {
-    diffusion_coverage(TRIALS).assert_calibrated(BAND);
-}
+/// Every estimator with a jackknife error, by name.
+const ESTIMATORS: [(&str, Study); 5] = [
+    ("hydro fit", hydro_fit_coverage),
+    ("diffusion", diffusion_coverage),
+    ("tau", tau_coverage),
+    ("omega_max", omega_max_coverage),
+    ("sound speed", sound_speed_coverage),
+];
 
+/// The jackknife of every estimator is calibrated at TRIALS trials (each assertion names its
+/// estimator and quantity).
 #[test]
-fn tau_jackknife_is_calibrated() {
-    tau_coverage(TRIALS).assert_calibrated(BAND);
-}
-
-#[test]
-fn omega_max_jackknife_is_calibrated() {
-    omega_max_coverage(TRIALS).assert_calibrated(BAND);
-}
-
-#[test]
-fn sound_speed_jackknife_is_calibrated() {
-    sound_speed_coverage(TRIALS).assert_calibrated(BAND);
+fn every_jackknife_is_calibrated() {
+    for (_, coverage) in ESTIMATORS {
+        coverage(TRIALS).assert_calibrated(BAND);
+    }
 }
 
 /// The same with 1000 trials (binomial σ = 1.5 %, band 68 ± 5 % ≈ ±3.4σ); ≈ 1 s in test-opt.
@@ -135,11 +131,10 @@ fn sound_speed_jackknife_is_calibrated() {
 #[test]
 #[ignore]
 fn coverage_statistics_1000_trials() {
-    hydro_fit_coverage(1000).assert_calibrated((0.63, 0.73));
-    diffusion_coverage(1000).assert_calibrated((0.63, 0.73));
-    tau_coverage(1000).assert_calibrated((0.63, 0.73));
-    omega_max_coverage(1000).assert_calibrated((0.63, 0.73));
-    sound_speed_coverage(1000).assert_calibrated((0.63, 0.73));
+    for (name, coverage) in ESTIMATORS {
+        println!("{name}:");
+        coverage(1000).assert_calibrated((0.63, 0.73));
+    }
 }
 
 /// Coverage of the hydrodynamic fit over `trials` seeded ensembles.

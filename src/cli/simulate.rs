@@ -252,7 +252,7 @@ pub struct BenchArgs {
     /// Collisions per measured window.
     #[arg(long, default_value_t = 1_000_000)]
     pub collisions: u64,
-    /// Also measure N = 10⁵ and 10⁶ at η = 0.2 (elastic).
+    /// Also measure N = 10⁵, 2·10⁵ and 10⁶ at η = 0.2 (elastic and driven).
     #[arg(long)]
     pub large: bool,
     #[command(flatten)]
@@ -278,8 +278,14 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         }
     }
     if a.large {
-        points.push((100_000, 0.2, 1.0));
-        points.push((1_000_000, 0.2, 1.0));
+        // Issue 12 (large N): N = 10⁵, 2·10⁵ (the paper's self part) and 10⁶ at η = 0.2,
+        // elastic and driven.
+        for n in [100_000, 200_000, 1_000_000] {
+            points.push((n, 0.2, 1.0));
+            if a.driven_eps < 1.0 {
+                points.push((n, 0.2, a.driven_eps));
+            }
+        }
     }
     if !a.json {
         println!(
