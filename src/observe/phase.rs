@@ -278,11 +278,30 @@ impl PhaseKernel {
 }
 
 /// One value per particle of a block, single precision.
-type L32 = [f32; BLOCK];
-const ZERO32: L32 = [0.0; BLOCK];
+type L32 = Aligned<[f32; BLOCK]>;
+const ZERO32: L32 = Aligned([0.0; BLOCK]);
+
+/// A value aligned to a cache line, so that every 64-byte vector load of a block's lanes reads
+/// one line (an unaligned array of f32 would split most of them across two).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+pub struct Aligned<T>(pub T);
+
+impl<T> std::ops::Deref for Aligned<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.0
+    }
+}
+
+impl<T> std::ops::DerefMut for Aligned<T> {
+    fn deref_mut(&mut self) -> &mut T {
+        &mut self.0
+    }
+}
 /// Lane-wise partial sums of one vector within a flush interval: Re ρ, Im ρ, Re Σ(n·v)e,
 /// Im Σ(n·v)e.
-type Acc32 = [[f32; W]; 4];
+type Acc32 = Aligned<[[f32; W]; 4]>;
 /// The same in double precision, over the whole sample.
 type Acc = [[f64; W]; 4];
 
@@ -374,7 +393,7 @@ impl Job<'_> {
         let np = self.np;
         let mut t = Tables::new(np);
         let mut acc: Vec<Acc> = vec![[[0.0; W]; 4]; self.on.len()];
-        let mut acc32: Vec<Acc32> = vec![[[0.0; W]; 4]; self.on.len()];
+        let mut acc32: Vec<Acc32> = vec![Aligned([[0.0; W]; 4]); self.on.len()];
         let n = self.pos.len();
         let blocks = n.div_ceil(BLOCK);
         for b in 0..blocks {
@@ -402,11 +421,12 @@ impl Job<'_> {
                 _ => block_members::<CUR>(self, &t, &mut acc32),
             }
             if (b + 1) % FLUSH == 0 || b + 1 == blocks {
-                let wide = acc.as_flattened_mut().as_flattened_mut();
-                let narrow = acc32.as_flattened_mut().as_flattened_mut();
-                for (x, y) in wide.iter_mut().zip(narrow.iter_mut()) {
-                    *x += *y as f64;
-                    *y = 0.0;
+                for (a, a32) in acc.iter_mut().zip(acc32.iter_mut()) {
+                    let narrow = a32.0.as_flattened_mut();
+                    for (x, y) in a.as_flattened_mut().iter_mut().zip(narrow.iter_mut()) {
+                        *x += *y as f64;
+                        *y = 0.0;
+                    }
                 }
             }
         }
@@ -417,7 +437,7 @@ impl Job<'_> {
     #[inline(always)]
     fn powers(&self, t: &mut Tables, start: usize, nb: usize) {
         for a in 0..3 {
-            let mut u = [0.0f64; BLOCK];
+            let mut u = Aligned([0.0f64; BLOCK]);
             for l in 0..nb {
                 u[l] = self.pos[start + l][a] * self.inv_l;
             }
