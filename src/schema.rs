@@ -45,12 +45,13 @@ pub const IDENTITY_COLUMNS: [&str; 5] = ["eta", "eps", "n", "seed", "run"];
 impl RunMeta {
     /// A table with the identity columns repeated over `rows` rows.
     pub fn table(&self, rows: usize) -> Table {
+        let [eta, eps, n, seed, run] = IDENTITY_COLUMNS;
         Table::new()
-            .f64("eta", vec![self.eta; rows])
-            .f64("eps", vec![self.eps; rows])
-            .u64("n", vec![self.n as u64; rows])
-            .u64("seed", vec![self.seed; rows])
-            .u64("run", vec![self.run; rows])
+            .f64(eta, vec![self.eta; rows])
+            .f64(eps, vec![self.eps; rows])
+            .u64(n, vec![self.n as u64; rows])
+            .u64(seed, vec![self.seed; rows])
+            .u64(run, vec![self.run; rows])
     }
 }
 

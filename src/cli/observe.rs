@@ -150,7 +150,7 @@ pub struct BenchObserveArgs {
     pub repeats: usize,
     /// Instruction-set path of the phase sums (default: the fastest this processor runs).
     #[arg(long, value_enum)]
-    pub path: Option<PathArg>,
+    pub path: Option<SimdPath>,
     /// Also measure the observation overhead of whole runs at the paper-collective settings
     /// (N = --n, ε = 0.9, η = 0.2 and 0.05, 40 time units of production; --repeats runs each,
     /// at most 3).
@@ -207,17 +207,6 @@ fn overhead_run(n: usize, eta: f64, seed: u64) -> Result<(f64, f64, f64)> {
     Ok((observe_s / sim_s, sim_s, observe_s))
 }
 
-/// `--path` of `granfluid bench-observe`.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum PathArg {
-    /// AVX-512F.
-    Avx512,
-    /// AVX2 + FMA.
-    Avx2,
-    /// Portable code.
-    Portable,
-}
-
 /// The goal of issue 12 for ρ_q + j_l: ≥ 4× faster than the double-precision kernel it replaced
 /// (1.23 ns per particle·vector·sample, median of 7, on the project's 2-vCPU Intel Xeon test
 /// machine with AVX-512 at 2.6 GHz, commit 3d4a7f3).
@@ -236,12 +225,7 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
     let grid = QGrid::new(l, &a.q, None, a.q_cap).context("q shells")?;
     let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
     let mut kern = PhaseKernel::new(&sets);
-    if let Some(p) = a.path {
-        let path = match p {
-            PathArg::Avx512 => SimdPath::Avx512,
-            PathArg::Avx2 => SimdPath::Avx2,
-            PathArg::Portable => SimdPath::Portable,
-        };
+    if let Some(path) = a.path {
         if !SimdPath::available().contains(&path) {
             bail!(
                 "invalid --path = {}: this processor runs {}",

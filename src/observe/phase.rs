@@ -47,7 +47,7 @@ pub const BLOCK: usize = CH * W;
 pub type C64 = [f64; 2];
 
 /// The instruction set the phase sums run on, chosen at run time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SimdPath {
     /// AVX-512F (x86_64).
     Avx512,
@@ -369,7 +369,11 @@ impl Job<'_> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
     fn run_avx512(&self) -> Vec<Acc> {
-        self.run()
+        if self.vel.is_some() {
+            self.sums::<true, true>()
+        } else {
+            self.sums::<false, true>()
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -378,18 +382,20 @@ impl Job<'_> {
         self.run()
     }
 
-    /// The double-precision partial sums per active member.
+    /// The double-precision partial sums per active member (portable loops).
     #[inline(always)]
     fn run(&self) -> Vec<Acc> {
         if self.vel.is_some() {
-            self.sums::<true>()
+            self.sums::<true, false>()
         } else {
-            self.sums::<false>()
+            self.sums::<false, false>()
         }
     }
 
+    /// With `WIDE` the block's powers and members use the 512-bit forms ([`avx512`]); only
+    /// [`Job::run_avx512`] instantiates it.
     #[inline(always)]
-    fn sums<const CUR: bool>(&self) -> Vec<Acc> {
+    fn sums<const CUR: bool, const WIDE: bool>(&self) -> Vec<Acc> {
         let np = self.np;
         let mut t = Tables::new(np);
         let mut acc: Vec<Acc> = vec![[[0.0; W]; 4]; self.on.len()];
@@ -399,7 +405,7 @@ impl Job<'_> {
         for b in 0..blocks {
             let start = b * BLOCK;
             let nb = BLOCK.min(n - start);
-            self.powers(&mut t, start, nb);
+            self.powers::<WIDE>(&mut t, start, nb);
             if CUR {
                 let vel = self.vel.expect("CUR implies velocities");
                 for (a, va) in t.v.iter_mut().enumerate() {
@@ -414,12 +420,15 @@ impl Job<'_> {
                     }
                 }
             }
-            match self.k.path {
-                // SAFETY: the AVX-512 path is only selected where the processor has AVX-512F.
-                #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => unsafe { avx512::block_members::<CUR>(self, &t, &mut acc32) },
-                _ => block_members::<CUR>(self, &t, &mut acc32),
+            #[cfg(target_arch = "x86_64")]
+            if WIDE {
+                // SAFETY: WIDE is only instantiated by run_avx512, i.e. with AVX-512F.
+                unsafe { avx512::block_members::<CUR>(self, &t, &mut acc32) }
+            } else {
+                block_members::<CUR>(self, &t, &mut acc32)
             }
+            #[cfg(not(target_arch = "x86_64"))]
+            block_members::<CUR>(self, &t, &mut acc32);
             if (b + 1) % FLUSH == 0 || b + 1 == blocks {
                 for (a, a32) in acc.iter_mut().zip(acc32.iter_mut()) {
                     let narrow = a32.0.as_flattened_mut();
@@ -435,18 +444,21 @@ impl Job<'_> {
 
     /// X, Y, Z of the block's particles and their powers (padding lanes are 0).
     #[inline(always)]
-    fn powers(&self, t: &mut Tables, start: usize, nb: usize) {
+    fn powers<const WIDE: bool>(&self, t: &mut Tables, start: usize, nb: usize) {
         for a in 0..3 {
             let mut u = Aligned([0.0f64; BLOCK]);
             for l in 0..nb {
                 u[l] = self.pos[start + l][a] * self.inv_l;
             }
-            match self.k.path {
-                // SAFETY: the AVX-512 path is only selected where the processor has AVX-512F.
-                #[cfg(target_arch = "x86_64")]
-                SimdPath::Avx512 => unsafe { avx512::axis_powers(t, self.np, a, &u, nb) },
-                _ => axis_powers(t, self.np, a, &u, nb),
+            #[cfg(target_arch = "x86_64")]
+            if WIDE {
+                // SAFETY: WIDE is only instantiated by run_avx512, i.e. with AVX-512F.
+                unsafe { avx512::axis_powers(t, self.np, a, &u, nb) }
+            } else {
+                axis_powers(t, self.np, a, &u, nb)
             }
+            #[cfg(not(target_arch = "x86_64"))]
+            axis_powers(t, self.np, a, &u, nb);
         }
     }
 }
