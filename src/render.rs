@@ -214,10 +214,14 @@ pub fn derived_md(campaign: &str, etas: &[f64], epss: &[f64], rows: &[DerivedRow
                     diffusion::d_garzo(eta, eps, 1.0)
                 );
             }
-            for r in sel.iter().filter(|r| r.quantity == "c") {
+            for r in sel
+                .iter()
+                .filter(|r| ["c", "c_fit", "c_peak_fit"].contains(&r.quantity.as_str()))
+            {
                 let _ = writeln!(
                     md,
-                    "- c = {} ({}); Eq. c1: {:.4}, Eq. c2: {:.4}",
+                    "- {} = {} ({}); Eq. c1: {:.4}, Eq. c2: {:.4}",
+                    r.quantity,
                     pm_estimate(&r.est),
                     r.note,
                     sound::c1(eta, eps, 1.0),
@@ -244,8 +248,11 @@ pub fn derived_md(campaign: &str, etas: &[f64], epss: &[f64], rows: &[DerivedRow
             qs.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
             qs.dedup();
             if !qs.is_empty() {
-                let _ = writeln!(md, "| q bin | q (collective) | τ | ω_max | D_T | ν_l |");
-                let _ = writeln!(md, "|---|---|---|---|---|---|");
+                let _ = writeln!(
+                    md,
+                    "| q bin | q (collective) | τ | ω_max | ω_max (fit) | c(q) = ω_s/q | D_T | ν_l |"
+                );
+                let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
                 for q in qs {
                     let find =
                         |name: &str| sel.iter().find(|r| r.quantity == name && r.q_target == q);
@@ -255,9 +262,11 @@ pub fn derived_md(campaign: &str, etas: &[f64], epss: &[f64], rows: &[DerivedRow
                         .map_or("".into(), |r| format!("{:.3}", r.q));
                     let _ = writeln!(
                         md,
-                        "| {q} | {qc} | {} | {} | {} | {} |",
+                        "| {q} | {qc} | {} | {} | {} | {} | {} | {} |",
                         get("tau"),
                         get("omega_max"),
+                        get("omega_max_fit"),
+                        get("c_q"),
                         get("D_T"),
                         get("nu_l")
                     );

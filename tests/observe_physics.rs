@@ -104,6 +104,9 @@ fn sum_rules_short_times_and_gaussian_approximation() {
             c.collective.max_lag = 0.2;
             c.collective.max_lag_cap = 0.2;
             c.q_cap = 64;
+            // Bins at every q: the stderr over a pure shell's 3 vectors (q = 0.5) has 2 degrees
+            // of freedom, too few for a 3-stderr bound.
+            c.pure_q_max = 0.0;
             c.self_part.lag_max = 5.0;
             c.self_part.origin_dt = 1.0;
         },
@@ -269,7 +272,12 @@ fn static_structure_factor_matches_percus_yevick() {
     let (qt, v, se) = (col(sq, "q_target"), col(sq, "value"), col(sq, "stderr"));
     let l = SimParams::new(n, eta, 1.0, 0).box_side();
     for i in 0..qt.len() {
-        let grid = granfluid::observe::QGrid::new(l, &[qt[i]], None, 400).unwrap();
+        let grid = granfluid::observe::QGrid::new(
+            l,
+            &[qt[i]],
+            &granfluid::observe::ShellOptions::with_cap(400),
+        )
+        .unwrap();
         let norms = grid.shells[0].q_norms(l);
         let py = norms
             .iter()

@@ -92,7 +92,12 @@ fn bad_input_names_option_value_and_range() {
         e.contains("--observe") && e.contains("fqq") && e.contains("msd, fs, fqt"),
         "{e}"
     );
-    let e = msg(QGrid::new(10.0, &[-0.5], None, 10).unwrap_err());
+    let e = msg(QGrid::new(
+        10.0,
+        &[-0.5],
+        &granfluid::observe::ShellOptions::with_cap(10),
+    )
+    .unwrap_err());
     assert!(e.contains("--q = -0.5") && e.contains("q > 0"), "{e}");
     let mut c = CollectiveConfig::for_run(10.0);
     c.sample_dt = 0.0;

@@ -46,8 +46,11 @@
 //! - [`diffusion`]: D from the MSD; Gaussian approximation and α2.
 //! - [`relaxation`]: τ from F_incoh(q,τ) = 1/e; time–density superposition.
 //! - [`sound`]: ω_max(q) from C_l(q,ω); the speed of sound c from ω_max = c q.
+//! - [`current_fit`]: C_l(q,t) fitted by the hydrodynamic modes in the time domain; ω_max, the
+//!   sound pole ω_s and the q → 0 sound speed from the fitted model (independent of the lag window).
 //! - [`hydro_fit`](mod@hydro_fit): Levenberg–Marquardt fit of (D_T, ν_l) to S(q,ω).
 
+pub mod current_fit;
 pub mod diffusion;
 pub mod ensemble;
 pub mod hydro_fit;
@@ -55,6 +58,10 @@ pub mod linear;
 pub mod relaxation;
 pub mod sound;
 
+pub use current_fit::{
+    CurrentFit, CurrentFitOptions, CurrentModel, Dispersion, current_fit, current_fit_with_errors,
+    dispersion_with_errors, small_q_limit,
+};
 pub use diffusion::{
     DiffusionFit, DiffusionOptions, diffusion_fit_window, diffusion_from_msd,
     diffusion_tail_with_errors, diffusion_window, diffusion_with_errors, gaussian_approximation,

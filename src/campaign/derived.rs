@@ -1,7 +1,10 @@
 //! Derived quantities of a campaign (paper, Secs. III, IV, VI) with both error bars:
 //! D from the MSD, τ(q) from F_incoh(q,τ) = 1/e, ω_max(q) of C_l(q,ω), the speed of sound c from
 //! ω_max = c q, and the hydrodynamic fit of (D_T, ν_l) to S(q,ω) at every q — each next to the
-//! theory it is compared with in the paper. Written to `tables/derived.parquet` and
+//! theory it is compared with in the paper. From C_l(q,t) in the time domain
+//! ([`crate::analysis::current_fit`], independent of the lag window): `omega_max_fit` (peak of the
+//! fitted spectrum) and `c_q` = ω_s/q (the sound pole) at every q, and their q → 0 limits
+//! `c_peak_fit` and `c_fit` (c + b q² over q ≤ [`SOUND_Q_MAX`]). Written to `tables/derived.parquet` and
 //! `tables/derived.md` by `campaign tables`.
 //!
 //! The estimators are those of [`crate::analysis`]: each value comes from the ensemble mean with a
@@ -15,15 +18,20 @@ use super::reduce::complete_runs;
 use super::spec::Campaign;
 use super::store::Store;
 use crate::analysis::{
-    AnalysisError, DiffusionOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions,
-    SoundSpeedOptions, diffusion_tail_with_errors, diffusion_with_errors, hydro_fit_with_errors,
-    omega_max_with_errors, sound_speed_with_errors, tau_with_errors,
+    AnalysisError, CurrentFitOptions, DiffusionOptions, Ensemble, Estimate, HydroFitOptions,
+    PeakOptions, SoundSpeedOptions, diffusion_tail_with_errors, diffusion_with_errors,
+    dispersion_with_errors, hydro_fit_with_errors, omega_max_with_errors, sound_speed_with_errors,
+    tau_with_errors,
 };
 use crate::render;
 use crate::schema::DerivedRow;
 use crate::theory::hydro::HydroModel;
 use crate::theory::transport::TransportTheory;
 use std::path::{Path, PathBuf};
+
+/// Largest q of the q → 0 limits of the sound speed from the C_l(q,t) fits (a·q ≤ 1, as for the
+/// raw c).
+pub const SOUND_Q_MAX: f64 = 1.0;
 
 fn nan_est() -> Estimate {
     Estimate {
@@ -34,11 +42,11 @@ fn nan_est() -> Estimate {
 }
 
 /// Per-q curves of one observable over the runs: (q_target, mean q, abscissa, per-run values).
-type QCurves = Vec<(f64, f64, Vec<f64>, Vec<Vec<f64>>)>;
+pub type QCurves = Vec<(f64, f64, Vec<f64>, Vec<Vec<f64>>)>;
 
 /// Read `stem.parquet` of every run and split it into per-q curves (rows with `window` ≠ "none"
 /// are skipped). `x` is the abscissa column (t or omega).
-fn q_curves(paths: &[PathBuf], x: &str) -> Result<QCurves, CampaignError> {
+pub fn q_curves(paths: &[PathBuf], x: &str) -> Result<QCurves, CampaignError> {
     let mut out: QCurves = Vec::new();
     for (r, p) in paths.iter().enumerate() {
         let (t, _) = granfluid_io::read_parquet(p)?;
@@ -224,6 +232,62 @@ pub fn derive_point(
                     })
                     .map_err(|e| e.to_string());
                 push("c", none, r);
+            }
+            if has("cl") {
+                // The time-domain mode fit of C_l(q,t) (analysis::current_fit): ω_max and the
+                // sound pole at every q, and their q → 0 limits over q ≤ 1 (issue 13).
+                let curves = q_curves(&paths("cl"), "t")?;
+                let mut qs = Vec::new();
+                let mut keys = Vec::new();
+                let mut ens = Vec::new();
+                for (qt, q, x, v) in curves {
+                    match Ensemble::new(x, v) {
+                        Ok(e) => {
+                            qs.push(q);
+                            keys.push((qt, q));
+                            ens.push(e);
+                        }
+                        Err(e) => push("omega_max_fit", (qt, q), Err(e.to_string())),
+                    }
+                }
+                let opts = CurrentFitOptions::default();
+                match dispersion_with_errors(&qs, &ens, &opts, SOUND_Q_MAX) {
+                    Ok(d) => {
+                        for ((fit, peak, pole), &key) in d.fits.iter().zip(&keys) {
+                            let note = format!(
+                                "{} fit of C_l(q,t) over t = [{:.2}, {:.2}], chi2/dof = {:.2}",
+                                opts.model.name(),
+                                fit.t_range.0,
+                                fit.t_range.1,
+                                fit.chi2_per_dof()
+                            );
+                            push("omega_max_fit", key, Ok((*peak, note.clone())));
+                            let per_q = |e: &Estimate| Estimate {
+                                value: e.value / key.1,
+                                sigma_cov: e.sigma_cov / key.1,
+                                sigma_jackknife: e.sigma_jackknife / key.1,
+                            };
+                            push("c_q", key, Ok((per_q(pole), note)));
+                        }
+                        let note = format!(
+                            "q -> 0 limit c + b q^2 over q = [{:.3}, {:.3}] ({} q)",
+                            d.q_range.0, d.q_range.1, d.n_q
+                        );
+                        push("c_fit", none, Ok((d.c_pole, format!("omega_s/q: {note}"))));
+                        push(
+                            "c_peak_fit",
+                            none,
+                            Ok((d.c_peak, format!("omega_max/q: {note}"))),
+                        );
+                    }
+                    Err(e) => {
+                        for &key in &keys {
+                            push("omega_max_fit", key, Err(e.to_string()));
+                        }
+                        push("c_fit", none, Err(e.to_string()));
+                        push("c_peak_fit", none, Err(e.to_string()));
+                    }
+                }
             }
             if has("sqw") {
                 let model = HydroModel::new(eta, eps, 1.0).map_err(|e| CampaignError::Option {

@@ -92,6 +92,9 @@ pub enum CampaignError {
         /// Allowed range.
         range: String,
     },
+    /// An estimator could not be applied to the data.
+    #[error(transparent)]
+    Analysis(#[from] crate::analysis::AnalysisError),
 }
 
 pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {

@@ -12,6 +12,7 @@ pub mod plan;
 pub mod reduce;
 pub mod runner;
 pub mod slurm;
+pub mod sound_study;
 pub mod spec;
 pub mod status;
 pub mod store;

@@ -20,7 +20,7 @@ pub struct FitArgs {
     /// Results folder.
     #[arg(long, default_value = "results")]
     pub results: PathBuf,
-    /// Only this quantity: D, tau, omega_max, c, D_T or nu_l.
+    /// Only this quantity: D, tau, omega_max, c, omega_max_fit, c_q, c_fit, c_peak_fit, D_T or nu_l.
     #[arg(long)]
     pub quantity: Option<String>,
     /// Print JSON lines instead of a table.
@@ -40,7 +40,18 @@ pub fn run(a: &FitArgs) -> Result<()> {
             c.eps
         );
     }
-    let known = ["D", "tau", "omega_max", "c", "D_T", "nu_l"];
+    let known = [
+        "D",
+        "tau",
+        "omega_max",
+        "c",
+        "omega_max_fit",
+        "c_q",
+        "c_fit",
+        "c_peak_fit",
+        "D_T",
+        "nu_l",
+    ];
     if let Some(q) = &a.quantity
         && !known.contains(&q.as_str())
     {

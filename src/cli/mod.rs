@@ -5,6 +5,7 @@ mod fit;
 mod observe;
 mod paper;
 mod simulate;
+mod sound;
 mod theory;
 
 use clap::{Parser, Subcommand};
@@ -23,6 +24,8 @@ enum Command {
     Simulate(Box<simulate::SimulateArgs>),
     /// Derived quantities (D, τ, ω_max, c, D_T, ν_l with errors) of one state point of a campaign.
     Fit(fit::FitArgs),
+    /// Sound-speed study on run folders: ω_max(q) and c against the lag window, raw peak and time-domain fit side by side.
+    Sound(sound::SoundArgs),
     /// Campaigns: ensembles of runs over (η, ε), resumable, reduced with error bars.
     Campaign(campaign::CampaignArgs),
     /// Measure engine throughput (collisions per second) on a grid of densities.
@@ -45,6 +48,7 @@ pub fn main_entry() -> anyhow::Result<()> {
         Command::Bench(a) => simulate::bench(&a),
         Command::Campaign(a) => campaign::run(&a),
         Command::Fit(a) => fit::run(&a),
+        Command::Sound(a) => sound::run(&a),
         Command::Theory(a) => theory::run(&a),
         Command::BenchObserve(a) => observe::bench(&a),
         Command::Paper(a) => paper::run_paper(&a),

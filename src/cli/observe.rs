@@ -8,7 +8,7 @@ use granfluid::observe::selfpart::{
 };
 use granfluid::observe::{
     DEFAULT_Q_CAP, DEFAULT_SELF_Q_CAP, IntervalScaling, LagScaling, Observable, ObserveConfig,
-    ObserveSettings, QGrid,
+    ObserveSettings, QGrid, ShellOptions,
 };
 use std::time::Instant;
 
@@ -20,13 +20,18 @@ pub struct ObserveArgs {
     /// One Parquet file per observable is written into --out, then run.json.
     #[arg(long)]
     pub observe: Option<String>,
-    /// Requested |q| values (comma-separated, > 0); each selects the lattice vectors
-    /// q = 2π/L·(nx,ny,nz) with |q| within ±dq/2.
+    /// Requested |q| values (comma-separated, > 0). Up to --pure-q-max each selects the one
+    /// lattice shell q = 2π/L·(nx,ny,nz), |n|² = const, nearest to it (within ±dq/2); above, all
+    /// vectors with |q| within ±dq/2. Requests that select the same vectors are merged.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub q: Vec<f64>,
     /// Shell width Δq (default 2π/L, the lattice spacing).
     #[arg(long)]
     pub dq: Option<f64>,
+    /// Largest requested |q| that selects a single pure shell |n|² = const instead of a bin of
+    /// width dq (0: bins at every q).
+    #[arg(long = "pure-q-max", default_value_t = granfluid::observe::DEFAULT_PURE_Q_MAX, allow_negative_numbers = true)]
+    pub pure_q_max: f64,
     /// Vectors per shell kept for the collective functions (deterministic, evenly spread subset).
     #[arg(long = "q-cap", default_value_t = DEFAULT_Q_CAP)]
     pub q_cap: usize,
@@ -107,6 +112,7 @@ impl ObserveArgs {
             observables: obs.iter().map(|o| o.name().to_string()).collect(),
             q: self.q.clone(),
             dq: self.dq,
+            pure_q_max: Some(self.pure_q_max),
             q_cap: Some(self.q_cap),
             self_q_cap: Some(self.self_q_cap),
             sample_dt: self.sample_dt,
@@ -222,7 +228,7 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
         anyhow::anyhow!("invalid --{name} = {v}: allowed range is {range}")
     })?;
     let l = granfluid::sim::geometry::PeriodicBox::side_for(a.n, a.eta);
-    let grid = QGrid::new(l, &a.q, None, a.q_cap).context("q shells")?;
+    let grid = QGrid::new(l, &a.q, &ShellOptions::bins(None, a.q_cap)).context("q shells")?;
     let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
     let mut kern = PhaseKernel::new(&sets);
     if let Some(path) = a.path {

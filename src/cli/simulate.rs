@@ -120,6 +120,17 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         return Ok(());
     };
     let dir = a.obs.out.clone().expect("config() checks --out");
+    if !cfg.q.is_empty() {
+        let grid = granfluid::observe::QGrid::new(
+            params.box_side(),
+            &cfg.q,
+            &cfg.shell_options(cfg.q_cap),
+        )
+        .context("q shells")?;
+        for note in grid.merge_notes() {
+            eprintln!("note: {note}");
+        }
+    }
     let task = Task {
         eta: a.eta,
         eps: a.eps,

@@ -460,7 +460,12 @@ mod plan_tests {
     fn sampling_plan_scales_with_the_configured_q_ref() {
         // L = 2π: the lattice spacing is 1, so the shells sit at |q| = 1 and 2 exactly.
         let l = 2.0 * std::f64::consts::PI;
-        let grid = QGrid::new(l, &[1.0, 2.0], Some(0.2), 48).unwrap();
+        let grid = QGrid::new(
+            l,
+            &[1.0, 2.0],
+            &super::super::qgrid::ShellOptions::bins(Some(0.2), 48),
+        )
+        .unwrap();
         let cfg = CollectiveConfig {
             sample_dt: 0.1,
             max_lag: 1.0,

@@ -42,7 +42,7 @@ pub mod spectrum;
 
 pub use collective::{CollectiveConfig, CollectiveCorrelator, IntervalScaling, LagScaling};
 pub use error::ObserveError;
-pub use qgrid::{QGrid, Shell};
+pub use qgrid::{DEFAULT_PURE_Q_MAX, QGrid, Shell, ShellOptions};
 pub use selfpart::{SelfConfig, SelfCorrelator};
 pub use settings::ObserveSettings;
 pub use spectrum::Window;
@@ -151,6 +151,9 @@ pub struct ObserveConfig {
     pub q: Vec<f64>,
     /// Shell width Δq; None = 2π/L.
     pub dq: Option<f64>,
+    /// Requests with q ≤ `pure_q_max` select one pure lattice shell ([`qgrid`] docs).
+    #[serde(default = "default_pure_q_max")]
+    pub pure_q_max: f64,
     /// Vectors per shell, collective part.
     pub q_cap: usize,
     /// Vectors per shell, self part (F_incoh).
@@ -168,6 +171,7 @@ impl ObserveConfig {
             observables,
             q,
             dq: None,
+            pure_q_max: DEFAULT_PURE_Q_MAX,
             q_cap: DEFAULT_Q_CAP,
             self_q_cap: DEFAULT_SELF_Q_CAP,
             collective: CollectiveConfig::for_run(t_run),
@@ -178,6 +182,19 @@ impl ObserveConfig {
     fn wants(&self, o: Observable) -> bool {
         self.observables.contains(&o)
     }
+
+    /// How the requested q select lattice vectors, with the vector cap `cap`.
+    pub fn shell_options(&self, cap: usize) -> ShellOptions {
+        ShellOptions {
+            dq: self.dq,
+            pure_q_max: self.pure_q_max,
+            cap,
+        }
+    }
+}
+
+fn default_pure_q_max() -> f64 {
+    DEFAULT_PURE_Q_MAX
 }
 
 /// The result of one observable of a run: its typed rows ([`crate::schema`] turns them into a
@@ -203,6 +220,8 @@ pub struct Correlators {
     pub self_part: Option<SelfCorrelator>,
     /// Collective part (fqt, cl, sq, sqw, clw), if requested.
     pub collective: Option<CollectiveCorrelator>,
+    /// Requests merged because they select the same vectors ([`QGrid::merge_notes`]).
+    q_notes: Vec<String>,
     finished: bool,
 }
 
@@ -218,9 +237,12 @@ impl Correlators {
                 "at least one q > 0 for fs, fqt, cl, sq, sqw, clw",
             ));
         }
+        let mut q_notes = Vec::new();
         let self_part = if cfg.wants(Msd) || cfg.wants(Fs) {
             let grid = if cfg.wants(Fs) {
-                Some(QGrid::new(box_l, &cfg.q, cfg.dq, cfg.self_q_cap)?)
+                let g = QGrid::new(box_l, &cfg.q, &cfg.shell_options(cfg.self_q_cap))?;
+                q_notes = g.merge_notes();
+                Some(g)
             } else {
                 None
             };
@@ -236,7 +258,8 @@ impl Correlators {
         let want_rho = cfg.wants(Fqt) || cfg.wants(Sq) || cfg.wants(Sqw);
         let want_cur = cfg.wants(Cl) || cfg.wants(Clw);
         let collective = if want_rho || want_cur {
-            let grid = QGrid::new(box_l, &cfg.q, cfg.dq, cfg.q_cap)?;
+            let grid = QGrid::new(box_l, &cfg.q, &cfg.shell_options(cfg.q_cap))?;
+            q_notes = grid.merge_notes();
             Some(CollectiveCorrelator::new(
                 cfg.collective.clone(),
                 meta.n,
@@ -252,8 +275,15 @@ impl Correlators {
             meta,
             self_part,
             collective,
+            q_notes,
             finished: false,
         })
+    }
+
+    /// Notes on requested q merged into another that selects the same lattice vectors (empty
+    /// when none was).
+    pub fn q_notes(&self) -> &[String] {
+        &self.q_notes
     }
 
     /// The configuration.
@@ -334,7 +364,7 @@ impl Correlators {
                 "value = C_l(q,w) = int dt exp(i w t) C_l(q,t) (no 1/2pi), mirrored real FFT of Re C_l times dt"
             }
         };
-        vec![
+        let mut md = vec![
             ("observable".into(), o.name().into()),
             (
                 "granfluid.value_columns".into(),
@@ -351,7 +381,11 @@ impl Correlators {
                 "run".into(),
                 serde_json::to_string(&self.meta).unwrap_or_default(),
             ),
-        ]
+        ];
+        if !self.q_notes.is_empty() {
+            md.push(("granfluid.q_merged".into(), self.q_notes.join("; ")));
+        }
+        md
     }
 }
 

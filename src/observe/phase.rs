@@ -1023,7 +1023,8 @@ mod tests {
         let n = 4000;
         let l = (n as f64 * PI / 0.6).cbrt();
         let q = [0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 2.5, 3.0];
-        let grid = crate::observe::QGrid::new(l, &q, None, 48).unwrap();
+        let grid = crate::observe::QGrid::new(l, &q, &crate::observe::ShellOptions::bins(None, 48))
+            .unwrap();
         let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
         let mut x: u64 = 0x2545F4914F6CDD1D;
         let mut u = || {

@@ -21,6 +21,11 @@ pub struct ObserveSettings {
     pub q: Vec<f64>,
     /// Shell width Δq (default 2π/L).
     pub dq: Option<f64>,
+    /// Requests with q ≤ this select one pure lattice shell (default
+    /// [`super::DEFAULT_PURE_Q_MAX`]; 0: bins at every q). Left out of the serialised form
+    /// when unset, so campaign files written before it existed keep their identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pure_q_max: Option<f64>,
     /// Vectors per shell, collective part (default [`super::DEFAULT_Q_CAP`]).
     pub q_cap: Option<usize>,
     /// Vectors per shell, self part (default [`super::DEFAULT_SELF_Q_CAP`]).
@@ -60,6 +65,9 @@ impl ObserveSettings {
         }
         let mut c = ObserveConfig::new(obs, self.q.clone(), t_run);
         c.dq = self.dq;
+        if let Some(v) = self.pure_q_max {
+            c.pure_q_max = v;
+        }
         if let Some(v) = self.q_cap {
             c.q_cap = v;
         }

@@ -183,27 +183,63 @@ fn sound_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperEr
     let _ = writeln!(md, "## Speed of sound (Table cvalues)\n");
     let _ = writeln!(
         md,
-        "c from the linear fit ω_max = c q of the peak of C_l(q,ω) over the smallest q (fit range in the last column), against Eqs. (c1) and (c2).\n"
+        "Two estimators side by side, against Eqs. (c1) and (c2). **raw**: the paper's, the linear fit \
+         ω_max = c q through the origin of the peak of the transformed C_l(q,ω) over q ≤ 1. \
+         **fit**: C_l(q,t) fitted in the time domain by the sound pair and the heat mode \
+         (`analysis::current_fit`, independent of the lag window once C_l has decayed), c from the \
+         q → 0 limit c + b q² over q ≤ 1 of the sound pole ω_s/q (c pole) and of the fitted \
+         spectrum's peak ω_max/q (c peak). Jackknife errors over the runs.\n"
     );
     let mut t = Twin::new(
-        &["η", "ε", "c (ω_max)", "Eq. c1", "Eq. c2", "fit"],
-        &["eta", "eps", "c", "c_err", "c1", "c2"],
+        &[
+            "η",
+            "ε",
+            "c raw (ω_max)",
+            "c pole (fit)",
+            "c peak (fit)",
+            "Eq. c1",
+            "Eq. c2",
+            "fit range",
+        ],
+        &[
+            "eta",
+            "eps",
+            "c",
+            "c_err",
+            "c_fit",
+            "c_fit_err",
+            "c_peak_fit",
+            "c_peak_fit_err",
+            "c1",
+            "c2",
+        ],
     );
     for &eta in &c.eta {
         for &eps in &c.eps {
             let r = c.derived.one(eta, eps, "c", None);
+            let rf = c.derived.one(eta, eps, "c_fit", None);
+            let rp = c.derived.one(eta, eps, "c_peak_fit", None);
             let (v1, v2) = (c1(eta, eps, 1.0), c2(eta, eps, 1.0));
             let (v, ve) = value_err(r);
+            let (vf, vfe) = value_err(rf);
+            let (vp, vpe) = value_err(rp);
+            let range = [r, rf]
+                .iter()
+                .map(|r| r.map_or("", |r| r.note.as_str()))
+                .collect::<Vec<_>>()
+                .join("; ");
             t.row(
                 &[
                     eta.to_string(),
                     eps.to_string(),
                     row_pm(r),
+                    row_pm(rf),
+                    row_pm(rp),
                     format!("{v1:.3}"),
                     format!("{v2:.3}"),
-                    r.map_or("", |r| r.note.as_str()).to_string(),
+                    range,
                 ],
-                &[eta, eps, v, ve, v1, v2],
+                &[eta, eps, v, ve, vf, vfe, vp, vpe, v1, v2],
             );
         }
     }

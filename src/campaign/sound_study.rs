@@ -1,0 +1,148 @@
+//! The sound-speed convergence study (issue 13): ω_max(q) and c against the lag window, from the
+//! per-run C_l(q,t) files of an ensemble, with both estimators side by side.
+//!
+//! For each lag window T (C_l(q,t) truncated at t ≤ T, the same runs every time) and shell:
+//! - **raw**: the paper's estimator, the maximum of the unwindowed transform
+//!   C_l(q,ω) = δt[g_0 + 2Σ g_k cos(ωkδt) + g_M cos(ωMδt)] of each run's truncated C_l(q,t)
+//!   ([`crate::observe::spectrum`]) on its own grid δω = π/T, refined by the 3-point parabola
+//!   ([`crate::analysis::omega_max_with_errors`]);
+//! - **fit**: the time-domain mode fit of C_l(q,t) on the same lags
+//!   ([`crate::analysis::current_fit`]): ω_max of the fitted spectrum and c(q) = ω_s/q;
+//!
+//! and the q → 0 limits of ω_s/q and ω_max/q over q ≤ q_max ([`dispersion_with_errors`]). All
+//! errors are jackknife errors over the runs.
+
+use super::derived::q_curves;
+use super::error::CampaignError;
+use crate::analysis::{
+    CurrentFitOptions, Ensemble, Estimate, PeakOptions, dispersion_with_errors,
+    omega_max_with_errors,
+};
+use crate::observe::spectrum::{Window, spectrum};
+use std::path::PathBuf;
+
+/// One shell at one lag window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShellRow {
+    /// Lag window T.
+    pub lag_max: f64,
+    /// Mean |q| of the shell.
+    pub q: f64,
+    /// Raw ω_max (peak of the unwindowed transform); Err with the reason.
+    pub raw: Result<Estimate, String>,
+    /// ω_max of the fitted model.
+    pub fit_peak: Result<Estimate, String>,
+    /// Sound pole ω_s of the fitted model.
+    pub fit_pole: Result<Estimate, String>,
+    /// χ²/dof of the fit (NaN if it failed).
+    pub chi2_per_dof: f64,
+}
+
+/// The q → 0 limits at one lag window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitRow {
+    /// Lag window T.
+    pub lag_max: f64,
+    /// lim ω_s/q.
+    pub c_pole: Result<Estimate, String>,
+    /// lim ω_max/q (fitted spectra).
+    pub c_peak: Result<Estimate, String>,
+    /// q range of the limit fit.
+    pub q_range: (f64, f64),
+}
+
+/// Runs the study on the `cl.parquet` files `paths` (one per run) for every lag window.
+pub fn sound_study(
+    paths: &[PathBuf],
+    lag_windows: &[f64],
+    opts: &CurrentFitOptions,
+    q_max: f64,
+) -> Result<(Vec<ShellRow>, Vec<LimitRow>), CampaignError> {
+    let curves = q_curves(paths, "t")?;
+    let mut shells = Vec::new();
+    let mut limits = Vec::new();
+    for &lag in lag_windows {
+        let mut qs = Vec::new();
+        let mut ens = Vec::new();
+        for (_, q, t, runs) in &curves {
+            let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] <= lag + 1e-9).collect();
+            let x: Vec<f64> = keep.iter().map(|&k| t[k]).collect();
+            let per_run: Vec<Vec<f64>> = runs
+                .iter()
+                .map(|r| keep.iter().map(|&k| r[k]).collect())
+                .collect();
+            let raw = raw_peak(&x, &per_run);
+            let e = Ensemble::new(x, per_run).map_err(CampaignError::Analysis)?;
+            qs.push(*q);
+            ens.push(e);
+            shells.push(ShellRow {
+                lag_max: lag,
+                q: *q,
+                raw,
+                fit_peak: Err(String::new()),
+                fit_pole: Err(String::new()),
+                chi2_per_dof: f64::NAN,
+            });
+        }
+        let first = shells.len() - qs.len();
+        match dispersion_with_errors(&qs, &ens, opts, q_max) {
+            Ok(d) => {
+                for (row, (fit, peak, pole)) in shells[first..].iter_mut().zip(&d.fits) {
+                    row.fit_peak = Ok(*peak);
+                    row.fit_pole = Ok(*pole);
+                    row.chi2_per_dof = fit.chi2_per_dof();
+                }
+                limits.push(LimitRow {
+                    lag_max: lag,
+                    c_pole: Ok(d.c_pole),
+                    c_peak: Ok(d.c_peak),
+                    q_range: d.q_range,
+                });
+            }
+            Err(e) => {
+                // Fit the shells one by one to see which fail.
+                for (row, e_q) in shells[first..].iter_mut().zip(&ens) {
+                    match crate::analysis::current_fit_with_errors(e_q, opts) {
+                        Ok((f, p, w)) => {
+                            row.fit_peak = Ok(p);
+                            row.fit_pole = Ok(w);
+                            row.chi2_per_dof = f.chi2_per_dof();
+                        }
+                        Err(err) => {
+                            row.fit_peak = Err(err.to_string());
+                            row.fit_pole = Err(err.to_string());
+                        }
+                    }
+                }
+                limits.push(LimitRow {
+                    lag_max: lag,
+                    c_pole: Err(e.to_string()),
+                    c_peak: Err(e.to_string()),
+                    q_range: (f64::NAN, f64::NAN),
+                });
+            }
+        }
+    }
+    Ok((shells, limits))
+}
+
+/// The raw estimator on truncated per-run C_l(q,t) with a uniform lag grid.
+fn raw_peak(t: &[f64], runs: &[Vec<f64>]) -> Result<Estimate, String> {
+    if t.len() < 3 {
+        return Err("fewer than 3 lags".into());
+    }
+    let dt = t[1] - t[0];
+    let mut omega = Vec::new();
+    let per_run: Vec<Vec<f64>> = runs
+        .iter()
+        .map(|r| {
+            let (w, s) = spectrum(r, dt, Window::None);
+            omega = w;
+            s
+        })
+        .collect();
+    let e = Ensemble::new(omega, per_run).map_err(|e| e.to_string())?;
+    omega_max_with_errors(&e, &PeakOptions::default())
+        .map(|(_, est)| est)
+        .map_err(|e| e.to_string())
+}

@@ -1,0 +1,83 @@
+//! `granfluid sound`: the sound-speed study of issue 13 on a set of run folders.
+
+use anyhow::{Result, bail};
+use clap::Args;
+use granfluid::analysis::{CurrentFitOptions, CurrentModel, Estimate};
+use granfluid::campaign::sound_study::sound_study;
+use std::path::PathBuf;
+
+/// Options of `granfluid sound`.
+#[derive(Debug, Args)]
+pub struct SoundArgs {
+    /// Run folders (each with cl.parquet from `simulate --observe cl`), same shells in all.
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Lag windows T [time units]: C_l(q,t) is truncated at t ≤ T before each estimate.
+    #[arg(long = "lag-max", value_delimiter = ',', default_values_t = [10.0, 20.0, 40.0])]
+    pub lag_max: Vec<f64>,
+    /// Mode content of the time-domain fit: `sound+heat` (default) or `oscillator`.
+    #[arg(long, default_value = "sound+heat")]
+    pub model: String,
+    /// Smallest lag fitted [time units].
+    #[arg(long = "t-min", default_value_t = 0.0)]
+    pub t_min: f64,
+    /// Largest q of the q → 0 limit c + b q².
+    #[arg(long = "q-max", default_value_t = 1.0)]
+    pub q_max: f64,
+}
+
+fn fmt(e: &Result<Estimate, String>, scale: f64) -> String {
+    match e {
+        Ok(e) => format!("{:.4} ± {:.4}", e.value / scale, e.sigma_jackknife / scale),
+        Err(m) => format!("— ({})", m.chars().take(40).collect::<String>()),
+    }
+}
+
+/// Run the study and print Markdown tables.
+pub fn run(a: &SoundArgs) -> Result<()> {
+    let model = match a.model.as_str() {
+        "sound+heat" => CurrentModel::SoundHeat,
+        "oscillator" => CurrentModel::Oscillator,
+        m => bail!("invalid --model = {m}: allowed values are sound+heat, oscillator"),
+    };
+    if a.runs.len() < 2 {
+        bail!(
+            "invalid number of run folders = {}: need at least 2 for error bars",
+            a.runs.len()
+        );
+    }
+    let paths: Vec<PathBuf> = a.runs.iter().map(|d| d.join("cl.parquet")).collect();
+    let opts = CurrentFitOptions {
+        model,
+        t_min: a.t_min,
+        ..Default::default()
+    };
+    let (shells, limits) = sound_study(&paths, &a.lag_max, &opts, a.q_max)?;
+    println!("| T | q | raw ω_max/q | fit ω_max/q | fit ω_s/q | χ²/dof |");
+    println!("|---|---|---|---|---|---|");
+    for r in &shells {
+        println!(
+            "| {} | {:.4} | {} | {} | {} | {:.2} |",
+            r.lag_max,
+            r.q,
+            fmt(&r.raw, r.q),
+            fmt(&r.fit_peak, r.q),
+            fmt(&r.fit_pole, r.q),
+            r.chi2_per_dof
+        );
+    }
+    println!();
+    println!("| T | q range | lim ω_s/q | lim ω_max/q |");
+    println!("|---|---|---|---|");
+    for l in &limits {
+        println!(
+            "| {} | {:.3}–{:.3} | {} | {} |",
+            l.lag_max,
+            l.q_range.0,
+            l.q_range.1,
+            fmt(&l.c_pole, 1.0),
+            fmt(&l.c_peak, 1.0)
+        );
+    }
+    Ok(())
+}
