@@ -14,7 +14,8 @@
 //! printed, and for those asserted to be below the jackknife's.
 //! The mean pull (value − truth)/σ_jackknife is printed and asserted below 0.5 in magnitude.
 //! Measured (1000 trials), jackknife / covariance coverage: D_T 0.67 / 0.46, ν_l 0.70 / 0.37,
-//! D 0.67 / 0.22, τ 0.67 / 0.68, ω_max 0.67 / 0.97, c 0.69 / 0.40; D with a mean pull of −0.24 (the automatic window starts where the remaining
+//! D 0.67 / 0.22, τ 0.67 / 0.68, ω_max 0.67 / 0.97, c 0.69 / 0.40, D_T and ν_l from F(q,t) in the
+//! time domain 0.68 / 0.31 and 0.70 / 0.56 (pulls −0.05 and −0.01); D with a mean pull of −0.24 (the automatic window starts where the remaining
 //! curvature of the MSD is below the noise of the local slope, but the weighted line fit leans on
 //! the precise early points of the window).
 //! Print the statistics with
@@ -22,8 +23,8 @@
 
 use granfluid::analysis::{
     DiffusionOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions, SoundSpeedOptions,
-    diffusion_with_errors, hydro_fit_with_errors, omega_max_with_errors, sound_speed_with_errors,
-    tau_with_errors,
+    diffusion_with_errors, hydro_fit_time_with_errors, hydro_fit_with_errors,
+    omega_max_with_errors, sound_speed_with_errors, tau_with_errors,
 };
 use granfluid::theory::{HydroModel, TransportTheory};
 use rand::SeedableRng;
@@ -109,8 +110,9 @@ impl Coverage {
 type Study = fn(usize) -> Pair;
 
 /// Every estimator with a jackknife error, by name.
-const ESTIMATORS: [(&str, Study); 5] = [
+const ESTIMATORS: [(&str, Study); 6] = [
     ("hydro fit", hydro_fit_coverage),
+    ("hydro fit (time)", hydro_fit_time_coverage),
     ("diffusion", diffusion_coverage),
     ("tau", tau_coverage),
     ("omega_max", omega_max_coverage),
@@ -179,6 +181,48 @@ fn hydro_fit_coverage(trials: usize) -> Pair {
     cov_dt.report("D_T");
     cov_nu.report("nu_l");
     Pair(vec![("D_T", cov_dt), ("nu_l", cov_nu)])
+}
+
+/// Coverage of the time-domain hydrodynamic fit of F(q,t) over `trials` seeded ensembles.
+fn hydro_fit_time_coverage(trials: usize) -> Pair {
+    // η = 0.2, ε = 1, q = 0.3 (the smallest shells of the paper's box), the "Dufty" coefficients
+    // as the truth; lags every 1 up to 40. 20 runs per ensemble, each F(q,t) plus additive AR(1)
+    // noise of 0.03 S(q) along the lags (ρ = 0.7 per lag): measured F(q,t) noise does not decay
+    // with the signal.
+    let (eta, eps, q) = (0.2, 1.0, 0.3);
+    let model = HydroModel::new(eta, eps, 1.0).unwrap();
+    let truth = TransportTheory::Dufty.coefficients(eta, eps, 1.0);
+    let t: Vec<f64> = (0..=40).map(|k| k as f64).collect();
+    let exact: Vec<f64> = t
+        .iter()
+        .map(|&x| model.f_time(q, x, truth.d_t, truth.nu_l))
+        .collect();
+    let opts = HydroFitOptions::default();
+    let (mut cov_dt, mut cov_nu) = (Coverage::default(), Coverage::default());
+    for trial in 0..trials {
+        let mut rng = ChaCha8Rng::seed_from_u64(17000 + trial as u64);
+        let runs: Vec<Vec<f64>> = (0..20)
+            .map(|_| {
+                let g = ar1(&mut rng, t.len(), 0.7);
+                exact
+                    .iter()
+                    .zip(&g)
+                    .map(|(f, g)| f + 0.03 * exact[0] * g)
+                    .collect()
+            })
+            .collect();
+        let ens = Ensemble::new(t.clone(), runs).unwrap();
+        let (_, d_t, nu_l) = hydro_fit_time_with_errors(&model, q, &ens, &opts).unwrap();
+        cov_dt.add(&d_t, truth.d_t);
+        cov_nu.add(&nu_l, truth.nu_l);
+    }
+    println!(
+        "hydro fit (time): truth D_T = {:.4}, nu_l = {:.4}",
+        truth.d_t, truth.nu_l
+    );
+    cov_dt.report("D_T (time)");
+    cov_nu.report("nu_l (time)");
+    Pair(vec![("D_T (time)", cov_dt), ("nu_l (time)", cov_nu)])
 }
 
 /// Coverage of D from the MSD over `trials` seeded ensembles.

@@ -101,6 +101,8 @@ pub fn default_omega_fit_max(omega: &[f64], s: &[f64], fraction: f64) -> f64 {
 struct Problem<'a> {
     model: &'a HydroModel,
     q: f64,
+    /// Fit F(q,t) on the lags `omega` instead of S(q,ω) on the frequencies.
+    time_domain: bool,
     omega: &'a [f64],
     s: &'a [f64],
     sigma: &'a [f64],
@@ -113,7 +115,12 @@ impl Problem<'_> {
         DVector::from_iterator(
             self.omega.len(),
             (0..self.omega.len()).map(|i| {
-                (self.model.s_closed(self.q, self.omega[i], d_t, nu_l) - self.s[i]) / self.sigma[i]
+                let m = if self.time_domain {
+                    self.model.f_time(self.q, self.omega[i], d_t, nu_l)
+                } else {
+                    self.model.s_closed(self.q, self.omega[i], d_t, nu_l)
+                };
+                (m - self.s[i]) / self.sigma[i]
             }),
         )
     }
@@ -167,6 +174,59 @@ pub fn hydro_fit(
     opts: &HydroFitOptions,
 ) -> Result<HydroFit, AnalysisError> {
     check_shape(Q_FIT, omega, s, sigma, 3)?;
+    let w_hi = opts
+        .omega_fit_max
+        .unwrap_or_else(|| default_omega_fit_max(omega, s, opts.peak_fraction));
+    fit_range(
+        model,
+        q,
+        omega,
+        s,
+        sigma,
+        opts,
+        (opts.omega_min, w_hi),
+        false,
+    )
+}
+
+/// Fits (D_T, ν_l) to F(q,t) in the time domain on the lags `t` (all of them) with pointwise
+/// standard errors: the model is [`HydroModel::f_time`], the exact transform of the same closed
+/// form, so the result does not depend on a truncation or window of F(q,t) the way a fit of
+/// the transformed S(q,ω) does (issue 13). `opts.initial`, `scan` and `patience` apply; the
+/// ω options do not. The reported `omega_range` is the lag range.
+pub fn hydro_fit_time(
+    model: &HydroModel,
+    q: f64,
+    t: &[f64],
+    f: &[f64],
+    sigma: &[f64],
+    opts: &HydroFitOptions,
+) -> Result<HydroFit, AnalysisError> {
+    check_shape(Q_FIT, t, f, sigma, 3)?;
+    fit_range(
+        model,
+        q,
+        t,
+        f,
+        sigma,
+        opts,
+        (f64::NEG_INFINITY, f64::INFINITY),
+        true,
+    )
+}
+
+/// The fit on the points with lo ≤ x ≤ hi, of S(q,ω) or (time_domain) F(q,t).
+#[allow(clippy::too_many_arguments)]
+fn fit_range(
+    model: &HydroModel,
+    q: f64,
+    omega: &[f64],
+    s: &[f64],
+    sigma: &[f64],
+    opts: &HydroFitOptions,
+    (w_lo, w_hi): (f64, f64),
+    time_domain: bool,
+) -> Result<HydroFit, AnalysisError> {
     let (d0, n0) = opts.initial;
     if !(q > 0.0 && d0 > 0.0 && n0 > 0.0) {
         return Err(AnalysisError::BadInput {
@@ -174,19 +234,15 @@ pub fn hydro_fit(
             reason: format!("need q > 0 and a positive initial guess, got q = {q}, {d0}, {n0}"),
         });
     }
-    let w_hi = opts
-        .omega_fit_max
-        .unwrap_or_else(|| default_omega_fit_max(omega, s, opts.peak_fraction));
     let used: Vec<usize> = (0..omega.len())
-        .filter(|&k| omega[k] >= opts.omega_min && omega[k] <= w_hi)
+        .filter(|&k| omega[k] >= w_lo && omega[k] <= w_hi)
         .collect();
     if used.len() < 3 {
         return Err(AnalysisError::WindowTooShort {
             quantity: Q_FIT,
             reason: format!(
-                "{} points in ω ∈ [{}, {w_hi}], need at least 3",
-                used.len(),
-                opts.omega_min
+                "{} points in ω ∈ [{w_lo}, {w_hi}], need at least 3",
+                used.len()
             ),
         });
     }
@@ -195,6 +251,7 @@ pub fn hydro_fit(
     let mut problem = Problem {
         model,
         q,
+        time_domain,
         omega: &omega[a..b],
         s: &s[a..b],
         sigma: &sigma[a..b],
@@ -297,6 +354,39 @@ pub fn hydro_fit_with_errors(
     Ok((fit, d_t, nu_l))
 }
 
+/// (D_T, ν_l) from an ensemble of F(q,t) runs on `ens.x` = t ([`hydro_fit_time`]), with the
+/// jackknife over runs (resamples start from the full fit).
+pub fn hydro_fit_time_with_errors(
+    model: &HydroModel,
+    q: f64,
+    ens: &Ensemble,
+    opts: &HydroFitOptions,
+) -> Result<(HydroFit, Estimate, Estimate), AnalysisError> {
+    let fit = hydro_fit_time(model, q, &ens.x, &ens.mean(), &ens.sem(), opts)?;
+    let resample_opts = HydroFitOptions {
+        initial: (fit.d_t, fit.nu_l),
+        scan: false,
+        ..*opts
+    };
+    let jk = jackknife(&[ens], |c| {
+        let f = hydro_fit_time(model, q, &ens.x, &c[0].mean, &c[0].sem, &resample_opts)?;
+        Ok(vec![f.d_t, f.nu_l])
+    })?;
+    Ok((
+        fit,
+        Estimate {
+            value: fit.d_t,
+            sigma_cov: fit.d_t_err,
+            sigma_jackknife: jk.sigma[0],
+        },
+        Estimate {
+            value: fit.nu_l,
+            sigma_cov: fit.nu_l_err,
+            sigma_jackknife: jk.sigma[1],
+        },
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -316,6 +406,18 @@ mod tests {
         assert!((fit.nu_l / nu_l - 1.0).abs() < 1e-6, "{fit:?}");
         assert!(fit.chi2_per_dof < 1e-8);
         assert!(fit.d_t_err > 0.0 && fit.nu_l_err > 0.0);
+    }
+
+    #[test]
+    fn exact_time_correlation_is_recovered() {
+        let model = HydroModel::new(0.2, 0.9, 1.0).unwrap();
+        let (q, d_t, nu_l) = (0.3, 2.4, 1.8);
+        let t: Vec<f64> = (0..60).map(|k| 0.5 * k as f64).collect();
+        let f: Vec<f64> = t.iter().map(|&x| model.f_time(q, x, d_t, nu_l)).collect();
+        let sigma = vec![1e-3; t.len()];
+        let fit = hydro_fit_time(&model, q, &t, &f, &sigma, &HydroFitOptions::default()).unwrap();
+        assert!((fit.d_t / d_t - 1.0).abs() < 1e-5, "{fit:?}");
+        assert!((fit.nu_l / nu_l - 1.0).abs() < 1e-5, "{fit:?}");
     }
 
     #[test]

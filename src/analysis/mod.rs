@@ -48,7 +48,8 @@
 //! - [`sound`]: ω_max(q) from C_l(q,ω); the speed of sound c from ω_max = c q.
 //! - [`current_fit`]: C_l(q,t) fitted by the hydrodynamic modes in the time domain; ω_max, the
 //!   sound pole ω_s and the q → 0 sound speed from the fitted model (independent of the lag window).
-//! - [`hydro_fit`](mod@hydro_fit): Levenberg–Marquardt fit of (D_T, ν_l) to S(q,ω).
+//! - [`hydro_fit`](mod@hydro_fit): Levenberg–Marquardt fit of (D_T, ν_l) to S(q,ω), or to
+//!   F(q,t) in the time domain (the exact transform of the same model).
 
 pub mod current_fit;
 pub mod diffusion;
@@ -69,7 +70,8 @@ pub use diffusion::{
 };
 pub use ensemble::{Curve, Ensemble, Estimate, Jackknife, jackknife, mean_sem};
 pub use hydro_fit::{
-    HydroFit, HydroFitOptions, default_omega_fit_max, hydro_fit, hydro_fit_with_errors,
+    HydroFit, HydroFitOptions, default_omega_fit_max, hydro_fit, hydro_fit_time,
+    hydro_fit_time_with_errors, hydro_fit_with_errors,
 };
 pub use linear::{LineFit, fit_line};
 pub use relaxation::{TauFit, superposition, tau_one_over_e, tau_with_errors};

@@ -4,7 +4,9 @@
 //! theory it is compared with in the paper. From C_l(q,t) in the time domain
 //! ([`crate::analysis::current_fit`], independent of the lag window): `omega_max_fit` (peak of the
 //! fitted spectrum) and `c_q` = ω_s/q (the sound pole) at every q, and their q → 0 limits
-//! `c_peak_fit` and `c_fit` (c + b q² over q ≤ [`SOUND_Q_MAX`]). Written to `tables/derived.parquet` and
+//! `c_peak_fit` and `c_fit` (c + b q² over q ≤ [`SOUND_Q_MAX`]); from F(q,t) in the time domain
+//! (the exact transform of the S(q,ω) model, [`crate::analysis::hydro_fit_time`]) `D_T_time`
+//! and `nu_l_time` at every q ≤ [`SOUND_Q_MAX`]. Written to `tables/derived.parquet` and
 //! `tables/derived.md` by `campaign tables`.
 //!
 //! The estimators are those of [`crate::analysis`]: each value comes from the ensemble mean with a
@@ -20,8 +22,8 @@ use super::store::Store;
 use crate::analysis::{
     AnalysisError, CurrentFitOptions, DiffusionOptions, Ensemble, Estimate, HydroFitOptions,
     PeakOptions, SoundSpeedOptions, diffusion_tail_with_errors, diffusion_with_errors,
-    dispersion_with_errors, hydro_fit_with_errors, omega_max_with_errors, sound_speed_with_errors,
-    tau_with_errors,
+    dispersion_with_errors, hydro_fit_time_with_errors, hydro_fit_with_errors,
+    omega_max_with_errors, sound_speed_with_errors, tau_with_errors,
 };
 use crate::render;
 use crate::schema::DerivedRow;
@@ -286,6 +288,41 @@ pub fn derive_point(
                         }
                         push("c_fit", none, Err(e.to_string()));
                         push("c_peak_fit", none, Err(e.to_string()));
+                    }
+                }
+            }
+            if has("fqt") {
+                // (D_T, ν_l) from F(q,t) in the time domain (hydro_fit_time): the same model as
+                // the S(q,ω) fit below, free of the truncation of F(q,t) (issue 13).
+                let model = HydroModel::new(eta, eps, 1.0).map_err(|e| CampaignError::Option {
+                    name: "state point".into(),
+                    value: format!("eta = {eta}, eps = {eps}"),
+                    range: e.to_string(),
+                })?;
+                let g = TransportTheory::Garzo.coefficients(eta, eps, 1.0);
+                for (qt, q, x, v) in q_curves(&paths("fqt"), "t")? {
+                    if q > SOUND_Q_MAX {
+                        continue;
+                    }
+                    let opts = HydroFitOptions {
+                        initial: (g.d_t, g.nu_l),
+                        ..Default::default()
+                    };
+                    match Ensemble::new(x, v)
+                        .and_then(|e| hydro_fit_time_with_errors(&model, q, &e, &opts))
+                    {
+                        Ok((fit, dt, nu)) => {
+                            let note = format!(
+                                "F(q,t) over t = [{:.2}, {:.2}], chi2/dof = {:.2}",
+                                fit.omega_range.0, fit.omega_range.1, fit.chi2_per_dof
+                            );
+                            push("D_T_time", (qt, q), Ok((dt, note.clone())));
+                            push("nu_l_time", (qt, q), Ok((nu, note)));
+                        }
+                        Err(e) => {
+                            push("D_T_time", (qt, q), Err(e.to_string()));
+                            push("nu_l_time", (qt, q), Err(e.to_string()));
+                        }
                     }
                 }
             }

@@ -9,16 +9,20 @@
 //! - **fit**: the time-domain mode fit of C_l(q,t) on the same lags
 //!   ([`crate::analysis::current_fit`]): ω_max of the fitted spectrum and c(q) = ω_s/q;
 //!
-//! and the q → 0 limits of ω_s/q and ω_max/q over q ≤ q_max ([`dispersion_with_errors`]). All
-//! errors are jackknife errors over the runs.
+//! and the q → 0 limits of ω_s/q and ω_max/q over q ≤ q_max ([`dispersion_with_errors`]). With
+//! the state point given and F(q,t) files present ([`transport_study`]), (D_T, ν_l) by the fit of
+//! the transformed, truncated F(q,t) (S(q,ω), as the paper) and by the time-domain fit of the same
+//! model to F(q,t) on the same lags. All errors are jackknife errors over the runs.
 
 use super::derived::q_curves;
 use super::error::CampaignError;
 use crate::analysis::{
-    CurrentFitOptions, Ensemble, Estimate, PeakOptions, dispersion_with_errors,
-    omega_max_with_errors,
+    CurrentFitOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions, dispersion_with_errors,
+    hydro_fit_time_with_errors, hydro_fit_with_errors, omega_max_with_errors,
 };
 use crate::observe::spectrum::{Window, spectrum};
+use crate::theory::hydro::HydroModel;
+use crate::theory::transport::TransportTheory;
 use std::path::PathBuf;
 
 /// One shell at one lag window.
@@ -145,4 +149,79 @@ fn raw_peak(t: &[f64], runs: &[Vec<f64>]) -> Result<Estimate, String> {
     omega_max_with_errors(&e, &PeakOptions::default())
         .map(|(_, est)| est)
         .map_err(|e| e.to_string())
+}
+
+/// (D_T, ν_l) at one shell and lag window by both fits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransportRow {
+    /// Lag window T.
+    pub lag_max: f64,
+    /// Mean |q| of the shell.
+    pub q: f64,
+    /// (D_T, ν_l) from S(q,ω), the unwindowed transform of the truncated F(q,t).
+    pub spectrum: Result<(Estimate, Estimate), String>,
+    /// (D_T, ν_l) from F(q,t) in the time domain.
+    pub time: Result<(Estimate, Estimate), String>,
+}
+
+/// Both (D_T, ν_l) fits on the `fqt.parquet` files `paths` at (η, ε), for every lag window and
+/// shell with q ≤ q_max.
+pub fn transport_study(
+    paths: &[PathBuf],
+    lag_windows: &[f64],
+    (eta, eps): (f64, f64),
+    q_max: f64,
+) -> Result<Vec<TransportRow>, CampaignError> {
+    let model = HydroModel::new(eta, eps, 1.0).map_err(|e| CampaignError::Option {
+        name: "state point".into(),
+        value: format!("eta = {eta}, eps = {eps}"),
+        range: e.to_string(),
+    })?;
+    let g = TransportTheory::Garzo.coefficients(eta, eps, 1.0);
+    let opts = HydroFitOptions {
+        initial: (g.d_t, g.nu_l),
+        ..Default::default()
+    };
+    let curves = q_curves(paths, "t")?;
+    let mut rows = Vec::new();
+    for &lag in lag_windows {
+        for (_, q, t, runs) in curves.iter().filter(|c| c.1 <= q_max) {
+            let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] <= lag + 1e-9).collect();
+            let x: Vec<f64> = keep.iter().map(|&k| t[k]).collect();
+            let per_run: Vec<Vec<f64>> = runs
+                .iter()
+                .map(|r| keep.iter().map(|&k| r[k]).collect())
+                .collect();
+            let spectrum_fit = || -> Result<(Estimate, Estimate), String> {
+                if x.len() < 3 {
+                    return Err("fewer than 3 lags".into());
+                }
+                let dt = x[1] - x[0];
+                let mut omega = Vec::new();
+                let s: Vec<Vec<f64>> = per_run
+                    .iter()
+                    .map(|r| {
+                        let (w, s) = spectrum(r, dt, Window::None);
+                        omega = w;
+                        s
+                    })
+                    .collect();
+                let e = Ensemble::new(omega, s).map_err(|e| e.to_string())?;
+                hydro_fit_with_errors(&model, *q, &e, &opts)
+                    .map(|(_, a, b)| (a, b))
+                    .map_err(|e| e.to_string())
+            };
+            let time = Ensemble::new(x.clone(), per_run.clone())
+                .and_then(|e| hydro_fit_time_with_errors(&model, *q, &e, &opts))
+                .map(|(_, a, b)| (a, b))
+                .map_err(|e| e.to_string());
+            rows.push(TransportRow {
+                lag_max: lag,
+                q: *q,
+                spectrum: spectrum_fit(),
+                time,
+            });
+        }
+    }
+    Ok(rows)
 }

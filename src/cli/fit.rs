@@ -20,7 +20,8 @@ pub struct FitArgs {
     /// Results folder.
     #[arg(long, default_value = "results")]
     pub results: PathBuf,
-    /// Only this quantity: D, tau, omega_max, c, omega_max_fit, c_q, c_fit, c_peak_fit, D_T or nu_l.
+    /// Only this quantity: D, tau, omega_max, c, omega_max_fit, c_q, c_fit, c_peak_fit, D_T, nu_l, D_T_time or
+    /// nu_l_time.
     #[arg(long)]
     pub quantity: Option<String>,
     /// Print JSON lines instead of a table.
@@ -51,6 +52,8 @@ pub fn run(a: &FitArgs) -> Result<()> {
         "c_peak_fit",
         "D_T",
         "nu_l",
+        "D_T_time",
+        "nu_l_time",
     ];
     if let Some(q) = &a.quantity
         && !known.contains(&q.as_str())

@@ -3,7 +3,7 @@
 use anyhow::{Result, bail};
 use clap::Args;
 use granfluid::analysis::{CurrentFitOptions, CurrentModel, Estimate};
-use granfluid::campaign::sound_study::sound_study;
+use granfluid::campaign::sound_study::{sound_study, transport_study};
 use std::path::PathBuf;
 
 /// Options of `granfluid sound`.
@@ -24,6 +24,13 @@ pub struct SoundArgs {
     /// Largest q of the q → 0 limit c + b q².
     #[arg(long = "q-max", default_value_t = 1.0)]
     pub q_max: f64,
+    /// Volume fraction of the runs: with --eps, also fit (D_T, ν_l) to F(q,t) (fqt.parquet) by
+    /// the spectrum and in the time domain.
+    #[arg(long, requires = "eps")]
+    pub eta: Option<f64>,
+    /// Restitution of the runs (with --eta).
+    #[arg(long, requires = "eta")]
+    pub eps: Option<f64>,
 }
 
 fn fmt(e: &Result<Estimate, String>, scale: f64) -> String {
@@ -78,6 +85,22 @@ pub fn run(a: &SoundArgs) -> Result<()> {
             fmt(&l.c_pole, 1.0),
             fmt(&l.c_peak, 1.0)
         );
+    }
+    if let (Some(eta), Some(eps)) = (a.eta, a.eps) {
+        let paths: Vec<PathBuf> = a.runs.iter().map(|d| d.join("fqt.parquet")).collect();
+        let rows = transport_study(&paths, &a.lag_max, (eta, eps), a.q_max)?;
+        println!();
+        println!("| T | q | D_T (S(q,ω)) | ν_l (S(q,ω)) | D_T (F(q,t)) | ν_l (F(q,t)) |");
+        println!("|---|---|---|---|---|---|");
+        let pair = |r: &Result<(Estimate, Estimate), String>| match r {
+            Ok((a, b)) => (fmt(&Ok(*a), 1.0), fmt(&Ok(*b), 1.0)),
+            Err(m) => (fmt(&Err(m.clone()), 1.0), String::new()),
+        };
+        for r in &rows {
+            let (s1, s2) = pair(&r.spectrum);
+            let (t1, t2) = pair(&r.time);
+            println!("| {} | {:.4} | {s1} | {s2} | {t1} | {t2} |", r.lag_max, r.q);
+        }
     }
     Ok(())
 }

@@ -250,7 +250,9 @@ fn transport_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, Pap
     let _ = writeln!(md, "## Transport coefficients (Table DTnultable)\n");
     let _ = writeln!(
         md,
-        "Fits of D_T and ν_l to S(q,ω) at the three smallest q, and the predictions of the three kinetic theories \
+        "Fits of D_T and ν_l at the three smallest q: to S(q,ω), the transform of the truncated F(q,t) (the paper's), \
+         and to F(q,t) itself in the time domain with the same model (`analysis::hydro_fit_time`, independent of the \
+         truncation); and the predictions of the three kinetic theories \
          (B = Brilliantov et al., D = Dufty et al., G = Garzó et al.). q_c of Eq. (qc) for reference.\n"
     );
     let mut t = Twin::new(
@@ -261,10 +263,24 @@ fn transport_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, Pap
             "q",
             "D_T (fit)",
             "ν_l (fit)",
+            "D_T (F(q,t))",
+            "ν_l (F(q,t))",
             "D_T B / D / G",
             "ν_l B / D / G",
         ],
-        &["eta", "eps", "q", "D_T", "D_T_err", "nu_l", "nu_l_err"],
+        &[
+            "eta",
+            "eps",
+            "q",
+            "D_T",
+            "D_T_err",
+            "nu_l",
+            "nu_l_err",
+            "D_T_time",
+            "D_T_time_err",
+            "nu_l_time",
+            "nu_l_time_err",
+        ],
     );
     for &eta in &c.eta {
         for &eps in &c.eps {
@@ -282,6 +298,10 @@ fn transport_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, Pap
             let dts = c.derived.of(eta, eps, "D_T");
             for (k, dt) in dts.iter().take(3).enumerate() {
                 let nu = c.derived.one(eta, eps, "nu_l", Some(dt.q_target));
+                let dt_t = c.derived.one(eta, eps, "D_T_time", Some(dt.q_target));
+                let nu_t = c.derived.one(eta, eps, "nu_l_time", Some(dt.q_target));
+                let (vt, vte) = value_err(dt_t);
+                let (nt, nte) = value_err(nu_t);
                 let theory = if k == 0 {
                     (th_dt.as_str(), th_nu.as_str())
                 } else {
@@ -302,10 +322,12 @@ fn transport_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, Pap
                         format!("{:.3}", dt.q),
                         row_pm(Some(dt)),
                         row_pm(nu),
+                        row_pm(dt_t),
+                        row_pm(nu_t),
                         theory.0.to_string(),
                         theory.1.to_string(),
                     ],
-                    &[eta, eps, dt.q, v, ve, n, ne],
+                    &[eta, eps, dt.q, v, ve, n, ne, vt, vte, nt, nte],
                 );
             }
         }

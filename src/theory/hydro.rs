@@ -153,6 +153,71 @@ impl HydroModel {
         real * real + imag * imag
     }
 
+    /// The intermediate scattering function of the model in the time domain,
+    /// F(q,t) = ∫dω/(2π) e^{−iωt} S(q,ω) for t ≥ 0, exactly: with w = ω², the closed form is
+    /// S = P(w)/Q(w), P linear and Q = |det M|² a monic cubic in w whose roots are z_k = −λ_k²
+    /// (λ_k the eigenvalues of M, Re λ_k > 0). Partial fractions give
+    /// S = Σ_k r_k/(ω² + λ_k²), r_k = P(z_k)/Q'(z_k), and each term transforms to
+    /// r_k e^{−λ_k t}/(2λ_k). F(q,0) = [`s_static`](Self::s_static). Returns NaN if two roots
+    /// coincide (a critically damped mode), 0 at q = 0.
+    pub fn f_time(&self, q: f64, t: f64, d_t: f64, nu_l: f64) -> f64 {
+        if q == 0.0 {
+            return 0.0;
+        }
+        let (n0, t0, q2) = (self.n0, self.t0, q * q);
+        let g_we = self.gamma0 * self.omega_e;
+        // |det M|² = (β − α w)² + w (w − γ)², as in det_m_sq.
+        let alpha = 3.0 * g_we + d_t * q2 + nu_l * q2;
+        let beta = q2
+            * (3.0 * g_we * self.v_th2 - 2.0 * self.p0 * g_we / n0 * (1.0 + self.n_dlnchi_dn)
+                + self.v_th2 * d_t * q2);
+        let gamma = q2
+            * (3.0 * nu_l * g_we
+                + nu_l * d_t * q2
+                + self.v_th2
+                + 2.0 * self.p0 * self.p0 / (DIM * self.t0 * n0 * n0));
+        let (c2, c1, c0) = (
+            alpha * alpha - 2.0 * gamma,
+            gamma * gamma - 2.0 * alpha * beta,
+            beta * beta,
+        );
+        // P(w) = n0 q² [(w + a²) X + Y], as in s_closed.
+        let a = self.heat_relaxation_rate() + d_t * q2;
+        let p_ratio = self.p0 / (n0 * t0);
+        let x = self.xi0_sq / n0 + 2.0 * nu_l * t0 * q2 / n0;
+        let y = q2
+            * p_ratio
+            * p_ratio
+            * (4.0 * t0 * self.xi0_sq / (DIM * n0) + 4.0 * d_t * t0 * t0 * q2 / (DIM * n0));
+        let p = |w: C64| (w + a * a) * x * n0 * q2 + y * n0 * q2;
+        let qf = |w: C64| ((w + c2) * w + c1) * w + c0;
+        let dq = |w: C64| (w * 3.0 + 2.0 * c2) * w + c1;
+        let companion = Matrix3::new(-c2, -c1, -c0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        let mut sum = C64::new(0.0, 0.0);
+        for z0 in companion.complex_eigenvalues().iter() {
+            let mut z = *z0;
+            for _ in 0..8 {
+                let d = dq(z);
+                if d.norm() == 0.0 {
+                    break;
+                }
+                let next = z - qf(z) / d;
+                if qf(next).norm() >= qf(z).norm() {
+                    break;
+                }
+                z = next;
+            }
+            let lambda = (-z).sqrt();
+            let lambda = if lambda.re < 0.0 { -lambda } else { lambda };
+            let d = dq(z);
+            if d.norm() == 0.0 {
+                return f64::NAN;
+            }
+            sum += p(z) / d * (-lambda * t).exp() / (lambda * 2.0);
+        }
+        sum.re
+    }
+
     /// C_l(q,ω) = (ω²/q²) S(q,ω) (closed form).
     pub fn c_l(&self, q: f64, omega: f64, d_t: f64, nu_l: f64) -> f64 {
         if q == 0.0 {
@@ -400,6 +465,31 @@ mod tests {
             }
         }
         assert!(worst < 1e-10);
+    }
+
+    #[test]
+    fn time_domain_f_is_the_transform_of_s() {
+        // F(q,t) from the partial fractions against the numerical inverse transform
+        // (1/π)∫_0^∞ cos(ωt) S(q,ω) dω of the closed form, and F(q,0) against the Lyapunov
+        // solution s_static, elastic and driven.
+        for (eta, eps, q, d_t, nu_l) in [(0.2, 1.0, 0.3, 2.0, 1.5), (0.1, 0.8, 0.5, 1.7, 0.9)] {
+            let m = model(eta, eps);
+            let f0 = m.f_time(q, 0.0, d_t, nu_l);
+            let st = m.s_static(q, d_t, nu_l);
+            assert!(
+                (f0 / st - 1.0).abs() < 1e-9,
+                "F(q,0) = {f0}, s_static = {st}"
+            );
+            for t in [0.5, 3.0, 10.0] {
+                let f = |w: f64| (w * t).cos() * m.s_closed(q, w, d_t, nu_l);
+                let num = integrate_real_line(&f, 1.0, 400, 1e-12) / (2.0 * std::f64::consts::PI);
+                let ft = m.f_time(q, t, d_t, nu_l);
+                assert!(
+                    (ft - num).abs() < 1e-6 * f0,
+                    "eta = {eta}, eps = {eps}, t = {t}: {ft} against {num}"
+                );
+            }
+        }
     }
 
     #[test]
