@@ -60,7 +60,7 @@ PAPER_COLL ?= campaigns/paper-collective.toml
 # Every figure of the paper (issue 6), by the paper's label.
 PAPER_FIGURES := fsqt tau msdeps08 Gaussian Dofeta superpos Fqt Clt Clomega omegamax \
 	Sofom_eta005eps08q02-05 Sofom_eta005eps08q1-3 Sofom_eta02eps09q05-07 Sofom_eta02eps09q08-15 \
-	DTofq nulofq
+	DTofq nulofq soundcrossover
 paper: build
 	$(BIN) campaign run $(PAPER_SELF)
 	$(BIN) campaign tables $(PAPER_SELF)

@@ -17,8 +17,9 @@
 use super::derived::q_curves;
 use super::error::CampaignError;
 use crate::analysis::{
-    CurrentFitOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions, dispersion_with_errors,
-    hydro_fit_time_with_errors, hydro_fit_with_errors, omega_max_with_errors,
+    CurrentFitOptions, Ensemble, Estimate, HydroFitOptions, PeakOptions, SoundSpeedOptions,
+    dispersion_with_errors, hydro_fit_time_with_errors, hydro_fit_with_errors,
+    omega_max_with_errors, sound_speed_with_errors,
 };
 use crate::observe::spectrum::{Window, spectrum};
 use crate::theory::hydro::HydroModel;
@@ -51,6 +52,9 @@ pub struct LimitRow {
     pub c_pole: Result<Estimate, String>,
     /// lim ω_max/q (fitted spectra).
     pub c_peak: Result<Estimate, String>,
+    /// The paper's c: ω_max = c q through the origin over q ≤ q_max on the raw peaks (the shells
+    /// whose raw peak is resolved).
+    pub c_raw: Result<Estimate, String>,
     /// q range of the limit fit.
     pub q_range: (f64, f64),
 }
@@ -68,6 +72,7 @@ pub fn sound_study(
     for &lag in lag_windows {
         let mut qs = Vec::new();
         let mut ens = Vec::new();
+        let (mut raw_q, mut raw_ens) = (Vec::new(), Vec::new());
         for (_, q, t, runs) in &curves {
             let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] <= lag + 1e-9).collect();
             let x: Vec<f64> = keep.iter().map(|&k| t[k]).collect();
@@ -75,7 +80,16 @@ pub fn sound_study(
                 .iter()
                 .map(|r| keep.iter().map(|&k| r[k]).collect())
                 .collect();
-            let raw = raw_peak(&x, &per_run);
+            let raw = raw_spectra(&x, &per_run).and_then(|e| {
+                let r = omega_max_with_errors(&e, &PeakOptions::default())
+                    .map(|(_, est)| est)
+                    .map_err(|e| e.to_string());
+                if r.is_ok() && *q <= q_max {
+                    raw_q.push(*q);
+                    raw_ens.push(e);
+                }
+                r
+            });
             let e = Ensemble::new(x, per_run).map_err(CampaignError::Analysis)?;
             qs.push(*q);
             ens.push(e);
@@ -89,6 +103,13 @@ pub fn sound_study(
             });
         }
         let first = shells.len() - qs.len();
+        let sso = SoundSpeedOptions {
+            q_max,
+            ..Default::default()
+        };
+        let c_raw = sound_speed_with_errors(&raw_q, &raw_ens, &PeakOptions::default(), &sso)
+            .map(|r| r.c)
+            .map_err(|e| e.to_string());
         match dispersion_with_errors(&qs, &ens, opts, q_max) {
             Ok(d) => {
                 for (row, (fit, peak, pole)) in shells[first..].iter_mut().zip(&d.fits) {
@@ -100,6 +121,7 @@ pub fn sound_study(
                     lag_max: lag,
                     c_pole: Ok(d.c_pole),
                     c_peak: Ok(d.c_peak),
+                    c_raw,
                     q_range: d.q_range,
                 });
             }
@@ -122,6 +144,7 @@ pub fn sound_study(
                     lag_max: lag,
                     c_pole: Err(e.to_string()),
                     c_peak: Err(e.to_string()),
+                    c_raw,
                     q_range: (f64::NAN, f64::NAN),
                 });
             }
@@ -130,8 +153,9 @@ pub fn sound_study(
     Ok((shells, limits))
 }
 
-/// The raw estimator on truncated per-run C_l(q,t) with a uniform lag grid.
-fn raw_peak(t: &[f64], runs: &[Vec<f64>]) -> Result<Estimate, String> {
+/// The unwindowed transforms of truncated per-run C_l(q,t) on a uniform lag grid, as an
+/// ensemble over ω (the input of the raw estimator).
+fn raw_spectra(t: &[f64], runs: &[Vec<f64>]) -> Result<Ensemble, String> {
     if t.len() < 3 {
         return Err("fewer than 3 lags".into());
     }
@@ -145,10 +169,7 @@ fn raw_peak(t: &[f64], runs: &[Vec<f64>]) -> Result<Estimate, String> {
             s
         })
         .collect();
-    let e = Ensemble::new(omega, per_run).map_err(|e| e.to_string())?;
-    omega_max_with_errors(&e, &PeakOptions::default())
-        .map(|(_, est)| est)
-        .map_err(|e| e.to_string())
+    Ensemble::new(omega, per_run).map_err(|e| e.to_string())
 }
 
 /// (D_T, ν_l) at one shell and lag window by both fits.
@@ -192,33 +213,19 @@ pub fn transport_study(
                 .iter()
                 .map(|r| keep.iter().map(|&k| r[k]).collect())
                 .collect();
-            let spectrum_fit = || -> Result<(Estimate, Estimate), String> {
-                if x.len() < 3 {
-                    return Err("fewer than 3 lags".into());
-                }
-                let dt = x[1] - x[0];
-                let mut omega = Vec::new();
-                let s: Vec<Vec<f64>> = per_run
-                    .iter()
-                    .map(|r| {
-                        let (w, s) = spectrum(r, dt, Window::None);
-                        omega = w;
-                        s
-                    })
-                    .collect();
-                let e = Ensemble::new(omega, s).map_err(|e| e.to_string())?;
+            let spectrum_fit = raw_spectra(&x, &per_run).and_then(|e| {
                 hydro_fit_with_errors(&model, *q, &e, &opts)
                     .map(|(_, a, b)| (a, b))
                     .map_err(|e| e.to_string())
-            };
-            let time = Ensemble::new(x.clone(), per_run.clone())
+            });
+            let time = Ensemble::new(x, per_run)
                 .and_then(|e| hydro_fit_time_with_errors(&model, *q, &e, &opts))
                 .map(|(_, a, b)| (a, b))
                 .map_err(|e| e.to_string());
             rows.push(TransportRow {
                 lag_max: lag,
                 q: *q,
-                spectrum: spectrum_fit(),
+                spectrum: spectrum_fit,
                 time,
             });
         }

@@ -74,14 +74,15 @@ pub fn run(a: &SoundArgs) -> Result<()> {
         );
     }
     println!();
-    println!("| T | q range | lim ω_s/q | lim ω_max/q |");
-    println!("|---|---|---|---|");
+    println!("| T | q range | raw c (ω_max = c q) | lim ω_s/q (fit) | lim ω_max/q (fit) |");
+    println!("|---|---|---|---|---|");
     for l in &limits {
         println!(
-            "| {} | {:.3}–{:.3} | {} | {} |",
+            "| {} | {:.3}–{:.3} | {} | {} | {} |",
             l.lag_max,
             l.q_range.0,
             l.q_range.1,
+            fmt(&l.c_raw, 1.0),
             fmt(&l.c_pole, 1.0),
             fmt(&l.c_peak, 1.0)
         );

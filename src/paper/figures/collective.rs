@@ -12,7 +12,7 @@ use granfluid_plot::{Axis, LegendPos, Style};
 
 /// The Sec. IV figures the campaign supports, in the paper's order.
 pub(super) fn all(c: &Part) -> Result<Vec<Fig>, PaperError> {
-    let figs = [fqt(c)?, clt(c)?, clomega(c)?, omegamax(c)?];
+    let figs = [fqt(c)?, clt(c)?, clomega(c)?, omegamax(c)?, crossover(c)?];
     Ok(figs.into_iter().flatten().collect())
 }
 
@@ -168,4 +168,59 @@ fn omegamax(c: &Part) -> Result<Option<Fig>, PaperError> {
     Ok(Some(
         Fig::single("omegamax", caption, main).inset((0.6, 0.64, 0.38, 0.32), inset),
     ))
+}
+
+/// The sound-speed crossover (issue 13; not a figure of the paper): c(q) = ω_s/q from the
+/// time-domain fit of C_l(q,t) over the adiabatic c2 (Eq. c2), against q/q_c (Eq. qc) for every
+/// driven state point, with c1/c2 (Eq. c1, the isothermal limit below q_c) marked dashed and 1
+/// dash-dotted. Fluctuating hydrodynamics predicts c1 for q ≪ q_c and c2 for q ≫ q_c.
+fn crossover(c: &Part) -> Result<Option<Fig>, PaperError> {
+    use crate::theory::crossover::q_c;
+    use crate::theory::sound::{c1, c2};
+    if !has(c, "c_q") {
+        return Ok(None);
+    }
+    let mut sv = Vec::new();
+    let mut x_hi = 1.0_f64;
+    for (ci, eta, eps) in points(c).filter(|&(_, _, eps)| eps < 1.0) {
+        let (qc, v2) = (q_c(eta, eps), c2(eta, eps, 1.0));
+        let w = over_q(c, eta, eps, "c_q");
+        // Only a·q ≤ 1 (the range of the q → 0 limit, SOUND_Q_MAX): beyond it the modes are not
+        // hydrodynamic.
+        let keep: Vec<usize> = (0..w.x.len())
+            .filter(|&k| w.x[k] <= crate::campaign::derived::SOUND_Q_MAX)
+            .collect();
+        let scaled = crate::paper::data::XY {
+            x: keep.iter().map(|&k| w.x[k] / qc).collect(),
+            y: keep.iter().map(|&k| w.y[k] / v2).collect(),
+            err: keep.iter().map(|&k| w.err[k] / v2).collect(),
+        };
+        let style = if eps == 0.8 {
+            Style::Points
+        } else {
+            Style::LinePoints
+        };
+        x_hi = scaled.x.iter().copied().fold(x_hi, f64::max);
+        sv.push(with_err(
+            format!("η = {eta}, ε = {eps}"),
+            &scaled,
+            style,
+            ci,
+        ));
+        let r = c1(eta, eps, 1.0) / v2;
+        sv.push(line("", vec![0.0, x_hi.max(1.0)], |_| r, Style::Dashed, ci));
+    }
+    if sv.is_empty() {
+        return Ok(None);
+    }
+    sv.push(line("c2", vec![0.0, x_hi], |_| 1.0, Style::DashDot, 0));
+    let main = panel(
+        "Sound speed c(q) = ω_s/q over c2".to_string(),
+        Axis::lin("q / q_c"),
+        Axis::lin("c(q) / c2"),
+        LegendPos::LowerRight,
+        sv,
+    );
+    let caption = "Speed of sound c(q) = ω_s/q from the time-domain mode fit of C_l(q,t) (symbols, jackknife errors) over the adiabatic c2 of Eq. (c2), against q/q_c of Eq. (qc), for every driven state point at a·q ≤ 1 (ε = 0.9 joined, ε = 0.8 filled circles); dashed: c1/c2 of Eq. (c1), the isothermal limit expected for q ≪ q_c; dash-dotted: 1.".to_string();
+    Ok(Some(Fig::single("soundcrossover", caption, main)))
 }
