@@ -60,7 +60,7 @@ PY
     {
         echo "### eta = $eta, eps = $eps: $runs runs x $trun time units ($cpu s of single-thread run time; wall $(( $(date +%s) - start )) s)"
         echo
-        "$BIN" sound "$dir"/run* --lag-max "$lags"
+        "$BIN" sound "$dir"/run*/ --lag-max "$lags" --eta "$eta" --eps "$eps"
         echo
     } | tee -a "$OUT/report-tables.md"
 done

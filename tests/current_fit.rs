@@ -15,10 +15,10 @@
 //! ω_max and of c(q) = ω_s/q is below 0.5 % at every window T = 20, 40, 80; the jackknife 1σ
 //! interval covers the truth in 68 ± 10 % of trials (binomial σ of the fraction 3.3 %, so the
 //! band is ±3σ; with 100 trials one window of six read 0.57, with 400 all lie in 0.68–0.74). The raw estimator (peak of the unwindowed transform of the truncated mean,
-//! 3-point parabola) is run on the same data and its bias printed. On misspecified data (an
-//! extra slow mode the model does not have; a non-exponential short-time decay) the bias is
-//! printed and asserted below 2 %, a bound that a wrong estimator (the oscillator model, or the
-//! raw peak at T = 20) would fail.
+//! 3-point parabola) is run on the same data and its bias printed (+0.5 %, −0.6 %, −0.25 % at
+//! T = 20, 40, 80). On misspecified data (an extra slow mode the model does not have; a
+//! non-exponential short-time decay) the bias is printed (measured ≤ 0.1 %) and asserted below
+//! 0.5 %; the oscillator model (no heat mode) on exact data is asserted to exceed that bound.
 
 use granfluid::analysis::{
     CurrentFitOptions, CurrentModel, Ensemble, Estimate, PeakOptions, current_fit_with_errors,
@@ -226,12 +226,14 @@ fn misspecified_data_bias_is_reported_and_small() {
 /// than the sound+heat fit (printed), so the unbiasedness test above can fail.
 #[test]
 fn the_oscillator_model_is_worse() {
-    let (good, _, _) = study(Truth::Model, 40.0, CurrentModel::SoundHeat, 3000);
-    let (bad, _, _) = study(Truth::Model, 40.0, CurrentModel::Oscillator, 3000);
+    let (good, good_pole, _) = study(Truth::Model, 40.0, CurrentModel::SoundHeat, 3000);
+    let (bad, bad_pole, _) = study(Truth::Model, 40.0, CurrentModel::Oscillator, 3000);
+    // Measured: oscillator −0.51 % (ω_max) and −0.97 % (ω_s); sound+heat < 0.02 %.
     assert!(
-        bad.bias().abs() > good.bias().abs(),
-        "oscillator bias {} not above sound+heat {}",
-        bad.bias(),
-        good.bias()
+        bad_pole.bias().abs() > 0.005 && bad_pole.bias().abs() > 10.0 * good_pole.bias().abs(),
+        "oscillator omega_s bias {} not beyond the 0.5 % bound (sound+heat {})",
+        bad_pole.bias(),
+        good_pole.bias()
     );
+    assert!(bad.bias().abs() > good.bias().abs());
 }

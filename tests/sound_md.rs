@@ -1,5 +1,5 @@
 //! The speed of sound of the elastic hard-sphere fluid from MD against thermodynamics (issue 13;
-//! `make test-long`, ≈ 10 min on 2 cores).
+//! `make test-long`; 6.4 min on the 2-core test machine, 11 CPU min, while other runs shared it).
 //!
 //! At ε = 1 the q → 0 sound speed is the adiabatic one, c² = (∂p/∂ρ)_s, Eq. (c2) at ε = 1 with
 //! the Carnahan–Starling equation of state (`theory::sound::c2`: 1.932 at η = 0.1, 2.928 at
@@ -93,7 +93,8 @@ fn c_at_window(data: &[ShellRuns], lag: f64) -> (f64, f64) {
         ens.push(Ensemble::new(x, r).unwrap());
     }
     let d = dispersion_with_errors(&qs, &ens, &CurrentFitOptions::default(), 1.0).unwrap();
-    (d.c_pole.value, d.c_pole.sigma_jackknife)
+    let c = d.c_pole.unwrap();
+    (c.value, c.sigma_jackknife)
 }
 
 #[test]

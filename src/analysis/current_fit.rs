@@ -21,7 +21,8 @@
 //! # Spectrum and ω_max
 //! The model's C_l(q,ω) = 2 Re ∫_0^∞ dt e^{iωt} C_l(q,t) (no 1/2π, as [`crate::theory::hydro`]) is
 //! closed-form ([`CurrentFit::spectrum`]); ω_max is its maximum over ω > 0, located on a grid of
-//! 401 points over [0, 4ω0] and refined by golden-section search to 1e-10 relative. The sound
+//! 401 points over [0, 4ω0] and refined by golden-section search (to ≈ 1e-8 relative: the
+//! maximum is flat, so its position is known to about √(machine ε)). The sound
 //! speed at one q is the real part of the sound pole over q, c(q) = ω_s/q ([`CurrentFit::omega_s`]).
 //!
 //! # Method
@@ -212,7 +213,7 @@ fn spectrum_peak(gs: f64, ws: f64, gh: f64, amp: [f64; 3]) -> Option<f64> {
     let (mut lo, mut hi) = ((k - 1) as f64 * h, (k + 1) as f64 * h);
     let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
     let (mut f1, mut f2) = (f(x1), f(x2));
-    while hi - lo > 1e-10 * w0 {
+    while hi - lo > 1e-12 * w0 {
         if f1 > f2 {
             hi = x2;
             x2 = x1;
@@ -497,8 +498,18 @@ pub fn current_fit(
     if let Some(cov) = cov {
         let mut grad = DVector::<f64>::zeros(n_par);
         let mut ok = true;
+        // Steps: 1e-4 on the log-rates (a relative change of 1e-4 of Γ, ω_s, γ_h), 1e-4 of the
+        // largest amplitude on the amplitudes, so that the peak moves by ≫ its search tolerance.
+        let amp_scale = p[model.n_nonlinear()..]
+            .iter()
+            .fold(0.0_f64, |m, v| m.max(v.abs()))
+            .max(f64::MIN_POSITIVE);
         for k in 0..n_par {
-            let step = 1e-5 * p[k].abs().max(1e-3);
+            let step = if k < model.n_nonlinear() {
+                1e-4
+            } else {
+                1e-4 * amp_scale
+            };
             let (mut up, mut dn) = (p.clone(), p.clone());
             up[k] += step;
             dn[k] -= step;
@@ -607,100 +618,102 @@ pub fn small_q_limit(
 /// Result of [`dispersion_with_errors`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dispersion {
-    /// Per q: the fit, ω_max and ω_s with both errors (every q given, also outside the range).
-    pub fits: Vec<(CurrentFit, Estimate, Estimate)>,
+    /// Per q: the fit, ω_max and ω_s with both errors, or why the fit failed (every q given,
+    /// also outside the range).
+    pub fits: Vec<Result<(CurrentFit, Estimate, Estimate), AnalysisError>>,
     /// q → 0 limit of c(q) = ω_s/q ([`small_q_limit`]): the hydrodynamic sound speed.
-    pub c_pole: Estimate,
+    pub c_pole: Result<Estimate, AnalysisError>,
     /// q → 0 limit of ω_max(q)/q from the fitted spectra.
-    pub c_peak: Estimate,
-    /// Smallest and largest q in the limit fit.
+    pub c_peak: Result<Estimate, AnalysisError>,
+    /// Smallest and largest q in the limit fits.
     pub q_range: (f64, f64),
-    /// Number of q in the limit fit.
+    /// Number of q in the limit fits.
     pub n_q: usize,
 }
 
 /// Fits C_l(q,t) at every q (`c_l[j]` at `q[j]`, runs in the same order) and takes the q → 0
 /// limits of ω_s/q and ω_max/q over q ≤ `q_max` (weighted by the covariance errors), with the
-/// jackknife refitting every q and both limits on each leave-one-out resample of the runs.
+/// jackknife refitting every q and both limits on each leave-one-out resample of the runs. A
+/// shell whose fit fails, or whose covariance error is not finite and positive, is left out of
+/// the limits (its error stays in `fits`); the two limits fail independently. Errors only for
+/// inconsistent input.
 pub fn dispersion_with_errors(
     q: &[f64],
     c_l: &[Ensemble],
     opts: &CurrentFitOptions,
     q_max: f64,
 ) -> Result<Dispersion, AnalysisError> {
+    const Q_LIM: &str = "c(q -> 0)";
     if q.len() != c_l.len() {
         return Err(AnalysisError::BadInput {
-            quantity: "c(q -> 0)",
+            quantity: Q_LIM,
             reason: format!("{} wave numbers but {} ensembles", q.len(), c_l.len()),
         });
     }
-    let fits = c_l
+    let fits: Vec<_> = c_l
         .iter()
         .map(|e| current_fit_with_errors(e, opts))
-        .collect::<Result<Vec<_>, _>>()?;
-    let used: Vec<usize> = (0..q.len()).filter(|&k| q[k] <= q_max).collect();
-    if used.is_empty() {
-        return Err(AnalysisError::WindowTooShort {
-            quantity: "c(q -> 0)",
-            reason: format!("no wave number ≤ q_max = {q_max}"),
-        });
-    }
-    let limits = |f: &[CurrentFit]| -> Result<[(f64, f64); 2], AnalysisError> {
-        let qs: Vec<f64> = used.iter().map(|&k| q[k]).collect();
-        let pole: Vec<f64> = used.iter().zip(f).map(|(&k, f)| f.omega_s / q[k]).collect();
-        let pole_s: Vec<f64> = used
+        .collect();
+    let usable = |f: &CurrentFit| {
+        [f.omega_s_err, f.omega_max_err]
             .iter()
-            .zip(f)
-            .map(|(&k, f)| f.omega_s_err / q[k])
-            .collect();
-        let peak: Vec<f64> = used
-            .iter()
-            .zip(f)
-            .map(|(&k, f)| f.omega_max / q[k])
-            .collect();
-        let peak_s: Vec<f64> = used
-            .iter()
-            .zip(f)
-            .map(|(&k, f)| f.omega_max_err / q[k])
-            .collect();
-        let a = small_q_limit(&qs, &pole, &pole_s)?;
-        let b = small_q_limit(&qs, &peak, &peak_s)?;
-        Ok([(a.0, a.1), (b.0, b.1)])
+            .all(|s| s.is_finite() && *s > 0.0)
     };
-    let full: Vec<CurrentFit> = used.iter().map(|&k| fits[k].0).collect();
-    let [pole, peak] = limits(&full)?;
-    let ens: Vec<&Ensemble> = used.iter().map(|&k| &c_l[k]).collect();
-    let jk = jackknife(&ens, |curves| {
-        let refits = curves
-            .iter()
-            .zip(&ens)
-            .zip(&full)
-            .map(|((c, e), f)| {
-                let o = CurrentFitOptions {
-                    scan: false,
-                    start: Some(f.nonlinear),
-                    t_min: f.t_range.0,
-                    t_max: f.t_range.1,
-                    ..*opts
-                };
-                current_fit(&e.x, &c.mean, &c.sem, &o)
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let [a, b] = limits(&refits)?;
-        Ok(vec![a.0, b.0])
-    })?;
-    Ok(Dispersion {
-        c_pole: Estimate {
-            value: pole.0,
-            sigma_cov: pole.1,
+    let used: Vec<usize> = (0..q.len())
+        .filter(|&k| q[k] <= q_max && fits[k].as_ref().is_ok_and(|f| usable(&f.0)))
+        .collect();
+    let full: Vec<CurrentFit> = used
+        .iter()
+        .filter_map(|k| fits[*k].as_ref().ok().map(|f| f.0))
+        .collect();
+    let qs: Vec<f64> = used.iter().map(|&k| q[k]).collect();
+    // One limit: `value` and `error` of a fit at q, divided by q, extrapolated with c + b q².
+    let limit = |f: &[CurrentFit], value: fn(&CurrentFit) -> (f64, f64)| {
+        let v: Vec<f64> = f.iter().zip(&qs).map(|(f, q)| value(f).0 / q).collect();
+        let s: Vec<f64> = f.iter().zip(&qs).map(|(f, q)| value(f).1 / q).collect();
+        small_q_limit(&qs, &v, &s).map(|r| (r.0, r.1))
+    };
+    let pole = |f: &CurrentFit| (f.omega_s, f.omega_s_err);
+    let peak = |f: &CurrentFit| (f.omega_max, f.omega_max_err);
+    let with_jackknife = |value: fn(&CurrentFit) -> (f64, f64)| -> Result<Estimate, AnalysisError> {
+        if used.is_empty() {
+            return Err(AnalysisError::WindowTooShort {
+                quantity: Q_LIM,
+                reason: format!("no wave number ≤ q_max = {q_max} with a usable fit"),
+            });
+        }
+        let (c, c_err) = limit(&full, value)?;
+        let ens: Vec<&Ensemble> = used.iter().map(|&k| &c_l[k]).collect();
+        let jk = jackknife(&ens, |curves| {
+            let refits = curves
+                .iter()
+                .zip(&ens)
+                .zip(&full)
+                .map(|((c, e), f)| {
+                    let o = CurrentFitOptions {
+                        scan: false,
+                        start: Some(f.nonlinear),
+                        t_min: f.t_range.0,
+                        t_max: f.t_range.1,
+                        ..*opts
+                    };
+                    current_fit(&e.x, &c.mean, &c.sem, &o)
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(vec![limit(&refits, value)?.0])
+        })?;
+        Ok(Estimate {
+            value: c,
+            sigma_cov: c_err,
             sigma_jackknife: jk.sigma[0],
-        },
-        c_peak: Estimate {
-            value: peak.0,
-            sigma_cov: peak.1,
-            sigma_jackknife: jk.sigma[1],
-        },
-        q_range: (q[used[0]], q[used[used.len() - 1]]),
+        })
+    };
+    let q_lo = qs.iter().copied().fold(f64::INFINITY, f64::min);
+    let q_hi = qs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Ok(Dispersion {
+        c_pole: with_jackknife(pole),
+        c_peak: with_jackknife(peak),
+        q_range: (q_lo, q_hi),
         n_q: used.len(),
         fits,
     })

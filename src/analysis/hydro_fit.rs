@@ -81,7 +81,8 @@ pub struct HydroFit {
     pub dof: usize,
     /// χ²/dof.
     pub chi2_per_dof: f64,
-    /// The ω range actually used (first and last fitted grid point).
+    /// The ω range actually used (first and last fitted grid point); for
+    /// [`hydro_fit_time`] the lag range.
     pub omega_range: (f64, f64),
     /// Number of ω points fitted.
     pub n_points: usize,

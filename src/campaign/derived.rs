@@ -72,6 +72,14 @@ pub fn q_curves(paths: &[PathBuf], x: &str) -> Result<QCurves, CampaignError> {
                 continue;
             }
             let slot = match out.iter().position(|c| c.0 == qt[row]) {
+                // The same request must select the same vectors in every run (runs made with
+                // other shell rules, e.g. bins before pure shells, are not one ensemble).
+                Some(s) if out[s].1 != qm[row] => {
+                    return Err(shape(&format!(
+                        "q_target = {} has q = {} here but {} in the first run: shells differ between runs",
+                        qt[row], qm[row], out[s].1
+                    )));
+                }
                 Some(s) => s,
                 None if r == 0 => {
                     out.push((qt[row], qm[row], Vec::new(), Vec::new()));
@@ -249,13 +257,24 @@ pub fn derive_point(
                             keys.push((qt, q));
                             ens.push(e);
                         }
-                        Err(e) => push("omega_max_fit", (qt, q), Err(e.to_string())),
+                        Err(e) => {
+                            push("omega_max_fit", (qt, q), Err(e.to_string()));
+                            push("c_q", (qt, q), Err(e.to_string()));
+                        }
                     }
                 }
                 let opts = CurrentFitOptions::default();
                 match dispersion_with_errors(&qs, &ens, &opts, SOUND_Q_MAX) {
                     Ok(d) => {
-                        for ((fit, peak, pole), &key) in d.fits.iter().zip(&keys) {
+                        for (r, &key) in d.fits.iter().zip(&keys) {
+                            let (fit, peak, pole) = match r {
+                                Ok(f) => f,
+                                Err(e) => {
+                                    push("omega_max_fit", key, Err(e.to_string()));
+                                    push("c_q", key, Err(e.to_string()));
+                                    continue;
+                                }
+                            };
                             let note = format!(
                                 "{} fit of C_l(q,t) over t = [{:.2}, {:.2}], chi2/dof = {:.2}",
                                 opts.model.name(),
@@ -275,16 +294,17 @@ pub fn derive_point(
                             "q -> 0 limit c + b q^2 over q = [{:.3}, {:.3}] ({} q)",
                             d.q_range.0, d.q_range.1, d.n_q
                         );
-                        push("c_fit", none, Ok((d.c_pole, format!("omega_s/q: {note}"))));
-                        push(
-                            "c_peak_fit",
-                            none,
-                            Ok((d.c_peak, format!("omega_max/q: {note}"))),
-                        );
+                        let limit = |r: Result<Estimate, AnalysisError>, what: &str| {
+                            r.map(|e| (e, format!("{what}: {note}")))
+                                .map_err(|e| e.to_string())
+                        };
+                        push("c_fit", none, limit(d.c_pole, "omega_s/q"));
+                        push("c_peak_fit", none, limit(d.c_peak, "omega_max/q"));
                     }
                     Err(e) => {
                         for &key in &keys {
                             push("omega_max_fit", key, Err(e.to_string()));
+                            push("c_q", key, Err(e.to_string()));
                         }
                         push("c_fit", none, Err(e.to_string()));
                         push("c_peak_fit", none, Err(e.to_string()));

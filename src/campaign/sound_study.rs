@@ -110,45 +110,27 @@ pub fn sound_study(
         let c_raw = sound_speed_with_errors(&raw_q, &raw_ens, &PeakOptions::default(), &sso)
             .map(|r| r.c)
             .map_err(|e| e.to_string());
-        match dispersion_with_errors(&qs, &ens, opts, q_max) {
-            Ok(d) => {
-                for (row, (fit, peak, pole)) in shells[first..].iter_mut().zip(&d.fits) {
+        let d = dispersion_with_errors(&qs, &ens, opts, q_max)?;
+        for (row, r) in shells[first..].iter_mut().zip(&d.fits) {
+            match r {
+                Ok((fit, peak, pole)) => {
                     row.fit_peak = Ok(*peak);
                     row.fit_pole = Ok(*pole);
                     row.chi2_per_dof = fit.chi2_per_dof();
                 }
-                limits.push(LimitRow {
-                    lag_max: lag,
-                    c_pole: Ok(d.c_pole),
-                    c_peak: Ok(d.c_peak),
-                    c_raw,
-                    q_range: d.q_range,
-                });
-            }
-            Err(e) => {
-                // Fit the shells one by one to see which fail.
-                for (row, e_q) in shells[first..].iter_mut().zip(&ens) {
-                    match crate::analysis::current_fit_with_errors(e_q, opts) {
-                        Ok((f, p, w)) => {
-                            row.fit_peak = Ok(p);
-                            row.fit_pole = Ok(w);
-                            row.chi2_per_dof = f.chi2_per_dof();
-                        }
-                        Err(err) => {
-                            row.fit_peak = Err(err.to_string());
-                            row.fit_pole = Err(err.to_string());
-                        }
-                    }
+                Err(e) => {
+                    row.fit_peak = Err(e.to_string());
+                    row.fit_pole = Err(e.to_string());
                 }
-                limits.push(LimitRow {
-                    lag_max: lag,
-                    c_pole: Err(e.to_string()),
-                    c_peak: Err(e.to_string()),
-                    c_raw,
-                    q_range: (f64::NAN, f64::NAN),
-                });
             }
         }
+        limits.push(LimitRow {
+            lag_max: lag,
+            c_pole: d.c_pole.map_err(|e| e.to_string()),
+            c_peak: d.c_peak.map_err(|e| e.to_string()),
+            c_raw,
+            q_range: d.q_range,
+        });
     }
     Ok((shells, limits))
 }

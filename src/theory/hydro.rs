@@ -159,7 +159,7 @@ impl HydroModel {
     /// (λ_k the eigenvalues of M, Re λ_k > 0). Partial fractions give
     /// S = Σ_k r_k/(ω² + λ_k²), r_k = P(z_k)/Q'(z_k), and each term transforms to
     /// r_k e^{−λ_k t}/(2λ_k). F(q,0) = [`s_static`](Self::s_static). Returns NaN if two roots
-    /// coincide (a critically damped mode), 0 at q = 0.
+    /// coincide exactly and loses digits near such a point (critical damping), 0 at q = 0.
     pub fn f_time(&self, q: f64, t: f64, d_t: f64, nu_l: f64) -> f64 {
         if q == 0.0 {
             return 0.0;
@@ -207,8 +207,7 @@ impl HydroModel {
                 }
                 z = next;
             }
-            let lambda = (-z).sqrt();
-            let lambda = if lambda.re < 0.0 { -lambda } else { lambda };
+            let lambda = (-z).sqrt(); // principal root: Re λ ≥ 0
             let d = dq(z);
             if d.norm() == 0.0 {
                 return f64::NAN;

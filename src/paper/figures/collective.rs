@@ -181,7 +181,18 @@ fn crossover(c: &Part) -> Result<Option<Fig>, PaperError> {
         return Ok(None);
     }
     let mut sv = Vec::new();
-    let mut x_hi = 1.0_f64;
+    // Common length of the guide lines: the largest q/q_c shown.
+    let x_hi = points(c)
+        .filter(|&(_, _, eps)| eps < 1.0)
+        .flat_map(|(_, eta, eps)| {
+            let qc = q_c(eta, eps);
+            over_q(c, eta, eps, "c_q")
+                .x
+                .into_iter()
+                .filter(|&q| q <= crate::campaign::derived::SOUND_Q_MAX)
+                .map(move |q| q / qc)
+        })
+        .fold(1.0_f64, f64::max);
     for (ci, eta, eps) in points(c).filter(|&(_, _, eps)| eps < 1.0) {
         let (qc, v2) = (q_c(eta, eps), c2(eta, eps, 1.0));
         let w = over_q(c, eta, eps, "c_q");
@@ -200,7 +211,6 @@ fn crossover(c: &Part) -> Result<Option<Fig>, PaperError> {
         } else {
             Style::LinePoints
         };
-        x_hi = scaled.x.iter().copied().fold(x_hi, f64::max);
         sv.push(with_err(
             format!("η = {eta}, ε = {eps}"),
             &scaled,
@@ -208,7 +218,7 @@ fn crossover(c: &Part) -> Result<Option<Fig>, PaperError> {
             ci,
         ));
         let r = c1(eta, eps, 1.0) / v2;
-        sv.push(line("", vec![0.0, x_hi.max(1.0)], |_| r, Style::Dashed, ci));
+        sv.push(line("", vec![0.0, x_hi], |_| r, Style::Dashed, ci));
     }
     if sv.is_empty() {
         return Ok(None);
