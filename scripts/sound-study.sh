@@ -2,7 +2,7 @@
 # Sound-speed convergence study (issue 13): c and ω_max(q) against the lag window, the production
 # length and the number of runs at fixed CPU time, both estimators side by side.
 #
-#   bash scripts/sound-study.sh                  # every set below (≈ 3 CPU hours)
+#   bash scripts/sound-study.sh                  # every set below (≈ 1 CPU hour, 35 min on 2 cores)
 #   SS_SETS="0.2:1:16:1000:1000" bash scripts/sound-study.sh    # one set
 #
 # Environment: GRANFLUID (binary, default target/release/granfluid), SS_OUT (run folders,
@@ -22,8 +22,10 @@ cd "$(dirname "$0")/.."
 BIN=${GRANFLUID:-target/release/granfluid}
 OUT=${SS_OUT:-/tmp/granfluid-sound}
 JOBS=${SS_JOBS:-2}
+# The sets of results/sound/report.md (16 × 1000 and 64 × 250 at η = 0.2 compare runs against
+# production length at the same CPU time).
 SETS=${SS_SETS:-"0.2:1:16:1000:1000 0.1:1:16:1000:1000 0.2:0.8:16:1000:2000 0.05:1:16:2000:3000 \
-0.05:0.8:16:2000:4000 0.2:1:64:250:5000 0.2:0.8:64:250:6000 0.05:1:64:500:7000 0.05:0.8:64:500:8000"}
+0.05:0.8:16:2000:4000 0.2:1:64:250:5000"}
 mkdir -p "$OUT"
 
 one_run() { # ETA EPS T_RUN SEED DIR
