@@ -443,14 +443,8 @@ pub fn current_fit(
     let (problem, report) = LevenbergMarquardt::new()
         .with_patience(opts.patience)
         .minimize(problem);
-    if !report.termination.was_successful() {
-        return Err(AnalysisError::NotConverged {
-            quantity: Q_FIT,
-            reason: format!(
-                "Levenberg–Marquardt stopped with {:?} after {} evaluations",
-                report.termination, report.number_of_evaluations
-            ),
-        });
+    if let Some(e) = super::lm_failure(Q_FIT, &report) {
+        return Err(e);
     }
     let x = problem.x.clone();
     let Some(amp) = problem.amplitudes(&x) else {

@@ -276,14 +276,8 @@ fn fit_range(
     let (problem, report) = LevenbergMarquardt::new()
         .with_patience(opts.patience)
         .minimize(problem);
-    if !report.termination.was_successful() {
-        return Err(AnalysisError::NotConverged {
-            quantity: Q_FIT,
-            reason: format!(
-                "Levenberg–Marquardt stopped with {:?} after {} evaluations",
-                report.termination, report.number_of_evaluations
-            ),
-        });
+    if let Some(e) = super::lm_failure(Q_FIT, &report) {
+        return Err(e);
     }
     let x = problem.x;
     let (d_t, nu_l) = (x[0].exp(), x[1].exp());
@@ -332,27 +326,13 @@ pub fn hydro_fit_with_errors(
 ) -> Result<(HydroFit, Estimate, Estimate), AnalysisError> {
     let fit = hydro_fit(model, q, &ens.x, &ens.mean(), &ens.sem(), opts)?;
     let resample_opts = HydroFitOptions {
-        initial: (fit.d_t, fit.nu_l),
-        scan: false,
         omega_min: fit.omega_range.0,
         omega_fit_max: Some(fit.omega_range.1),
         ..*opts
     };
-    let jk = jackknife(&[ens], |c| {
-        let f = hydro_fit(model, q, &ens.x, &c[0].mean, &c[0].sem, &resample_opts)?;
-        Ok(vec![f.d_t, f.nu_l])
-    })?;
-    let d_t = Estimate {
-        value: fit.d_t,
-        sigma_cov: fit.d_t_err,
-        sigma_jackknife: jk.sigma[0],
-    };
-    let nu_l = Estimate {
-        value: fit.nu_l,
-        sigma_cov: fit.nu_l_err,
-        sigma_jackknife: jk.sigma[1],
-    };
-    Ok((fit, d_t, nu_l))
+    with_jackknife(fit, ens, &resample_opts, |x, y, s, o| {
+        hydro_fit(model, q, x, y, s, o)
+    })
 }
 
 /// (D_T, ν_l) from an ensemble of F(q,t) runs on `ens.x` = t ([`hydro_fit_time`]), with the
@@ -364,13 +344,26 @@ pub fn hydro_fit_time_with_errors(
     opts: &HydroFitOptions,
 ) -> Result<(HydroFit, Estimate, Estimate), AnalysisError> {
     let fit = hydro_fit_time(model, q, &ens.x, &ens.mean(), &ens.sem(), opts)?;
+    with_jackknife(fit, ens, opts, |x, y, s, o| {
+        hydro_fit_time(model, q, x, y, s, o)
+    })
+}
+
+/// The full fit with the jackknife of `refit` over the runs of `ens`; each resample starts from
+/// the full fit without the scan.
+fn with_jackknife(
+    fit: HydroFit,
+    ens: &Ensemble,
+    opts: &HydroFitOptions,
+    refit: impl Fn(&[f64], &[f64], &[f64], &HydroFitOptions) -> Result<HydroFit, AnalysisError>,
+) -> Result<(HydroFit, Estimate, Estimate), AnalysisError> {
     let resample_opts = HydroFitOptions {
         initial: (fit.d_t, fit.nu_l),
         scan: false,
         ..*opts
     };
     let jk = jackknife(&[ens], |c| {
-        let f = hydro_fit_time(model, q, &ens.x, &c[0].mean, &c[0].sem, &resample_opts)?;
+        let f = refit(&ens.x, &c[0].mean, &c[0].sem, &resample_opts)?;
         Ok(vec![f.d_t, f.nu_l])
     })?;
     Ok((

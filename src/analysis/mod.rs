@@ -136,6 +136,20 @@ pub enum AnalysisError {
     },
 }
 
+/// The error of a Levenberg–Marquardt minimisation that did not succeed, or None if it did.
+pub(crate) fn lm_failure(
+    quantity: &'static str,
+    report: &levenberg_marquardt::MinimizationReport<f64>,
+) -> Option<AnalysisError> {
+    (!report.termination.was_successful()).then(|| AnalysisError::NotConverged {
+        quantity,
+        reason: format!(
+            "Levenberg–Marquardt stopped with {:?} after {} evaluations",
+            report.termination, report.number_of_evaluations
+        ),
+    })
+}
+
 pub(crate) fn bad(quantity: &'static str, reason: impl Into<String>) -> AnalysisError {
     AnalysisError::BadInput {
         quantity,

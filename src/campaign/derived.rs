@@ -35,6 +35,15 @@ use std::path::{Path, PathBuf};
 /// raw c).
 pub const SOUND_Q_MAX: f64 = 1.0;
 
+/// The hydrodynamic model of a state point, with a campaign error naming it.
+pub(crate) fn hydro_model(eta: f64, eps: f64) -> Result<HydroModel, CampaignError> {
+    HydroModel::new(eta, eps, 1.0).map_err(|e| CampaignError::Option {
+        name: "state point".into(),
+        value: format!("eta = {eta}, eps = {eps}"),
+        range: e.to_string(),
+    })
+}
+
 fn nan_est() -> Estimate {
     Estimate {
         value: f64::NAN,
@@ -311,67 +320,49 @@ pub fn derive_point(
                     }
                 }
             }
-            if has("fqt") {
-                // (D_T, ν_l) from F(q,t) in the time domain (hydro_fit_time): the same model as
-                // the S(q,ω) fit below, free of the truncation of F(q,t) (issue 13).
-                let model = HydroModel::new(eta, eps, 1.0).map_err(|e| CampaignError::Option {
-                    name: "state point".into(),
-                    value: format!("eta = {eta}, eps = {eps}"),
-                    range: e.to_string(),
-                })?;
+            // (D_T, ν_l): from F(q,t) in the time domain (hydro_fit_time, issue 13: the same
+            // model, free of the truncation of F(q,t)) at q ≤ SOUND_Q_MAX, and from S(q,ω) at
+            // every q (the paper's fit).
+            let transport: [(&str, &str, bool, [&str; 2]); 2] = [
+                ("fqt", "t", true, ["D_T_time", "nu_l_time"]),
+                ("sqw", "omega", false, ["D_T", "nu_l"]),
+            ];
+            for (stem, abscissa, time_domain, names) in transport {
+                if !has(stem) {
+                    continue;
+                }
+                let model = hydro_model(eta, eps)?;
                 let g = TransportTheory::Garzo.coefficients(eta, eps, 1.0);
-                for (qt, q, x, v) in q_curves(&paths("fqt"), "t")? {
-                    if q > SOUND_Q_MAX {
+                let opts = HydroFitOptions {
+                    initial: (g.d_t, g.nu_l),
+                    ..Default::default()
+                };
+                for (qt, q, x, v) in q_curves(&paths(stem), abscissa)? {
+                    if time_domain && q > SOUND_Q_MAX {
                         continue;
                     }
-                    let opts = HydroFitOptions {
-                        initial: (g.d_t, g.nu_l),
-                        ..Default::default()
-                    };
-                    match Ensemble::new(x, v)
-                        .and_then(|e| hydro_fit_time_with_errors(&model, q, &e, &opts))
-                    {
+                    let fit = Ensemble::new(x, v).and_then(|e| {
+                        if time_domain {
+                            hydro_fit_time_with_errors(&model, q, &e, &opts)
+                        } else {
+                            hydro_fit_with_errors(&model, q, &e, &opts)
+                        }
+                    });
+                    match fit {
                         Ok((fit, dt, nu)) => {
-                            let note = format!(
-                                "F(q,t) over t = [{:.2}, {:.2}], chi2/dof = {:.2}",
-                                fit.omega_range.0, fit.omega_range.1, fit.chi2_per_dof
-                            );
-                            push("D_T_time", (qt, q), Ok((dt, note.clone())));
-                            push("nu_l_time", (qt, q), Ok((nu, note)));
+                            let (a, b, c) =
+                                (fit.omega_range.0, fit.omega_range.1, fit.chi2_per_dof);
+                            let note = if time_domain {
+                                format!("F(q,t) over t = [{a:.2}, {b:.2}], chi2/dof = {c:.2}")
+                            } else {
+                                format!("omega = [{a:.3}, {b:.3}], chi2/dof = {c:.2}")
+                            };
+                            push(names[0], (qt, q), Ok((dt, note.clone())));
+                            push(names[1], (qt, q), Ok((nu, note)));
                         }
                         Err(e) => {
-                            push("D_T_time", (qt, q), Err(e.to_string()));
-                            push("nu_l_time", (qt, q), Err(e.to_string()));
-                        }
-                    }
-                }
-            }
-            if has("sqw") {
-                let model = HydroModel::new(eta, eps, 1.0).map_err(|e| CampaignError::Option {
-                    name: "state point".into(),
-                    value: format!("eta = {eta}, eps = {eps}"),
-                    range: e.to_string(),
-                })?;
-                let g = TransportTheory::Garzo.coefficients(eta, eps, 1.0);
-                for (qt, q, x, v) in q_curves(&paths("sqw"), "omega")? {
-                    let opts = HydroFitOptions {
-                        initial: (g.d_t, g.nu_l),
-                        ..Default::default()
-                    };
-                    match Ensemble::new(x, v)
-                        .and_then(|e| hydro_fit_with_errors(&model, q, &e, &opts))
-                    {
-                        Ok((fit, dt, nu)) => {
-                            let note = format!(
-                                "omega = [{:.3}, {:.3}], chi2/dof = {:.2}",
-                                fit.omega_range.0, fit.omega_range.1, fit.chi2_per_dof
-                            );
-                            push("D_T", (qt, q), Ok((dt, note.clone())));
-                            push("nu_l", (qt, q), Ok((nu, note)));
-                        }
-                        Err(e) => {
-                            push("D_T", (qt, q), Err(e.to_string()));
-                            push("nu_l", (qt, q), Err(e.to_string()));
+                            push(names[0], (qt, q), Err(e.to_string()));
+                            push(names[1], (qt, q), Err(e.to_string()));
                         }
                     }
                 }

@@ -22,7 +22,6 @@ use crate::analysis::{
     omega_max_with_errors, sound_speed_with_errors,
 };
 use crate::observe::spectrum::{Window, spectrum};
-use crate::theory::hydro::HydroModel;
 use crate::theory::transport::TransportTheory;
 use std::path::PathBuf;
 
@@ -74,12 +73,7 @@ pub fn sound_study(
         let mut ens = Vec::new();
         let (mut raw_q, mut raw_ens) = (Vec::new(), Vec::new());
         for (_, q, t, runs) in &curves {
-            let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] <= lag + 1e-9).collect();
-            let x: Vec<f64> = keep.iter().map(|&k| t[k]).collect();
-            let per_run: Vec<Vec<f64>> = runs
-                .iter()
-                .map(|r| keep.iter().map(|&k| r[k]).collect())
-                .collect();
+            let (x, per_run) = truncate(t, runs, lag);
             let raw = raw_spectra(&x, &per_run).and_then(|e| {
                 let r = omega_max_with_errors(&e, &PeakOptions::default())
                     .map(|(_, est)| est)
@@ -135,6 +129,17 @@ pub fn sound_study(
     Ok((shells, limits))
 }
 
+/// The lags t ≤ `lag` and the per-run values there.
+fn truncate(t: &[f64], runs: &[Vec<f64>], lag: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] <= lag + 1e-9).collect();
+    let x = keep.iter().map(|&k| t[k]).collect();
+    let per_run = runs
+        .iter()
+        .map(|r| keep.iter().map(|&k| r[k]).collect())
+        .collect();
+    (x, per_run)
+}
+
 /// The unwindowed transforms of truncated per-run C_l(q,t) on a uniform lag grid, as an
 /// ensemble over ω (the input of the raw estimator).
 fn raw_spectra(t: &[f64], runs: &[Vec<f64>]) -> Result<Ensemble, String> {
@@ -175,11 +180,7 @@ pub fn transport_study(
     (eta, eps): (f64, f64),
     q_max: f64,
 ) -> Result<Vec<TransportRow>, CampaignError> {
-    let model = HydroModel::new(eta, eps, 1.0).map_err(|e| CampaignError::Option {
-        name: "state point".into(),
-        value: format!("eta = {eta}, eps = {eps}"),
-        range: e.to_string(),
-    })?;
+    let model = super::derived::hydro_model(eta, eps)?;
     let g = TransportTheory::Garzo.coefficients(eta, eps, 1.0);
     let opts = HydroFitOptions {
         initial: (g.d_t, g.nu_l),
@@ -189,12 +190,7 @@ pub fn transport_study(
     let mut rows = Vec::new();
     for &lag in lag_windows {
         for (_, q, t, runs) in curves.iter().filter(|c| c.1 <= q_max) {
-            let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] <= lag + 1e-9).collect();
-            let x: Vec<f64> = keep.iter().map(|&k| t[k]).collect();
-            let per_run: Vec<Vec<f64>> = runs
-                .iter()
-                .map(|r| keep.iter().map(|&k| r[k]).collect())
-                .collect();
+            let (x, per_run) = truncate(t, runs, lag);
             let spectrum_fit = raw_spectra(&x, &per_run).and_then(|e| {
                 hydro_fit_with_errors(&model, *q, &e, &opts)
                     .map(|(_, a, b)| (a, b))
