@@ -52,12 +52,13 @@ use nalgebra::{DMatrix, DVector, Dyn, Matrix2};
 const Q_FIT: &str = "C_l fit";
 
 /// The mode content of the fitted C_l(q,t) (module docs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum CurrentModel {
     /// Damped oscillator: sound pair only (Γ, ω_s, a_s).
     Oscillator,
     /// Sound pair and heat mode (Γ, ω_s, γ_h, a_s, b_s); the default.
     #[default]
+    #[value(name = "sound+heat")]
     SoundHeat,
 }
 
@@ -158,14 +159,7 @@ impl CurrentFit {
 
     /// The model C_l(q,t).
     pub fn value(&self, t: f64) -> f64 {
-        let [a, b, h] = self.amplitudes;
-        let (ws, gs) = (self.omega_s, self.gamma_s);
-        let heat = if self.gamma_h.is_finite() {
-            h * (-self.gamma_h * t).exp()
-        } else {
-            0.0
-        };
-        (-gs * t).exp() * (a * (ws * t).cos() + b * (ws * t).sin()) + heat
+        mode_sum(self.gamma_s, self.omega_s, self.gamma_h, self.amplitudes, t)
     }
 
     /// The model C_l(q,ω) = 2 Re ∫_0^∞ dt e^{iωt} C_l(q,t).
@@ -178,6 +172,17 @@ impl CurrentFit {
             omega,
         )
     }
+}
+
+/// C_l(t) of the mode sum (module docs); no heat mode when γ_h is NaN.
+fn mode_sum(gs: f64, ws: f64, gh: f64, amp: [f64; 3], t: f64) -> f64 {
+    let [a, b, h] = amp;
+    let heat = if gh.is_finite() {
+        h * (-gh * t).exp()
+    } else {
+        0.0
+    };
+    (-gs * t).exp() * (a * (ws * t).cos() + b * (ws * t).sin()) + heat
 }
 
 /// C_l(ω) of the mode sum (module docs).
@@ -458,12 +463,7 @@ pub fn current_fit(
     let p: Vec<f64> = x.iter().chain(amp.iter()).cloned().collect();
     let value_at = |p: &[f64], t: f64| {
         let (gs, ws, gh, am) = unpack(model, p);
-        let heat = if gh.is_finite() {
-            am[2] * (-gh * t).exp()
-        } else {
-            0.0
-        };
-        (-gs * t).exp() * (am[0] * (ws * t).cos() + am[1] * (ws * t).sin()) + heat
+        mode_sum(gs, ws, gh, am, t)
     };
     let h = 1e-6;
     let mut jac = DMatrix::<f64>::zeros(ts.len(), n_par);

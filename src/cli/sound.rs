@@ -15,9 +15,9 @@ pub struct SoundArgs {
     /// Lag windows T [time units]: C_l(q,t) is truncated at t ≤ T before each estimate.
     #[arg(long = "lag-max", value_delimiter = ',', default_values_t = [10.0, 20.0, 40.0])]
     pub lag_max: Vec<f64>,
-    /// Mode content of the time-domain fit: `sound+heat` (default) or `oscillator`.
-    #[arg(long, default_value = "sound+heat")]
-    pub model: String,
+    /// Mode content of the time-domain fit.
+    #[arg(long, value_enum, default_value_t = CurrentModel::SoundHeat)]
+    pub model: CurrentModel,
     /// Smallest lag fitted [time units].
     #[arg(long = "t-min", default_value_t = 0.0)]
     pub t_min: f64,
@@ -42,11 +42,7 @@ fn fmt(e: &Result<Estimate, String>, scale: f64) -> String {
 
 /// Run the study and print Markdown tables.
 pub fn run(a: &SoundArgs) -> Result<()> {
-    let model = match a.model.as_str() {
-        "sound+heat" => CurrentModel::SoundHeat,
-        "oscillator" => CurrentModel::Oscillator,
-        m => bail!("invalid --model = {m}: allowed values are sound+heat, oscillator"),
-    };
+    let model = a.model;
     if a.runs.len() < 2 {
         bail!(
             "invalid number of run folders = {}: need at least 2 for error bars",

@@ -280,12 +280,6 @@ impl Correlators {
         })
     }
 
-    /// Notes on requested q merged into another that selects the same lattice vectors (empty
-    /// when none was).
-    pub fn q_notes(&self) -> &[String] {
-        &self.q_notes
-    }
-
     /// The configuration.
     pub fn config(&self) -> &ObserveConfig {
         &self.cfg

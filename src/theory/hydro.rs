@@ -124,33 +124,42 @@ impl HydroModel {
         if q == 0.0 {
             return 0.0;
         }
-        let (n0, t0, q2, w2) = (self.n0, self.t0, q * q, omega * omega);
-        let a = self.heat_relaxation_rate() + d_t * q2;
-        let p_ratio = self.p0 / (n0 * t0);
-        let numerator = (w2 + a * a) * (self.xi0_sq / n0 + 2.0 * nu_l * t0 * q2 / n0)
-            + q2 * p_ratio
-                * p_ratio
-                * (4.0 * t0 * self.xi0_sq / (DIM * n0) + 4.0 * d_t * t0 * t0 * q2 / (DIM * n0));
-        n0 * q2 * numerator / self.det_m_sq(q, omega, d_t, nu_l)
+        let cf = self.closed_form(q, d_t, nu_l);
+        let w2 = omega * omega;
+        let numerator = (w2 + cf.a * cf.a) * cf.x + cf.y;
+        self.n0 * cf.q2 * numerator / cf.det_m_sq(omega)
     }
 
     /// |det M|² of Eq. (S8fitdenominator), as printed:
     /// [−ω²(3γ0ω_E + D_T q² + ν_l q²) + q²(3γ0ω_E v_th² − (2p0γ0ω_E/(m n0)){1 + (n0/χ)∂χ/∂n}
     /// + v_th² D_T q²)]² + [ω³ − ω q²(3ν_lγ0ω_E + ν_l D_T q² + v_th² + 2p0²/(d m T0 n0²))]².
     pub fn det_m_sq(&self, q: f64, omega: f64, d_t: f64, nu_l: f64) -> f64 {
-        let (n0, q2, w2) = (self.n0, q * q, omega * omega);
+        self.closed_form(q, d_t, nu_l).det_m_sq(omega)
+    }
+
+    /// The ω-independent parts of the closed form at (q, D_T, ν_l), shared by
+    /// [`s_closed`](Self::s_closed), [`det_m_sq`](Self::det_m_sq) and [`f_time`](Self::f_time).
+    fn closed_form(&self, q: f64, d_t: f64, nu_l: f64) -> ClosedForm {
+        let (n0, t0, q2) = (self.n0, self.t0, q * q);
         let g_we = self.gamma0 * self.omega_e;
-        let real = -w2 * (3.0 * g_we + d_t * q2 + nu_l * q2)
-            + q2 * (3.0 * g_we * self.v_th2 - 2.0 * self.p0 * g_we / n0 * (1.0 + self.n_dlnchi_dn)
-                + self.v_th2 * d_t * q2);
-        let imag = omega * w2
-            - omega
-                * q2
-                * (3.0 * nu_l * g_we
-                    + nu_l * d_t * q2
-                    + self.v_th2
-                    + 2.0 * self.p0 * self.p0 / (DIM * self.t0 * n0 * n0));
-        real * real + imag * imag
+        let p_ratio = self.p0 / (n0 * t0);
+        ClosedForm {
+            q2,
+            a: self.heat_relaxation_rate() + d_t * q2,
+            x: self.xi0_sq / n0 + 2.0 * nu_l * t0 * q2 / n0,
+            y: q2
+                * p_ratio
+                * p_ratio
+                * (4.0 * t0 * self.xi0_sq / (DIM * n0) + 4.0 * d_t * t0 * t0 * q2 / (DIM * n0)),
+            alpha: 3.0 * g_we + d_t * q2 + nu_l * q2,
+            beta_bracket: 3.0 * g_we * self.v_th2
+                - 2.0 * self.p0 * g_we / n0 * (1.0 + self.n_dlnchi_dn)
+                + self.v_th2 * d_t * q2,
+            gamma_bracket: 3.0 * nu_l * g_we
+                + nu_l * d_t * q2
+                + self.v_th2
+                + 2.0 * self.p0 * self.p0 / (DIM * self.t0 * n0 * n0),
+        }
     }
 
     /// The intermediate scattering function of the model in the time domain,
@@ -164,31 +173,17 @@ impl HydroModel {
         if q == 0.0 {
             return 0.0;
         }
-        let (n0, t0, q2) = (self.n0, self.t0, q * q);
-        let g_we = self.gamma0 * self.omega_e;
-        // |det M|² = (β − α w)² + w (w − γ)², as in det_m_sq.
-        let alpha = 3.0 * g_we + d_t * q2 + nu_l * q2;
-        let beta = q2
-            * (3.0 * g_we * self.v_th2 - 2.0 * self.p0 * g_we / n0 * (1.0 + self.n_dlnchi_dn)
-                + self.v_th2 * d_t * q2);
-        let gamma = q2
-            * (3.0 * nu_l * g_we
-                + nu_l * d_t * q2
-                + self.v_th2
-                + 2.0 * self.p0 * self.p0 / (DIM * self.t0 * n0 * n0));
+        let cf = self.closed_form(q, d_t, nu_l);
+        let (n0, q2) = (self.n0, cf.q2);
+        // |det M|² = (β − α w)² + w (w − γ)² with β = q² β', γ = q² γ' (det_m_sq).
+        let (alpha, beta, gamma) = (cf.alpha, q2 * cf.beta_bracket, q2 * cf.gamma_bracket);
         let (c2, c1, c0) = (
             alpha * alpha - 2.0 * gamma,
             gamma * gamma - 2.0 * alpha * beta,
             beta * beta,
         );
-        // P(w) = n0 q² [(w + a²) X + Y], as in s_closed.
-        let a = self.heat_relaxation_rate() + d_t * q2;
-        let p_ratio = self.p0 / (n0 * t0);
-        let x = self.xi0_sq / n0 + 2.0 * nu_l * t0 * q2 / n0;
-        let y = q2
-            * p_ratio
-            * p_ratio
-            * (4.0 * t0 * self.xi0_sq / (DIM * n0) + 4.0 * d_t * t0 * t0 * q2 / (DIM * n0));
+        // P(w) = n0 q² [(w + a²) x + y], as in s_closed.
+        let (a, x, y) = (cf.a, cf.x, cf.y);
         let p = |w: C64| (w + a * a) * x * n0 * q2 + y * n0 * q2;
         let qf = |w: C64| ((w + c2) * w + c1) * w + c0;
         let dq = |w: C64| (w * 3.0 + 2.0 * c2) * w + c1;
@@ -351,6 +346,34 @@ impl HydroModel {
             heat,
             propagating,
         }
+    }
+}
+
+/// The ω-independent parts of the closed form S = n0 q² [(ω² + a²) x + y] / |det M|² with
+/// |det M|² = (q² β' − α ω²)² + ω² (ω² − q² γ')² (Eqs. S8fitnumerator, S8fitdenominator).
+struct ClosedForm {
+    q2: f64,
+    /// 3γ0ω_E + D_T q².
+    a: f64,
+    /// ξ0²/n0 + 2ν_l T0 q²/(m n0).
+    x: f64,
+    /// q² (p0/(m n0 T0))² [4 m T0 ξ0²/(d n0) + 4 D_T T0² q²/(d n0)].
+    y: f64,
+    /// 3γ0ω_E + D_T q² + ν_l q².
+    alpha: f64,
+    /// β' = 3γ0ω_E v_th² − (2p0γ0ω_E/(m n0)){1 + (n0/χ)∂χ/∂n} + v_th² D_T q².
+    beta_bracket: f64,
+    /// γ' = 3ν_lγ0ω_E + ν_l D_T q² + v_th² + 2p0²/(d m T0 n0²).
+    gamma_bracket: f64,
+}
+
+impl ClosedForm {
+    /// |det M|² at ω.
+    fn det_m_sq(&self, omega: f64) -> f64 {
+        let w2 = omega * omega;
+        let real = -w2 * self.alpha + self.q2 * self.beta_bracket;
+        let imag = omega * w2 - omega * self.q2 * self.gamma_bracket;
+        real * real + imag * imag
     }
 }
 
