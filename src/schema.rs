@@ -8,9 +8,10 @@
 //! | file | rows | one row per |
 //! |---|---|---|
 //! | `msd` | [`MsdRow`] | lag |
-//! | `fs`, `fqt`, `cl` | [`CorrelationRows`] | q shell and lag |
+//! | `vacf` | [`VacfRow`] | lag (0 and the MSD's ladder) |
+//! | `fs`, `fqt`, `cl`, `ct` | [`CorrelationRows`] | q shell and lag |
 //! | `sq` | [`StaticRow`] | q shell |
-//! | `sqw`, `clw` | [`SpectrumRows`] | q shell, window and ω |
+//! | `sqw`, `clw`, `ctw` | [`SpectrumRows`] | q shell, window and ω |
 //!
 //! The observation layer ([`crate::observe`]) fills these types; only this module turns them
 //! into [`Table`]s.
@@ -60,6 +61,8 @@ impl RunMeta {
 pub enum ObservableRows {
     /// `msd`: ⟨Δr²⟩, ⟨Δr⁴⟩, α₂ per lag.
     Msd(Vec<MsdRow>),
+    /// `vacf`: ψ(τ) per lag.
+    Vacf(Vec<VacfRow>),
     /// `fs`, `fqt`, `cl`: a time correlation per shell and lag.
     Correlation(CorrelationRows),
     /// `sq`: S(q) per shell.
@@ -73,6 +76,7 @@ impl ObservableRows {
     pub fn len(&self) -> usize {
         match self {
             ObservableRows::Msd(r) => r.len(),
+            ObservableRows::Vacf(r) => r.len(),
             ObservableRows::Correlation(r) => r.len(),
             ObservableRows::Static(r) => r.len(),
             ObservableRows::Spectrum(r) => r.omega.len(),
@@ -91,6 +95,7 @@ impl ObservableRows {
         let head = identity.map_or_else(Table::new, |m| m.table(n));
         match self {
             ObservableRows::Msd(r) => MsdRow::table(&r, head),
+            ObservableRows::Vacf(r) => VacfRow::table(&r, head),
             ObservableRows::Correlation(r) => r.into_table(head),
             ObservableRows::Static(r) => StaticRow::table(&r, head),
             ObservableRows::Spectrum(r) => r.into_table(head),
@@ -125,6 +130,26 @@ impl MsdRow {
             .f64("msd", col(|r| r.msd))
             .f64("r4", col(|r| r.r4))
             .f64("alpha2", col(MsdRow::alpha2))
+    }
+}
+
+/// One row of `vacf`: per lag `t`, `n_origins` and `value` = ψ(t) = ⟨v_i(t)·v_i(0)⟩/3
+/// ([`crate::observe::selfpart`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VacfRow {
+    /// Lag.
+    pub t: f64,
+    /// Time origins averaged.
+    pub n_origins: u64,
+    /// ψ(t).
+    pub value: f64,
+}
+
+impl VacfRow {
+    fn table(rows: &[VacfRow], head: Table) -> Table {
+        head.f64("t", rows.iter().map(|r| r.t).collect())
+            .u64("n_origins", rows.iter().map(|r| r.n_origins).collect())
+            .f64("value", rows.iter().map(|r| r.value).collect())
     }
 }
 

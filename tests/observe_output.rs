@@ -45,7 +45,9 @@ fn simulate(out: &Path, seed: u64, overrides: &[(&str, &str)]) -> std::process::
         .expect("run the binary")
 }
 
-const FILES: [&str; 7] = ["msd", "fs", "fqt", "cl", "sq", "sqw", "clw"];
+const FILES: [&str; 10] = [
+    "msd", "fs", "fqt", "cl", "sq", "sqw", "clw", "ct", "ctw", "vacf",
+];
 
 /// Same seed → identical Parquet bytes; another seed → different values; every file reads back
 /// with the documented columns; the written S(q,ω) obeys ∫dω/(2π) S = S(q) to 1e-10; and

@@ -180,10 +180,12 @@ fn sum_rules_short_times_and_gaussian_approximation() {
 
 /// Ideal gas (η = 10⁻⁴: a particle collides about once per 800 time units, so ≈ 2 % of them
 /// collide during the run): F_incoh(q,t) = exp(−q²Tt²/2) at all lags within 0.02, and the
-/// coherent F(q,t) = exp(−q²Tt²/2) within 4 stderr + 0.02 (positions randomised by t_eq = 200).
+/// coherent F(q,t) = exp(−q²Tt²/2) within 4 stderr + 0.02 (positions randomised by t_eq = 200),
+/// and the transverse current C_T(q,t) = T exp(−q²Tt²/2) within 4 stderr + 0.02 (the transverse
+/// velocity of a free particle is independent of its motion along q).
 #[test]
 fn ideal_gas_scattering_functions_are_gaussian_in_time() {
-    let obs = [Observable::Fs, Observable::Fqt];
+    let obs = [Observable::Fs, Observable::Fqt, Observable::Ct];
     let r = elastic_run((1000, 1e-4, 5), 200.0, 20.0, &obs, &[0.5, 1.0, 2.0], |c| {
         c.collective.sample_dt = 0.05;
         c.collective.max_lag = 4.0;
@@ -216,6 +218,87 @@ fn ideal_gas_scattering_functions_are_gaussian_in_time() {
                 "F({qm}, {t}) = {v} ± {se}, ideal {e}"
             );
         }
+        let ct = r.table(Observable::Ct);
+        let qm = q_mean(ct, q);
+        for (t, v, se) in rows(ct, q) {
+            let e = t_kin * (-qm * qm * t_kin * t * t / 2.0).exp();
+            assert!(
+                (v - e).abs() < 4.0 * se + 0.02,
+                "C_T({qm}, {t}) = {v} ± {se}, ideal {e}"
+            );
+        }
+    }
+}
+
+/// Transverse currents and the velocity autocorrelation of one elastic run (N = 2000, η = 0.1,
+/// T = 1, t_run = 100; bins at every q so that each stderr has ≥ 20 vectors behind it):
+/// - C_T(q,0) = T/m (equipartition, no correlation between velocities and positions) within
+///   3 stderr at q = 0.5, 1, 3, 20;
+/// - C_l(q,0) + 2 C_T(q,0) = 3T within 3 stderr of the sum (stderrs added in quadrature: the
+///   two come from the same vectors and are nearly uncorrelated, ⟨j_l j_T*⟩ = 0 by symmetry);
+/// - ψ(0) = ⟨v²⟩/3 = T to 10⁻⁹ (the kinetic temperature is conserved exactly);
+/// - Green–Kubo: ∫₀^t ψ dt′ = (1/6) d⟨Δr²⟩/dt at every lag t of the ladder from 0.5 to 20 (an
+///   identity of the ensemble averages, MSD(t) = 6∫₀^t (t − s) ψ(s) ds), the integral by
+///   `analysis::green_kubo` on the ladder (10 lags per decade, error ≲ 0.4 %), the derivative by
+///   the centred difference of the MSD on the ladder (its truncation error, ≈ (h²/6)·ψ′ with
+///   steps h of 26 % of t, is ≲ 1 % of D). Tolerance 3 % of D + 3σ of the noise of ψ integrated
+///   over t (σ of one origin's ψ(t) ≈ T/√(3N), origins every 2.5 time units).
+#[test]
+fn transverse_currents_and_green_kubo() {
+    let obs = [
+        Observable::Msd,
+        Observable::Vacf,
+        Observable::Cl,
+        Observable::Ct,
+    ];
+    let qs = [0.5, 1.0, 3.0, 20.0];
+    let r = elastic_run((2000, 0.1, 13), 10.0, 100.0, &obs, &qs, |c| {
+        c.collective.sample_dt = 0.1;
+        c.collective.max_lag = 0.2;
+        c.collective.max_lag_cap = 0.2;
+        c.q_cap = 64;
+        c.pure_q_max = 0.0;
+        c.self_part.lag_max = 25.0;
+        c.self_part.origin_dt = 2.5;
+    });
+    let t_kin = r.summary.temperature;
+    let (cl, ct) = (r.table(Observable::Cl), r.table(Observable::Ct));
+    for q in qs {
+        let (_, vt, st) = rows(ct, q)[0];
+        let (_, vl, sl) = rows(cl, q)[0];
+        println!("q = {q}: C_T(0) = {vt:.4} ± {st:.4}, C_l(0) = {vl:.4} ± {sl:.4}");
+        assert!((vt - t_kin).abs() < 3.0 * st, "C_T({q}, 0) = {vt} ± {st}");
+        let (sum, se) = (vl + 2.0 * vt, sl.hypot(2.0 * st));
+        assert!(
+            (sum - 3.0 * t_kin).abs() < 3.0 * se,
+            "C_l + 2 C_T at q = {q}: {sum} ± {se}"
+        );
+    }
+    let vacf = r.table(Observable::Vacf);
+    let (tv, psi) = (col(vacf, "t"), col(vacf, "value"));
+    assert_eq!(tv[0], 0.0);
+    assert!((psi[0] - t_kin).abs() < 1e-9, "ψ(0) = {}", psi[0]);
+    let msd = r.table(Observable::Msd);
+    let (tm, m) = (col(msd, "t"), col(msd, "msd"));
+    // The ladders agree (vacf = 0 and the MSD's lags).
+    assert_eq!(&tv[1..], tm);
+    let integral = granfluid::analysis::green_kubo(tv, psi).unwrap();
+    let d_end = integral[tv.len() - 1];
+    let origins: f64 = 100.0 / 2.5;
+    for k in 1..tm.len() - 1 {
+        let t = tm[k];
+        if !(0.5..=20.0).contains(&t) {
+            continue;
+        }
+        let slope = (m[k + 1] - m[k - 1]) / (tm[k + 1] - tm[k - 1]) / 6.0;
+        let gk = integral[k + 1];
+        let noise = t_kin / (3.0 * 2000.0f64).sqrt() * t / origins.sqrt();
+        let tol = 0.03 * d_end + 3.0 * noise;
+        println!("t = {t:.3}: GK {gk:.4}, MSD slope/6 {slope:.4}, tol {tol:.4}");
+        assert!(
+            (gk - slope).abs() < tol,
+            "t = {t}: {gk} vs {slope} (tol {tol})"
+        );
     }
 }
 

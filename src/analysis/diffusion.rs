@@ -244,6 +244,66 @@ pub fn diffusion_tail_with_errors(
     fit_on_window(ens, &mean, &sem, (n - n_tail, n))
 }
 
+/// The running Green–Kubo integral ∫₀^{t_k} ψ(t′) dt′ of the velocity autocorrelation ψ on the
+/// lags `t` (t[0] = 0, increasing, at least 3). For the ensemble averages
+/// ⟨Δr²(t)⟩ = 6∫₀^t (t − s) ψ(s) ds, so the integral at t is (1/6) d⟨Δr²⟩/dt, the MSD's local
+/// slope, and D = lim_{t→∞} of it. Each interval [t_k, t_{k+1}] is integrated exactly over the
+/// parabola through t_{k−1}, t_k, t_{k+1} (t₀, t₁, t₂ for the first): a linear rule of third
+/// order. On the MSD's ladder (10 lags per decade, steps of 26 % of t) an exponential ψ with
+/// decay time 0.7 (that of a dense fluid's collision time) integrates to 0.37 % of its exact
+/// value (the trapezoid rule: 0.9 %); a denser ladder (`lags_per_decade`) shrinks this like h³.
+pub fn green_kubo(t: &[f64], psi: &[f64]) -> Result<Vec<f64>, AnalysisError> {
+    check_shape("D_GK", t, psi, psi, 3)?;
+    if t[0] != 0.0 {
+        return Err(AnalysisError::BadInput {
+            quantity: "D_GK",
+            reason: format!("the lags must start at t = 0, not {}", t[0]),
+        });
+    }
+    let mut out = vec![0.0; t.len()];
+    for k in 0..t.len() - 1 {
+        let i = k.max(1) - 1;
+        out[k + 1] = out[k] + parabola_integral(&t[i..i + 3], &psi[i..i + 3], t[k], t[k + 1]);
+    }
+    Ok(out)
+}
+
+/// ∫_a^b of the parabola through the three points (x, y), in Newton form about x₀ (coordinates
+/// shifted by a for accuracy).
+fn parabola_integral(x: &[f64], y: &[f64], a: f64, b: f64) -> f64 {
+    let (x0, x1, x2) = (x[0] - a, x[1] - a, x[2] - a);
+    let h = b - a;
+    let f01 = (y[1] - y[0]) / (x1 - x0);
+    let f12 = (y[2] - y[1]) / (x2 - x1);
+    let f012 = (f12 - f01) / (x2 - x0);
+    // ∫_0^h (u − x0) du and ∫_0^h (u − x0)(u − x1) du.
+    let lin = h * h / 2.0 - x0 * h;
+    let quad = h * h * h / 3.0 - (x0 + x1) * h * h / 2.0 + x0 * x1 * h;
+    y[0] * h + f01 * lin + f012 * quad
+}
+
+/// D_GK = ∫₀^{t_end} ψ dt ([`green_kubo`]) of an ensemble of ψ curves on `ens.x` up to its last
+/// lag t_end, with the jackknife over runs (the estimator is linear, so its jackknife error is
+/// the standard error of the per-run integrals; both are reported). Returns (t_end, estimate).
+pub fn green_kubo_with_errors(ens: &Ensemble) -> Result<(f64, Estimate), AnalysisError> {
+    let last = |y: &[f64]| green_kubo(&ens.x, y).map(|g| g[g.len() - 1]);
+    let per_run: Vec<f64> = ens.runs.iter().map(|r| last(r)).collect::<Result<_, _>>()?;
+    let n = per_run.len() as f64;
+    let bar = per_run.iter().sum::<f64>() / n;
+    let ss: f64 = per_run.iter().map(|v| (v - bar).powi(2)).sum();
+    let jk = jackknife(&[ens], |c| Ok(vec![last(&c[0].mean)?]))?;
+    let estimate = Estimate {
+        value: jk.estimate[0],
+        sigma_cov: if n > 1.0 {
+            (ss / (n - 1.0) / n).sqrt()
+        } else {
+            f64::NAN
+        },
+        sigma_jackknife: jk.sigma[0],
+    };
+    Ok((ens.x[ens.x.len() - 1], estimate))
+}
+
 /// Gaussian approximation of the incoherent scattering function, Eq. (Eq:Gaussian):
 /// F_incoh(q,t) ≈ exp(−q²⟨Δr²(t)⟩/6), for each MSD value.
 pub fn gaussian_approximation(q: f64, msd: &[f64]) -> Vec<f64> {
@@ -281,6 +341,36 @@ mod tests {
         let g = gaussian_approximation(2.0, &[0.0, 1.5]);
         assert_eq!(g[0], 1.0);
         assert!((g[1] - (-1.0f64).exp()).abs() < 1e-15);
+    }
+
+    /// ψ = T e^{−t/τ} on a ladder of 10 lags per decade from 10⁻³ to 30τ: the integral reaches
+    /// Tτ within 5·10⁻³ relative (measured 3.7·10⁻³), at every lag within 5·10⁻³ Tτ of the
+    /// exact running integral; a parabola is integrated exactly; a ladder not starting at 0 is
+    /// refused.
+    #[test]
+    fn green_kubo_integrates_an_exponential() {
+        let tau = 0.7;
+        let mut t = vec![0.0];
+        t.extend((0..=46).map(|j| 1e-3 * 10f64.powf(j as f64 / 10.0)));
+        let psi: Vec<f64> = t.iter().map(|x| (-x / tau).exp()).collect();
+        let g = green_kubo(&t, &psi).unwrap();
+        let exact = tau * (1.0 - (-t[t.len() - 1] / tau).exp());
+        let rel = (g[g.len() - 1] / exact - 1.0).abs();
+        assert!(rel < 5e-3, "relative error {rel:e}");
+        for (x, gk) in t.iter().zip(&g) {
+            let e = tau * (1.0 - (-x / tau).exp());
+            assert!((gk - e).abs() < 5e-3 * tau, "t = {x}: {gk} vs {e}");
+        }
+        let p: Vec<f64> = t.iter().map(|x| 1.0 + 2.0 * x - 0.3 * x * x).collect();
+        let g = green_kubo(&t, &p).unwrap();
+        let x = t[t.len() - 1];
+        let e = x + x * x - 0.1 * x * x * x;
+        assert!(
+            (g[g.len() - 1] - e).abs() < 1e-9 * e.abs(),
+            "{} vs {e}",
+            g[g.len() - 1]
+        );
+        assert!(green_kubo(&t[1..], &psi[1..]).is_err());
     }
 
     #[test]

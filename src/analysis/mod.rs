@@ -66,7 +66,7 @@ pub use current_fit::{
 pub use diffusion::{
     DiffusionFit, DiffusionOptions, diffusion_fit_window, diffusion_from_msd,
     diffusion_tail_with_errors, diffusion_window, diffusion_with_errors, gaussian_approximation,
-    non_gaussian_alpha2,
+    green_kubo, green_kubo_with_errors, non_gaussian_alpha2,
 };
 pub use ensemble::{Curve, Ensemble, Estimate, Jackknife, jackknife, mean_sem};
 pub use hydro_fit::{

@@ -6,7 +6,8 @@
 //! fitted spectrum) and `c_q` = ω_s/q (the sound pole) at every q, and their q → 0 limits
 //! `c_peak_fit` and `c_fit` (c + b q² over q ≤ [`SOUND_Q_MAX`]); from F(q,t) in the time domain
 //! (the exact transform of the S(q,ω) model, [`crate::analysis::hydro_fit_time`]) `D_T_time`
-//! and `nu_l_time` at every q ≤ [`SOUND_Q_MAX`]. Written to `tables/derived.parquet` and
+//! and `nu_l_time` at every q ≤ [`SOUND_Q_MAX`]. With `vacf`, `D_GK` = ∫₀^t ψ dt to the last lag
+//! (Green–Kubo, [`crate::analysis::green_kubo`]), next to D. Written to `tables/derived.parquet` and
 //! `tables/derived.md` by `campaign tables`.
 //!
 //! The estimators are those of [`crate::analysis`]: each value comes from the ensemble mean with a
@@ -22,8 +23,8 @@ use super::store::Store;
 use crate::analysis::{
     AnalysisError, CurrentFitOptions, DiffusionOptions, Ensemble, Estimate, HydroFitOptions,
     PeakOptions, SoundSpeedOptions, diffusion_tail_with_errors, diffusion_with_errors,
-    dispersion_with_errors, hydro_fit_time_with_errors, hydro_fit_with_errors,
-    omega_max_with_errors, sound_speed_with_errors, tau_with_errors,
+    dispersion_with_errors, green_kubo_with_errors, hydro_fit_time_with_errors,
+    hydro_fit_with_errors, omega_max_with_errors, sound_speed_with_errors, tau_with_errors,
 };
 use crate::render;
 use crate::schema::DerivedRow;
@@ -209,6 +210,25 @@ pub fn derive_point(
                     })
                     .map_err(|e| e.to_string());
                 push("D", none, r);
+            }
+            if has("vacf") {
+                let mut t = Vec::new();
+                let mut per_run = Vec::new();
+                for p in paths("vacf") {
+                    let (tab, _) = granfluid_io::read_parquet(&p)?;
+                    t = tab.f64_column("t").unwrap_or_default().to_vec();
+                    per_run.push(tab.f64_column("value").unwrap_or_default().to_vec());
+                }
+                let r = Ensemble::new(t, per_run)
+                    .and_then(|e| green_kubo_with_errors(&e))
+                    .map(|(t_end, est)| {
+                        (
+                            est,
+                            format!("Green-Kubo: integral of psi from 0 to t = {t_end:.3} (trapezoid on the lags)"),
+                        )
+                    })
+                    .map_err(|e| e.to_string());
+                push("D_GK", none, r);
             }
             if has("fs") {
                 for (qt, q, x, v) in q_curves(&paths("fs"), "t")? {

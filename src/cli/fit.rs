@@ -20,8 +20,8 @@ pub struct FitArgs {
     /// Results folder.
     #[arg(long, default_value = "results")]
     pub results: PathBuf,
-    /// Only this quantity: D, tau, omega_max, c, omega_max_fit, c_q, c_fit, c_peak_fit, D_T, nu_l, D_T_time or
-    /// nu_l_time.
+    /// Only this quantity: D, D_GK, tau, omega_max, c, omega_max_fit, c_q, c_fit, c_peak_fit, D_T, nu_l,
+    /// D_T_time or nu_l_time.
     #[arg(long)]
     pub quantity: Option<String>,
     /// Print JSON lines instead of a table.
@@ -43,6 +43,7 @@ pub fn run(a: &FitArgs) -> Result<()> {
     }
     let known = [
         "D",
+        "D_GK",
         "tau",
         "omega_max",
         "c",

@@ -291,6 +291,18 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
     };
     let (both, both_min) = time(true, &mut rho, &mut cur);
     let (dens, dens_min) = time(false, &mut rho, &mut cur);
+    let mut trans = vec![[0.0; 2]; 2 * nv];
+    let mut v: Vec<f64> = (0..a.repeats)
+        .map(|_| {
+            let t0 = Instant::now();
+            for _ in 0..a.samples {
+                kern.accumulate_transverse(&pos, &vel, l, &active, &mut rho, &mut cur, &mut trans);
+            }
+            per(t0.elapsed().as_secs_f64(), a.samples)
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    let (all3, all3_min) = (v[v.len() / 2], v[0]);
     println!(
         "N = {}, L = {l:.4}, {} shells, {nv} vectors (cap {}), {} samples × {} repeats, path {}",
         a.n,
@@ -305,6 +317,9 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
     );
     println!(
         "phase sums, rho only  : {dens:.3} ns per particle·vector·sample (median; fastest {dens_min:.3})"
+    );
+    println!(
+        "phase sums, rho + j_l + j_T1 + j_T2 : {all3:.3} ns per particle·vector·sample (median; fastest {all3_min:.3})"
     );
     println!("direct sin_cos, rho+j : {direct:.3} ns per particle·vector·sample (one timing)");
     println!(

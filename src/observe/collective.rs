@@ -10,8 +10,16 @@
 //!   divided by √n_vectors (vectors of one shell are nearly independent; NaN for one vector).
 //! - `cl`: C_l(q,τ) = ⟨j_q(t+τ) j_q(t)*⟩/N = ⟨(1/N) Σ_ij (q̂·v_i)(q̂·v_j) e^{iq·(r_i(t+τ)−r_j(t))}⟩,
 //!   the paper's definition (q·v)²/q² = (q̂·v)²; C_l(q,0) = T/m and C_l = −(1/q²) ∂²F/∂τ².
+//! - `ct`: C_T(q,τ) = ½ Σ_{k=1,2} ⟨j_{T,k}(q,t+τ) j_{T,k}(q,t)*⟩/N with j_{T,k} = Σ_j (e_k·v_j)
+//!   exp(i q·r_j) for the two unit vectors e₁, e₂ ⊥ q ([`super::phase::transverse_basis`]): the
+//!   transverse current correlation per component (the trace of the transverse projector over
+//!   two, so independent of the choice of e₁, e₂). C_T(q,0) = T/m in equilibrium, and
+//!   C_l(q,0) + 2 C_T(q,0) = ⟨|Σ_j v_j e^{iq·r_j}|²⟩/N = 3T/m; C_T(q,t) decays like
+//!   exp(−ν q² t) in the hydrodynamic limit (ν the kinematic shear viscosity). `stderr` is over
+//!   the shell's vectors of the per-vector mean of the two components.
 //! - `sq`: S(q) = F(q,0) (per particle; → 1 at large q), with `n_samples` and `stderr`.
-//! - `sqw`, `clw`: S(q,ω) = ∫dt e^{iωt} F(q,t), C_l(q,ω) likewise ([`super::spectrum`], no 1/2π),
+//! - `sqw`, `clw`, `ctw`: S(q,ω) = ∫dt e^{iωt} F(q,t), C_l(q,ω) and C_T(q,ω) likewise
+//!   ([`super::spectrum`], no 1/2π),
 //!   from Re F and Re C_l, with the window in column `window`; the unwindowed spectrum is always
 //!   written, the chosen window (if not `none`) in addition.
 //!
@@ -50,7 +58,7 @@
 //! which keeps ≈ 15 samples per sound period at q = 3 for the spectra.
 //!
 //! # Memory
-//! Per vector and per requested function (ρ for fqt/sq/sqw, j for cl/clw):
+//! Per vector and per requested function (ρ for fqt/sq/sqw, j for cl/clw, twice for ct/ctw):
 //! 16·(P_s + M_s + 1) bytes, P_s the power of two ≥ 2(M_s + 1) ([`super::correlate`]);
 //! independent of N and of the run length.
 
@@ -161,6 +169,19 @@ struct ShellPlan {
     nv: usize,
     rho: Option<BlockCorrelator>,
     cur: Option<BlockCorrelator>,
+    /// Transverse currents: channels 2v, 2v + 1 are j_T1, j_T2 of vector v.
+    trn: Option<BlockCorrelator>,
+}
+
+/// Which function of the phase sums a table is made of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// ρ_q: F(q,t), S(q), S(q,ω).
+    Density,
+    /// j_q: C_l(q,t), C_l(q,ω).
+    Longitudinal,
+    /// j_T1, j_T2: C_T(q,t), C_T(q,ω).
+    Transverse,
 }
 
 /// The collective correlator (an [`Observer`]).
@@ -176,8 +197,10 @@ pub struct CollectiveCorrelator {
     active: Vec<bool>,
     rho_tmp: Vec<C64>,
     cur_tmp: Vec<C64>,
+    trn_tmp: Vec<C64>,
     want_rho: bool,
     want_cur: bool,
+    want_trn: bool,
 }
 
 impl CollectiveCorrelator {
@@ -189,6 +212,18 @@ impl CollectiveCorrelator {
         grid: QGrid,
         want_rho: bool,
         want_cur: bool,
+    ) -> Result<CollectiveCorrelator, ObserveError> {
+        Self::with_transverse(cfg, n, grid, want_rho, want_cur, false)
+    }
+
+    /// As [`CollectiveCorrelator::new`]; `want_trn` also enables C_T(q,t), C_T(q,ω).
+    pub fn with_transverse(
+        cfg: CollectiveConfig,
+        n: usize,
+        grid: QGrid,
+        want_rho: bool,
+        want_cur: bool,
+        want_trn: bool,
     ) -> Result<CollectiveCorrelator, ObserveError> {
         cfg.validate()?;
         let sets: Vec<Vec<[i32; 3]>> = grid.shells.iter().map(|s| s.n.clone()).collect();
@@ -214,6 +249,7 @@ impl CollectiveCorrelator {
                 nv,
                 rho: want_rho.then(|| BlockCorrelator::new(nv, m)),
                 cur: want_cur.then(|| BlockCorrelator::new(nv, m)),
+                trn: want_trn.then(|| BlockCorrelator::new(2 * nv, m)),
             });
             v0 += nv;
         }
@@ -229,9 +265,11 @@ impl CollectiveCorrelator {
             k: 0,
             k_last,
             rho_tmp: vec![[0.0; 2]; nvt],
-            cur_tmp: vec![[0.0; 2]; if want_cur { nvt } else { 0 }],
+            cur_tmp: vec![[0.0; 2]; if want_cur || want_trn { nvt } else { 0 }],
+            trn_tmp: vec![[0.0; 2]; if want_trn { 2 * nvt } else { 0 }],
             want_rho,
             want_cur,
+            want_trn,
         })
     }
 
@@ -240,8 +278,10 @@ impl CollectiveCorrelator {
         self.plans
             .iter()
             .map(|p| {
-                p.rho.as_ref().map_or(0, |c| c.memory_bytes())
-                    + p.cur.as_ref().map_or(0, |c| c.memory_bytes())
+                [&p.rho, &p.cur, &p.trn]
+                    .iter()
+                    .map(|c| c.as_ref().map_or(0, |c| c.memory_bytes()))
+                    .sum::<usize>()
             })
             .sum()
     }
@@ -256,7 +296,8 @@ impl CollectiveCorrelator {
         self.plans
             .iter()
             .map(|p| {
-                let m = p.rho.as_ref().or(p.cur.as_ref()).map_or(0, |c| c.max_lag());
+                let c = p.rho.as_ref().or(p.cur.as_ref()).or(p.trn.as_ref());
+                let m = c.map_or(0, |c| c.max_lag());
                 (p.stride, m)
             })
             .collect()
@@ -265,36 +306,46 @@ impl CollectiveCorrelator {
     /// Process what is buffered; call once after the run, before the tables.
     pub fn finish(&mut self) {
         for p in &mut self.plans {
-            if let Some(c) = &mut p.rho {
-                c.finish();
-            }
-            if let Some(c) = &mut p.cur {
+            for c in [&mut p.rho, &mut p.cur, &mut p.trn].into_iter().flatten() {
                 c.finish();
             }
         }
     }
 
-    /// Per shell: lag times, n_origins, mean Re, mean Im, stderr of Re, normalised by 1/N.
-    fn reduce(&self, cur: bool) -> Vec<Reduced> {
+    /// Per shell: lag times, n_origins, mean Re, mean Im, stderr of Re, normalised by 1/N (for
+    /// the transverse currents, per vector the mean of its two components first).
+    fn reduce(&self, kind: Kind) -> Vec<Reduced> {
         let nf = self.n as f64;
         self.plans
             .iter()
             .map(|p| {
-                let c = if cur { p.cur.as_ref() } else { p.rho.as_ref() }
-                    .expect("reduce only requested functions");
+                let c = match kind {
+                    Kind::Density => p.rho.as_ref(),
+                    Kind::Longitudinal => p.cur.as_ref(),
+                    Kind::Transverse => p.trn.as_ref(),
+                }
+                .expect("reduce only requested functions");
                 let dt = p.stride as f64 * self.cfg.sample_dt;
                 let counts = c.counts();
                 let lags = counts.iter().take_while(|&&n| n > 0).count();
                 let mut s = vec![0.0; lags];
                 let mut s2 = vec![0.0; lags];
                 let mut si = vec![0.0; lags];
-                for ch in 0..p.nv {
-                    let z = c.channel(ch);
+                for v in 0..p.nv {
+                    let (re, im): (Vec<f64>, Vec<f64>) = if kind == Kind::Transverse {
+                        let (a, b) = (c.channel(2 * v), c.channel(2 * v + 1));
+                        (0..lags)
+                            .map(|k| (0.5 * (a[k][0] + b[k][0]), 0.5 * (a[k][1] + b[k][1])))
+                            .unzip()
+                    } else {
+                        let z = c.channel(v);
+                        (0..lags).map(|k| (z[k][0], z[k][1])).unzip()
+                    };
                     for k in 0..lags {
-                        let re = z[k][0] / nf;
-                        s[k] += re;
-                        s2[k] += re * re;
-                        si[k] += z[k][1] / nf;
+                        let r = re[k] / nf;
+                        s[k] += r;
+                        s2[k] += r * r;
+                        si[k] += im[k] / nf;
                     }
                 }
                 let nv = p.nv as f64;
@@ -322,8 +373,8 @@ impl CollectiveCorrelator {
             .collect()
     }
 
-    fn time_rows(&self, cur: bool) -> CorrelationRows {
-        let red = self.reduce(cur);
+    fn time_rows(&self, kind: Kind) -> CorrelationRows {
+        let red = self.reduce(kind);
         let mut rows = CorrelationRows::default();
         for (sh, r) in self.grid.shells.iter().zip(&red) {
             for k in 0..r.t.len() {
@@ -339,8 +390,8 @@ impl CollectiveCorrelator {
         rows
     }
 
-    fn spectrum_rows(&self, cur: bool) -> SpectrumRows {
-        let red = self.reduce(cur);
+    fn spectrum_rows(&self, kind: Kind) -> SpectrumRows {
+        let red = self.reduce(kind);
         let mut windows = vec![Window::None];
         if self.cfg.window != Window::None {
             windows.push(self.cfg.window);
@@ -358,12 +409,17 @@ impl CollectiveCorrelator {
 
     /// F(q,t) per shell and lag, with the standard error over the shell's vectors.
     pub fn fqt_rows(&self) -> Option<CorrelationRows> {
-        self.want_rho.then(|| self.time_rows(false))
+        self.want_rho.then(|| self.time_rows(Kind::Density))
     }
 
     /// C_l(q,t), as [`CollectiveCorrelator::fqt_rows`].
     pub fn cl_rows(&self) -> Option<CorrelationRows> {
-        self.want_cur.then(|| self.time_rows(true))
+        self.want_cur.then(|| self.time_rows(Kind::Longitudinal))
+    }
+
+    /// C_T(q,t), as [`CollectiveCorrelator::fqt_rows`] (module docs).
+    pub fn ct_rows(&self) -> Option<CorrelationRows> {
+        self.want_trn.then(|| self.time_rows(Kind::Transverse))
     }
 
     /// S(q) = F(q,0) per shell (shells without a sample are left out).
@@ -371,7 +427,7 @@ impl CollectiveCorrelator {
         if !self.want_rho {
             return None;
         }
-        let red = self.reduce(false);
+        let red = self.reduce(Kind::Density);
         let rows = self
             .grid
             .shells
@@ -391,12 +447,18 @@ impl CollectiveCorrelator {
 
     /// S(q,ω) per shell, window and ω.
     pub fn sqw_rows(&self) -> Option<SpectrumRows> {
-        self.want_rho.then(|| self.spectrum_rows(false))
+        self.want_rho.then(|| self.spectrum_rows(Kind::Density))
     }
 
     /// C_l(q,ω), as [`CollectiveCorrelator::sqw_rows`].
     pub fn clw_rows(&self) -> Option<SpectrumRows> {
-        self.want_cur.then(|| self.spectrum_rows(true))
+        self.want_cur
+            .then(|| self.spectrum_rows(Kind::Longitudinal))
+    }
+
+    /// C_T(q,ω), as [`CollectiveCorrelator::sqw_rows`].
+    pub fn ctw_rows(&self) -> Option<SpectrumRows> {
+        self.want_trn.then(|| self.spectrum_rows(Kind::Transverse))
     }
 
     /// The configuration.
@@ -419,20 +481,35 @@ impl Observer for CollectiveCorrelator {
         for (a, p) in self.active.iter().zip(&self.plans) {
             if *a {
                 self.rho_tmp[p.v0..p.v0 + p.nv].fill([0.0; 2]);
-                if self.want_cur {
+                if !self.cur_tmp.is_empty() {
                     self.cur_tmp[p.v0..p.v0 + p.nv].fill([0.0; 2]);
+                }
+                if self.want_trn {
+                    self.trn_tmp[2 * p.v0..2 * (p.v0 + p.nv)].fill([0.0; 2]);
                 }
             }
         }
-        let vel = self.want_cur.then_some(snap.vel);
-        self.kernel.accumulate(
-            snap.pos,
-            vel,
-            snap.box_l,
-            &self.active,
-            &mut self.rho_tmp,
-            &mut self.cur_tmp,
-        );
+        if self.want_trn {
+            self.kernel.accumulate_transverse(
+                snap.pos,
+                snap.vel,
+                snap.box_l,
+                &self.active,
+                &mut self.rho_tmp,
+                &mut self.cur_tmp,
+                &mut self.trn_tmp,
+            );
+        } else {
+            let vel = self.want_cur.then_some(snap.vel);
+            self.kernel.accumulate(
+                snap.pos,
+                vel,
+                snap.box_l,
+                &self.active,
+                &mut self.rho_tmp,
+                &mut self.cur_tmp,
+            );
+        }
         for (a, p) in self.active.iter().zip(&mut self.plans) {
             if !*a {
                 continue;
@@ -442,6 +519,9 @@ impl Observer for CollectiveCorrelator {
             }
             if let Some(c) = &mut p.cur {
                 c.push(&self.cur_tmp[p.v0..p.v0 + p.nv]);
+            }
+            if let Some(c) = &mut p.trn {
+                c.push(&self.trn_tmp[2 * p.v0..2 * (p.v0 + p.nv)]);
             }
         }
         // Next sample index at which some shell is due (bounded by the smallest stride).

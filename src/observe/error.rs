@@ -38,12 +38,16 @@ pub enum ObserveError {
     },
     /// The self part would need more memory than allowed.
     #[error(
-        "the self part needs {need_mib:.1} MiB for {origins} stored time origins of N = {n} positions \
-         (24·N bytes each), more than --self-mem-mib = {limit_mib}; raise --origin-dt or lower --self-max-lag"
+        "the self part needs {need_mib:.1} MiB for {origins} stored time origins of N = {n} {what} \
+         ({bytes}·N bytes each), more than --self-mem-mib = {limit_mib}; raise --origin-dt or lower --self-max-lag"
     )]
     Memory {
         /// Bytes needed, in MiB.
         need_mib: f64,
+        /// What an origin stores ("positions", or "positions and velocities" with the VACF).
+        what: &'static str,
+        /// Bytes per particle of one origin.
+        bytes: usize,
         /// Simultaneously stored origins.
         origins: usize,
         /// Particles.

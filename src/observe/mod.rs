@@ -13,6 +13,9 @@
 //! | `sq` | `sq.parquet` | S(q) = F(q,0) | [`collective`] |
 //! | `sqw` | `sqw.parquet` | S(q,ω) = ∫dt e^{iωt} F(q,t) | [`spectrum`] |
 //! | `clw` | `clw.parquet` | C_l(q,ω) = ∫dt e^{iωt} C_l(q,t) | [`spectrum`] |
+//! | `ct` | `ct.parquet` | C_T(q,t), transverse current per component | [`collective`] |
+//! | `ctw` | `ctw.parquet` | C_T(q,ω) = ∫dt e^{iωt} C_T(q,t) | [`spectrum`] |
+//! | `vacf` | `vacf.parquet` | ψ(t) = ⟨v_i(t)·v_i(0)⟩/3 | [`selfpart`] |
 //!
 //! Every table starts with the columns (eta, eps, n, seed, run) of [`RunMeta`]; the q tables then
 //! carry (q_target, q, n_vectors): the requested |q|, the mean |q| of the shell's lattice vectors
@@ -21,7 +24,8 @@
 //! columns.
 //!
 //! Cost: only what is requested runs (msd alone is ≈ 1 % of the simulation; `fs` evaluates
-//! O(N·n_vectors) per (origin, lag); `fqt`/`sq`/`sqw` need ρ_q, `cl`/`clw` add j_q). The
+//! O(N·n_vectors) per (origin, lag); `fqt`/`sq`/`sqw` need ρ_q, `cl`/`clw` add j_q, `ct`/`ctw`
+//! add the two transverse currents; `vacf` stores the velocities of each origin). The
 //! measured figures and the efficiency table behind the defaults are in [`phase`] and
 //! [`collective`]; [`Timed`] measures the time spent in the observers (the engine's own cost
 //! of streaming all particles to a sample time, ≈ 6 ns per particle per sample, is not
@@ -74,14 +78,20 @@ pub enum Observable {
     Sqw,
     /// Longitudinal current spectrum.
     Clw,
+    /// Transverse current correlation.
+    Ct,
+    /// Transverse current spectrum.
+    Ctw,
+    /// Velocity autocorrelation function.
+    Vacf,
 }
 
 impl Observable {
     /// The allowed names, for messages.
-    pub const ALLOWED: &'static str = "msd, fs, fqt, cl, sq, sqw, clw, all";
+    pub const ALLOWED: &'static str = "msd, fs, fqt, cl, sq, sqw, clw, ct, ctw, vacf, all";
 
     /// All observables.
-    pub const ALL: [Observable; 7] = [
+    pub const ALL: [Observable; 10] = [
         Observable::Msd,
         Observable::Fs,
         Observable::Fqt,
@@ -89,6 +99,9 @@ impl Observable {
         Observable::Sq,
         Observable::Sqw,
         Observable::Clw,
+        Observable::Ct,
+        Observable::Ctw,
+        Observable::Vacf,
     ];
 
     /// File stem and name.
@@ -101,6 +114,9 @@ impl Observable {
             Observable::Sq => "sq",
             Observable::Sqw => "sqw",
             Observable::Clw => "clw",
+            Observable::Ct => "ct",
+            Observable::Ctw => "ctw",
+            Observable::Vacf => "vacf",
         }
     }
 
@@ -116,9 +132,9 @@ impl Observable {
         match self {
             Observable::Msd => &["msd", "r4", "alpha2"],
             Observable::Fs => &["value", "im"],
-            Observable::Fqt | Observable::Cl => &["value", "im", "stderr"],
+            Observable::Fqt | Observable::Cl | Observable::Ct => &["value", "im", "stderr"],
             Observable::Sq => &["value", "stderr"],
-            Observable::Sqw | Observable::Clw => &["value"],
+            Observable::Sqw | Observable::Clw | Observable::Ctw | Observable::Vacf => &["value"],
         }
     }
 
@@ -218,7 +234,7 @@ pub struct Correlators {
     meta: RunMeta,
     /// Self part (msd, fs), if requested.
     pub self_part: Option<SelfCorrelator>,
-    /// Collective part (fqt, cl, sq, sqw, clw), if requested.
+    /// Collective part (fqt, cl, sq, sqw, clw, ct, ctw), if requested.
     pub collective: Option<CollectiveCorrelator>,
     /// Requests merged because they select the same vectors ([`QGrid::merge_notes`]).
     q_notes: Vec<String>,
@@ -229,16 +245,18 @@ impl Correlators {
     /// Build the requested correlators for a box of side `box_l` (validates everything).
     pub fn new(cfg: ObserveConfig, meta: RunMeta, box_l: f64) -> Result<Correlators, ObserveError> {
         use Observable::*;
-        let needs_q = [Fs, Fqt, Cl, Sq, Sqw, Clw].iter().any(|o| cfg.wants(*o));
+        let needs_q = [Fs, Fqt, Cl, Sq, Sqw, Clw, Ct, Ctw]
+            .iter()
+            .any(|o| cfg.wants(*o));
         if needs_q && cfg.q.is_empty() {
             return Err(ObserveError::range(
                 "q",
                 "(none)",
-                "at least one q > 0 for fs, fqt, cl, sq, sqw, clw",
+                "at least one q > 0 for fs, fqt, cl, sq, sqw, clw, ct, ctw",
             ));
         }
         let mut q_notes = Vec::new();
-        let self_part = if cfg.wants(Msd) || cfg.wants(Fs) {
+        let self_part = if cfg.wants(Msd) || cfg.wants(Fs) || cfg.wants(Vacf) {
             let grid = if cfg.wants(Fs) {
                 let g = QGrid::new(box_l, &cfg.q, &cfg.shell_options(cfg.self_q_cap))?;
                 q_notes = g.merge_notes();
@@ -246,26 +264,29 @@ impl Correlators {
             } else {
                 None
             };
-            Some(SelfCorrelator::new(
+            Some(SelfCorrelator::with_vacf(
                 cfg.self_part.clone(),
                 meta.n,
                 box_l,
                 grid,
+                cfg.wants(Vacf),
             )?)
         } else {
             None
         };
         let want_rho = cfg.wants(Fqt) || cfg.wants(Sq) || cfg.wants(Sqw);
         let want_cur = cfg.wants(Cl) || cfg.wants(Clw);
-        let collective = if want_rho || want_cur {
+        let want_trn = cfg.wants(Ct) || cfg.wants(Ctw);
+        let collective = if want_rho || want_cur || want_trn {
             let grid = QGrid::new(box_l, &cfg.q, &cfg.shell_options(cfg.q_cap))?;
             q_notes = grid.merge_notes();
-            Some(CollectiveCorrelator::new(
+            Some(CollectiveCorrelator::with_transverse(
                 cfg.collective.clone(),
                 meta.n,
                 grid,
                 want_rho,
                 want_cur,
+                want_trn,
             )?)
         } else {
             None
@@ -297,9 +318,7 @@ impl Correlators {
 
     /// Bytes held by the correlators (self-part origins at their maximum, collective buffers).
     pub fn memory_bytes(&self) -> usize {
-        self.self_part
-            .as_ref()
-            .map_or(0, |s| s.config().memory_bytes(self.meta.n))
+        self.self_part.as_ref().map_or(0, |s| s.memory_bytes())
             + self.collective.as_ref().map_or(0, |c| c.memory_bytes())
     }
 
@@ -321,6 +340,9 @@ impl Correlators {
                 Observable::Sq => c.and_then(|c| c.sq_rows()).map(ObservableRows::Static),
                 Observable::Sqw => c.and_then(|c| c.sqw_rows()).map(ObservableRows::Spectrum),
                 Observable::Clw => c.and_then(|c| c.clw_rows()).map(ObservableRows::Spectrum),
+                Observable::Ct => c.and_then(|c| c.ct_rows()).map(ObservableRows::Correlation),
+                Observable::Ctw => c.and_then(|c| c.ctw_rows()).map(ObservableRows::Spectrum),
+                Observable::Vacf => s.and_then(|s| s.vacf_rows()).map(ObservableRows::Vacf),
             };
             if let Some(rows) = rows {
                 out.push(ObservableResult {
@@ -356,6 +378,15 @@ impl Correlators {
             }
             Observable::Clw => {
                 "value = C_l(q,w) = int dt exp(i w t) C_l(q,t) (no 1/2pi), mirrored real FFT of Re C_l times dt"
+            }
+            Observable::Ct => {
+                "value + i im = (1/2) sum_k <jT_k(q,t0+t) jT_k(q,t0)^*>/N, jT_k = sum_j (e_k.v_j) exp(i q.r_j), e_1, e_2 orthonormal and perpendicular to q (per transverse component); mean over vectors and origins; stderr as fqt"
+            }
+            Observable::Ctw => {
+                "value = C_T(q,w) = int dt exp(i w t) C_T(q,t) (no 1/2pi), mirrored real FFT of Re C_T times dt"
+            }
+            Observable::Vacf => {
+                "value = psi(t) = <v_i(t0+t).v_i(t0)>/3, mean over particles and n_origins origins; t = 0 and the msd lag ladder; D = int_0^inf psi dt"
             }
         };
         let mut md = vec![

@@ -114,6 +114,10 @@ struct Member {
     out: usize,
     /// 1/|n| (0 for n = 0), scales n·v to q̂·v.
     inv_norm: f64,
+    /// Transverse weights ([`transverse_basis`]): e₂·v = `tb`·u + s·v_z with the group's u, s.
+    tb: f32,
+    /// 1/|e₁| and 1/|e₂| of the unnormalised transverse basis.
+    inv_t: [f64; 2],
 }
 
 /// The phase-sum kernel for a list of vector sets (one set per shell).
@@ -163,6 +167,7 @@ impl PhaseKernel {
                 });
             }
             let norm = ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) as f64).sqrt();
+            let (tb, inv_t) = transverse_basis(n);
             members.push(Member {
                 group: groups.len() - 1,
                 nz_abs: n[2].unsigned_abs() as usize,
@@ -170,6 +175,8 @@ impl PhaseKernel {
                 set,
                 out,
                 inv_norm: if norm > 0.0 { 1.0 / norm } else { 0.0 },
+                tb,
+                inv_t,
             });
         }
         PhaseKernel {
@@ -221,11 +228,46 @@ impl PhaseKernel {
         rho: &mut [C64],
         cur: &mut [C64],
     ) {
+        self.accumulate_all(pos, vel, box_l, active, rho, cur, None);
+    }
+
+    /// As [`PhaseKernel::accumulate`] with velocities, and in addition the two transverse
+    /// currents j_{T,k}(q) = Σ_j (e_k·v_j) exp(i q·r_j), k = 1, 2, into `trans[2v + k − 1]`, for
+    /// the orthonormal basis (q̂, e₁, e₂) of [`transverse_basis`]. ρ_q and j_q are bit-for-bit
+    /// those of [`PhaseKernel::accumulate`]; |j_q|² + |j_T1|² + |j_T2|² = |Σ_j v_j e^{iq·r_j}|².
+    #[allow(clippy::too_many_arguments)]
+    pub fn accumulate_transverse(
+        &self,
+        pos: &[[f64; 3]],
+        vel: &[[f64; 3]],
+        box_l: f64,
+        active: &[bool],
+        rho: &mut [C64],
+        cur: &mut [C64],
+        trans: &mut [C64],
+    ) {
+        self.accumulate_all(pos, Some(vel), box_l, active, rho, cur, Some(trans));
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn accumulate_all(
+        &self,
+        pos: &[[f64; 3]],
+        vel: Option<&[[f64; 3]]>,
+        box_l: f64,
+        active: &[bool],
+        rho: &mut [C64],
+        cur: &mut [C64],
+        trans: Option<&mut [C64]>,
+    ) {
         assert_eq!(active.len(), self.n_sets());
         assert!(rho.len() >= self.n_out);
         if let Some(v) = vel {
             assert!(cur.len() >= self.n_out);
             assert_eq!(v.len(), pos.len());
+        }
+        if let Some(t) = &trans {
+            assert!(vel.is_some() && t.len() >= 2 * self.n_out);
         }
         let on: Vec<usize> = (0..self.members.len())
             .filter(|&m| active[self.members[m].set])
@@ -254,8 +296,9 @@ impl PhaseKernel {
             on: &on,
             runs: &runs,
             np: nmax + 1,
+            trans: trans.is_some(),
         };
-        let acc = match self.path {
+        let (acc, acc_t) = match self.path {
             // SAFETY: `with_path` and `detect` only select a path this processor supports.
             #[cfg(target_arch = "x86_64")]
             SimdPath::Avx512 => unsafe { job.run_avx512() },
@@ -274,7 +317,32 @@ impl PhaseKernel {
                 o[1] += lane_sum(&a[3]) * m.inv_norm;
             }
         }
+        if let Some(tr) = trans {
+            for (a, &mi) in acc_t.iter().zip(&on) {
+                let m = &self.members[mi];
+                for k in 0..2 {
+                    let o = &mut tr[2 * m.out + k];
+                    o[0] += lane_sum(&a[2 * k]) * m.inv_t[k];
+                    o[1] += lane_sum(&a[2 * k + 1]) * m.inv_t[k];
+                }
+            }
+        }
     }
+}
+
+/// The transverse basis of the lattice vector n (n_x ≥ 0), unnormalised: for n_⊥ = (n_x, n_y) ≠ 0,
+/// e₁ = (−n_y, n_x, 0) and e₂ = n × e₁ = (−n_x n_z, −n_y n_z, n_x² + n_y²), so that
+/// e₁·v = −n_y v_x + n_x v_y (shared by the vectors of one (n_x, n_y) group) and
+/// e₂·v = −n_z (n_x v_x + n_y v_y) + (n_x² + n_y²) v_z (from the group's partial projection);
+/// for n along z, e₁ = x̂ and e₂ = ŷ. Returns the member's factor `tb` of e₂·v = tb·u + s·v_z
+/// (u = n_x v_x + n_y v_y and s = n_x² + n_y², or u = v_y and s = 0 along z) and 1/|e₁|, 1/|e₂|.
+pub fn transverse_basis(n: [i32; 3]) -> (f32, [f64; 2]) {
+    let s = (n[0] * n[0] + n[1] * n[1]) as f64;
+    if s == 0.0 {
+        return (1.0, [1.0, 1.0]);
+    }
+    let norm = (s + (n[2] * n[2]) as f64).sqrt();
+    (-(n[2] as f32), [1.0 / s.sqrt(), 1.0 / (s.sqrt() * norm)])
 }
 
 /// One value per particle of a block, single precision.
@@ -321,6 +389,8 @@ struct Job<'a> {
     runs: &'a [(usize, usize, usize)],
     /// Powers 0..np of each axis.
     np: usize,
+    /// Also the transverse currents ([`block_transverse`]).
+    trans: bool,
 }
 
 /// Per block: the powers of each axis and the group products, single precision.
@@ -368,38 +438,43 @@ impl Tables {
 impl Job<'_> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    fn run_avx512(&self) -> Vec<Acc> {
-        if self.vel.is_some() {
-            self.sums::<true, true>()
-        } else {
-            self.sums::<false, true>()
+    fn run_avx512(&self) -> (Vec<Acc>, Vec<Acc>) {
+        match (self.vel.is_some(), self.trans) {
+            (true, true) => self.sums::<true, true, true>(),
+            (true, false) => self.sums::<true, false, true>(),
+            _ => self.sums::<false, false, true>(),
         }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn run_avx2(&self) -> Vec<Acc> {
+    fn run_avx2(&self) -> (Vec<Acc>, Vec<Acc>) {
         self.run()
     }
 
-    /// The double-precision partial sums per active member (portable loops).
+    /// The double-precision partial sums per active member (portable loops): ρ and j, and
+    /// the transverse currents (empty unless requested).
     #[inline(always)]
-    fn run(&self) -> Vec<Acc> {
-        if self.vel.is_some() {
-            self.sums::<true, false>()
-        } else {
-            self.sums::<false, false>()
+    fn run(&self) -> (Vec<Acc>, Vec<Acc>) {
+        match (self.vel.is_some(), self.trans) {
+            (true, true) => self.sums::<true, true, false>(),
+            (true, false) => self.sums::<true, false, false>(),
+            _ => self.sums::<false, false, false>(),
         }
     }
 
     /// With `WIDE` the block's powers and members use the 512-bit forms ([`avx512`]); only
-    /// [`Job::run_avx512`] instantiates it.
+    /// [`Job::run_avx512`] instantiates it. With `TR` (which needs `CUR`) also the transverse
+    /// currents, by the same portable loops on every path ([`block_transverse`]).
     #[inline(always)]
-    fn sums<const CUR: bool, const WIDE: bool>(&self) -> Vec<Acc> {
+    fn sums<const CUR: bool, const TR: bool, const WIDE: bool>(&self) -> (Vec<Acc>, Vec<Acc>) {
         let np = self.np;
         let mut t = Tables::new(np);
         let mut acc: Vec<Acc> = vec![[[0.0; W]; 4]; self.on.len()];
         let mut acc32: Vec<Acc32> = vec![Aligned([[0.0; W]; 4]); self.on.len()];
+        let nt = if TR { self.on.len() } else { 0 };
+        let mut acc_t: Vec<Acc> = vec![[[0.0; W]; 4]; nt];
+        let mut acc32_t: Vec<Acc32> = vec![Aligned([[0.0; W]; 4]); nt];
         let n = self.pos.len();
         let blocks = n.div_ceil(BLOCK);
         for b in 0..blocks {
@@ -429,8 +504,15 @@ impl Job<'_> {
             }
             #[cfg(not(target_arch = "x86_64"))]
             block_members::<CUR>(self, &t, &mut acc32);
+            if TR {
+                block_transverse(self, &t, &mut acc32_t);
+            }
             if (b + 1) % FLUSH == 0 || b + 1 == blocks {
-                for (a, a32) in acc.iter_mut().zip(acc32.iter_mut()) {
+                for (a, a32) in acc
+                    .iter_mut()
+                    .zip(acc32.iter_mut())
+                    .chain(acc_t.iter_mut().zip(acc32_t.iter_mut()))
+                {
                     let narrow = a32.0.as_flattened_mut();
                     for (x, y) in a.as_flattened_mut().iter_mut().zip(narrow.iter_mut()) {
                         *x += *y as f64;
@@ -439,7 +521,7 @@ impl Job<'_> {
                 }
             }
         }
-        acc
+        (acc, acc_t)
     }
 
     /// X, Y, Z of the block's particles and their powers (padding lanes are 0).
@@ -515,6 +597,51 @@ fn block_members<const CUR: bool>(job: &Job, t: &Tables, acc32: &mut [Acc32]) {
             let (zr, fa, fb) = t.z_factors(np, m);
             let (er, ei) = gauss(&tr, &ti, &ts, zr, fa, fb);
             add_member::<CUR>(a, &er, &ei, &wxy, m.nz, &t.v[2]);
+        }
+    }
+}
+
+/// One block's contribution to the transverse partial sums (Re, Im of Σ(e₁·v)e and Σ(e₂·v)e,
+/// unnormalised, [`transverse_basis`]) of the active members. The same loops on every
+/// instruction-set path (the group product and the member's phase factor are recomputed, by
+/// the same operations as [`block_members`]).
+#[inline(always)]
+fn block_transverse(job: &Job, t: &Tables, acc32: &mut [Acc32]) {
+    let (k, np, on) = (job.k, job.np, job.on);
+    let (vx, vy, vz) = (&t.v[0], &t.v[1], &t.v[2]);
+    for &(gi, m0, m1) in job.runs {
+        let g = k.groups[gi];
+        let (tr, ti, ts, wxy) = group_product::<true>(t, np, g);
+        // e₁·v, u and s·v_z of the group ([`transverse_basis`]).
+        let (mut w1, mut svz) = (ZERO32, ZERO32);
+        let u = if g.nx == 0 && g.ny == 0 {
+            w1 = *vx;
+            *vy
+        } else {
+            let (nx, ny) = (g.nx as f32, g.ny as f32);
+            let s = nx * nx + ny * ny;
+            for l in 0..BLOCK {
+                w1[l] = nx.mul_add(vy[l], -(ny * vx[l]));
+                svz[l] = s * vz[l];
+            }
+            wxy
+        };
+        for (a, &mi) in acc32[m0..m1].iter_mut().zip(&on[m0..m1]) {
+            let m = &k.members[mi];
+            let (zr, fa, fb) = t.z_factors(np, m);
+            let (er, ei) = gauss(&tr, &ti, &ts, zr, fa, fb);
+            for l in 0..W {
+                let (mut ar, mut ai, mut br, mut bi) = (a[0][l], a[1][l], a[2][l], a[3][l]);
+                for c in 0..CH {
+                    let i = l + c * W;
+                    let w2 = m.tb.mul_add(u[i], svz[i]);
+                    ar = w1[i].mul_add(er[i], ar);
+                    ai = w1[i].mul_add(ei[i], ai);
+                    br = w2.mul_add(er[i], br);
+                    bi = w2.mul_add(ei[i], bi);
+                }
+                (a[0][l], a[1][l], a[2][l], a[3][l]) = (ar, ai, br, bi);
+            }
         }
     }
 }
@@ -895,6 +1022,39 @@ pub fn sincos_turns(u: &[f64; BLOCK]) -> (L32, L32) {
     (c, s)
 }
 
+/// Reference: the transverse currents j_{T1}, j_{T2} ([`transverse_basis`], normalised) by one
+/// `sin_cos` per particle per vector, in double precision (for tests), as `trans[2v + k − 1]`.
+pub fn direct_transverse(
+    n: &[[i32; 3]],
+    pos: &[[f64; 3]],
+    vel: &[[f64; 3]],
+    box_l: f64,
+) -> Vec<C64> {
+    let k = 2.0 * PI / box_l;
+    let mut out = vec![[0.0; 2]; 2 * n.len()];
+    for (v, nv) in n.iter().enumerate() {
+        let [a, b, c] = nv.map(|x| x as f64);
+        let (e1, e2) = if a == 0.0 && b == 0.0 {
+            ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+        } else {
+            let (s, norm) = ((a * a + b * b).sqrt(), (a * a + b * b + c * c).sqrt());
+            (
+                [-b / s, a / s, 0.0],
+                [-a * c / (s * norm), -b * c / (s * norm), s / norm],
+            )
+        };
+        for (r, u) in pos.iter().zip(vel) {
+            let (sn, cs) = (k * (a * r[0] + b * r[1] + c * r[2])).sin_cos();
+            for (kk, e) in [e1, e2].iter().enumerate() {
+                let w = e[0] * u[0] + e[1] * u[1] + e[2] * u[2];
+                out[2 * v + kk][0] += w * cs;
+                out[2 * v + kk][1] += w * sn;
+            }
+        }
+    }
+    out
+}
+
 /// Reference: ρ_q and j_q by one `sin_cos` per particle per vector (for tests and the benchmark).
 pub fn direct_sums(
     n: &[[i32; 3]],
@@ -1061,6 +1221,63 @@ mod tests {
         );
     }
 
+    /// The transverse currents against the double-precision reference, and the completeness of
+    /// the basis: |j_l|² + |j_T1|² + |j_T2|² = |Σ_j v_j e^{iq·r_j}|² (a basis that is not
+    /// orthonormal fails it by O(1)); ρ and j are unchanged by the transverse mode.
+    #[test]
+    fn transverse_currents_match_the_direct_sums() {
+        let l = 7.3;
+        let (pos, vel) = state(333, l);
+        let set = vec![
+            [0, 0, 1],
+            [0, 0, -3],
+            [1, 0, 0],
+            [0, 1, -1],
+            [2, -3, 1],
+            [2, -3, 4],
+            [3, 2, -2],
+            [0, -4, 2],
+        ];
+        let kern = PhaseKernel::new(std::slice::from_ref(&set));
+        let nv = kern.n_vectors();
+        let (mut rho, mut cur, mut tr) = (
+            vec![[0.0; 2]; nv],
+            vec![[0.0; 2]; nv],
+            vec![[0.0; 2]; 2 * nv],
+        );
+        kern.accumulate_transverse(&pos, &vel, l, &[true], &mut rho, &mut cur, &mut tr);
+        let (mut rho1, mut cur1) = (vec![[0.0; 2]; nv], vec![[0.0; 2]; nv]);
+        kern.accumulate(&pos, Some(&vel), l, &[true], &mut rho1, &mut cur1);
+        assert!(rho == rho1 && cur == cur1);
+        let t0 = direct_transverse(&set, &pos, &vel, l);
+        let (_, c0) = direct_sums(&set, &pos, &vel, l);
+        let k = 2.0 * PI / l;
+        for (v, n) in set.iter().enumerate() {
+            let roundings = (n.iter().map(|c| c.unsigned_abs()).sum::<u32>() + 6) as f64;
+            let tol = pos.len() as f64 * roundings * 2f64.powi(-24) * 3f64.sqrt();
+            for c in 0..2 {
+                for kk in 0..2 {
+                    let (a, b) = (tr[2 * v + kk][c], t0[2 * v + kk][c]);
+                    assert!((a - b).abs() < tol, "n = {n:?} T{} {c}: {a} vs {b}", kk + 1);
+                }
+            }
+            // |J|² from the Cartesian sums.
+            let mut j2 = 0.0;
+            for a in 0..3 {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (r, u) in pos.iter().zip(&vel) {
+                    let ph = k * (n[0] as f64 * r[0] + n[1] as f64 * r[1] + n[2] as f64 * r[2]);
+                    re += u[a] * ph.cos();
+                    im += u[a] * ph.sin();
+                }
+                j2 += re * re + im * im;
+            }
+            let abs2 = |z: C64| z[0] * z[0] + z[1] * z[1];
+            let parts = abs2(c0[v]) + abs2(t0[2 * v]) + abs2(t0[2 * v + 1]);
+            assert!((parts - j2).abs() < 1e-9 * j2, "n = {n:?}: {parts} vs {j2}");
+        }
+    }
+
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
         let l = 11.0;
@@ -1073,8 +1290,11 @@ mod tests {
             let k = PhaseKernel::new(std::slice::from_ref(&set)).with_path(p);
             let mut rho = vec![[0.0; 2]; k.n_vectors()];
             let mut cur = vec![[0.0; 2]; k.n_vectors()];
+            let mut tr = vec![[0.0; 2]; 2 * k.n_vectors()];
             k.accumulate(&pos, Some(&vel), l, &[true], &mut rho, &mut cur);
-            (rho, cur)
+            let (mut rho2, mut cur2) = (rho.clone(), cur.clone());
+            k.accumulate_transverse(&pos, &vel, l, &[true], &mut rho2, &mut cur2, &mut tr);
+            (rho, cur, tr)
         };
         let first = sums(paths[0]);
         for &p in &paths[1..] {

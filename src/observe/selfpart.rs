@@ -14,6 +14,9 @@
 //!   part (zero up to noise). The vectors are those of [`super::qgrid`] with their own cap
 //!   (the self part averages over N particles, so a few vectors per shell suffice); the
 //!   phases use the lattice recurrence of [`super::phase`] applied to Δr.
+//! - `vacf`:   ψ(τ) = mean over origins of (1/3N) Σ_i v_i(t₀ + τ)·v_i(t₀), the velocity
+//!   autocorrelation per Cartesian component, at τ = 0 (every origin) and on the lag ladder;
+//!   ψ(0) = T/m, and D = ∫₀^∞ ψ(τ) dτ (Green–Kubo) equals lim ⟨Δr²⟩/6τ.
 //!
 //! # Sampling plan
 //! All times are integer multiples ("ticks") of the quantum δ = `lag_min` (default 10⁻³), so
@@ -26,7 +29,8 @@
 //! ⌊lag_max/origin_dt⌋ + 1. A sample costs O(N·(1 + n_vectors)) per (origin, lag) pair due.
 //!
 //! # Memory
-//! 24·N bytes per stored origin (the unwrapped positions, f64), i.e.
+//! 24·N bytes per stored origin (the unwrapped positions, f64; 48·N with the velocities of
+//! `vacf`), i.e.
 //!
 //!   bytes ≈ 24·N·(⌊lag_max/origin_dt⌋ + 2) + 24·N (scratch) + small per-lag accumulators.
 //!
@@ -36,7 +40,7 @@
 use super::error::ObserveError;
 use super::phase::{C64, PhaseKernel};
 use super::qgrid::QGrid;
-use crate::schema::{CorrelationRows, MsdRow};
+use crate::schema::{CorrelationRows, MsdRow, VacfRow};
 use crate::sim::{Observer, Snapshot};
 
 /// Default smallest lag and tick quantum.
@@ -107,6 +111,8 @@ struct Origin {
     tick0: u64,
     next: usize,
     pos: Vec<[f64; 3]>,
+    /// Velocities at the origin (empty without `vacf`).
+    vel: Vec<[f64; 3]>,
 }
 
 /// The self-part correlator (an [`Observer`]).
@@ -129,6 +135,16 @@ pub struct SelfCorrelator {
     r4: Vec<f64>,
     /// lag-major: k * n_shells + s.
     fs_acc: Vec<C64>,
+    /// With `vacf`: Σ over origins of (1/3N) Σ_i v_i(t₀ + τ)·v_i(t₀) per lag, and at τ = 0.
+    vacf: Option<Vacf>,
+}
+
+#[derive(Debug, Default)]
+struct Vacf {
+    acc: Vec<f64>,
+    zero: f64,
+    zero_count: u64,
+    pool: Vec<Vec<[f64; 3]>>,
 }
 
 impl SelfCorrelator {
@@ -140,12 +156,29 @@ impl SelfCorrelator {
         box_l: f64,
         fs_grid: Option<QGrid>,
     ) -> Result<SelfCorrelator, ObserveError> {
+        Self::with_vacf(cfg, n, box_l, fs_grid, false)
+    }
+
+    /// As [`SelfCorrelator::new`]; `vacf` adds the velocity autocorrelation ψ(τ).
+    pub fn with_vacf(
+        cfg: SelfConfig,
+        n: usize,
+        box_l: f64,
+        fs_grid: Option<QGrid>,
+        vacf: bool,
+    ) -> Result<SelfCorrelator, ObserveError> {
         cfg.validate()?;
-        let need = cfg.memory_bytes(n);
+        let need = cfg.memory_bytes(n) * if vacf { 2 } else { 1 };
         let limit = cfg.mem_limit_mib * 1024.0 * 1024.0;
         if need as f64 > limit {
             return Err(ObserveError::Memory {
                 need_mib: need as f64 / 1048576.0,
+                what: if vacf {
+                    "positions and velocities"
+                } else {
+                    "positions"
+                },
+                bytes: if vacf { 48 } else { 24 },
                 origins: cfg.max_origins(),
                 n,
                 limit_mib: cfg.mem_limit_mib,
@@ -197,7 +230,17 @@ impl SelfCorrelator {
             r2: vec![0.0; nl],
             r4: vec![0.0; nl],
             fs_acc: vec![[0.0; 2]; nl * n_shells],
+            vacf: vacf.then(|| Vacf {
+                acc: vec![0.0; nl],
+                ..Vacf::default()
+            }),
         })
+    }
+
+    /// Bytes of the stored origins and scratch ([`SelfConfig::memory_bytes`], twice with the
+    /// velocities of `vacf`).
+    pub fn memory_bytes(&self) -> usize {
+        self.cfg.memory_bytes(self.n) * if self.vacf.is_some() { 2 } else { 1 }
     }
 
     /// The lag ladder in time units.
@@ -222,9 +265,12 @@ impl SelfCorrelator {
         t
     }
 
-    fn evaluate(&mut self, oi: usize, unwrapped: &[[f64; 3]]) {
+    fn evaluate(&mut self, oi: usize, unwrapped: &[[f64; 3]], vel: &[[f64; 3]]) {
         let o = &self.origins[oi];
         let lag = o.next;
+        if let Some(v) = &mut self.vacf {
+            v.acc[lag] += dot_mean(vel, &o.vel);
+        }
         let (mut s2, mut s4) = (0.0, 0.0);
         let want_fs = self.fs.is_some();
         for (i, (r, r0)) in unwrapped.iter().zip(&o.pos).enumerate() {
@@ -305,10 +351,43 @@ impl SelfCorrelator {
         Some(rows)
     }
 
+    /// ψ(τ) at τ = 0 and on the lag ladder ([`VacfRow`]); lags no origin reached are left out.
+    /// None without `vacf`.
+    pub fn vacf_rows(&self) -> Option<Vec<VacfRow>> {
+        let v = self.vacf.as_ref()?;
+        let mut rows = Vec::new();
+        if v.zero_count > 0 {
+            rows.push(VacfRow {
+                t: 0.0,
+                n_origins: v.zero_count,
+                value: v.zero / v.zero_count as f64,
+            });
+        }
+        let lags = self.lags();
+        for k in (0..lags.len()).filter(|&k| self.count[k] > 0) {
+            rows.push(VacfRow {
+                t: lags[k],
+                n_origins: self.count[k],
+                value: v.acc[k] / self.count[k] as f64,
+            });
+        }
+        Some(rows)
+    }
+
     /// The configuration.
     pub fn config(&self) -> &SelfConfig {
         &self.cfg
     }
+}
+
+/// (1/3N) Σ_i a_i·b_i.
+fn dot_mean(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| x[0] * y[0] + x[1] * y[1] + x[2] * y[2])
+        .sum();
+    s / (3 * a.len()) as f64
 }
 
 impl Observer for SelfCorrelator {
@@ -323,10 +402,19 @@ impl Observer for SelfCorrelator {
             let mut buf = self.pool.pop().unwrap_or_default();
             buf.clear();
             buf.extend_from_slice(snap.unwrapped);
+            let mut vbuf = Vec::new();
+            if let Some(v) = &mut self.vacf {
+                vbuf = v.pool.pop().unwrap_or_default();
+                vbuf.clear();
+                vbuf.extend_from_slice(snap.vel);
+                v.zero += dot_mean(snap.vel, snap.vel);
+                v.zero_count += 1;
+            }
             self.origins.push(Origin {
                 tick0: k,
                 next: 0,
                 pos: buf,
+                vel: vbuf,
             });
             self.next_origin += self.origin_ticks;
         }
@@ -334,12 +422,15 @@ impl Observer for SelfCorrelator {
         while oi < self.origins.len() {
             let o = &self.origins[oi];
             if o.tick0 + self.lag_ticks[o.next] == k {
-                self.evaluate(oi, snap.unwrapped);
+                self.evaluate(oi, snap.unwrapped, snap.vel);
                 let o = &mut self.origins[oi];
                 o.next += 1;
                 if o.next == self.lag_ticks.len() {
                     let o = self.origins.remove(oi);
                     self.pool.push(o.pos);
+                    if let Some(v) = &mut self.vacf {
+                        v.pool.push(o.vel);
+                    }
                     continue;
                 }
             }
