@@ -50,6 +50,7 @@
 //!   sound pole ω_s and the q → 0 sound speed from the fitted model (independent of the lag window).
 //! - [`hydro_fit`](mod@hydro_fit): Levenberg–Marquardt fit of (D_T, ν_l) to S(q,ω), or to
 //!   F(q,t) in the time domain (the exact transform of the same model).
+//! - [`shear`]: the kinematic shear viscosity ν(q) from the decay of C_T(q,t).
 
 pub mod current_fit;
 pub mod diffusion;
@@ -57,6 +58,7 @@ pub mod ensemble;
 pub mod hydro_fit;
 pub mod linear;
 pub mod relaxation;
+pub mod shear;
 pub mod sound;
 
 pub use current_fit::{
@@ -75,6 +77,9 @@ pub use hydro_fit::{
 };
 pub use linear::{LineFit, fit_line};
 pub use relaxation::{TauFit, superposition, tau_one_over_e, tau_with_errors};
+pub use shear::{
+    ShearFit, ShearOptions, shear_fit, shear_fit_window, shear_window, shear_with_errors,
+};
 pub use sound::{
     PeakFit, PeakOptions, SoundSpeedFit, SoundSpeedOptions, SoundSpeedResult, omega_max,
     omega_max_fixed, omega_max_with_errors, peak_window, sound_speed, sound_speed_with_errors,

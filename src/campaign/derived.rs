@@ -7,7 +7,9 @@
 //! `c_peak_fit` and `c_fit` (c + b q² over q ≤ [`SOUND_Q_MAX`]); from F(q,t) in the time domain
 //! (the exact transform of the S(q,ω) model, [`crate::analysis::hydro_fit_time`]) `D_T_time`
 //! and `nu_l_time` at every q ≤ [`SOUND_Q_MAX`]. With `vacf`, `D_GK` = ∫₀^t ψ dt to the last lag
-//! (Green–Kubo, [`crate::analysis::green_kubo`]), next to D. Written to `tables/derived.parquet` and
+//! (Green–Kubo, [`crate::analysis::green_kubo`]), next to D. With `ct`, `C_T0` = C_T(q,0) at
+//! every shell and `nu_T` = ν(q) from the decay of C_T(q,t) ([`crate::analysis::shear`]) at
+//! q ≤ [`SOUND_Q_MAX`]. Written to `tables/derived.parquet` and
 //! `tables/derived.md` by `campaign tables`.
 //!
 //! The estimators are those of [`crate::analysis`]: each value comes from the ensemble mean with a
@@ -22,9 +24,10 @@ use super::spec::Campaign;
 use super::store::Store;
 use crate::analysis::{
     AnalysisError, CurrentFitOptions, DiffusionOptions, Ensemble, Estimate, HydroFitOptions,
-    PeakOptions, SoundSpeedOptions, diffusion_tail_with_errors, diffusion_with_errors,
-    dispersion_with_errors, green_kubo_with_errors, hydro_fit_time_with_errors,
-    hydro_fit_with_errors, omega_max_with_errors, sound_speed_with_errors, tau_with_errors,
+    PeakOptions, ShearOptions, SoundSpeedOptions, diffusion_tail_with_errors,
+    diffusion_with_errors, dispersion_with_errors, green_kubo_with_errors,
+    hydro_fit_time_with_errors, hydro_fit_with_errors, omega_max_with_errors, shear_with_errors,
+    sound_speed_with_errors, tau_with_errors,
 };
 use crate::render;
 use crate::schema::DerivedRow;
@@ -229,6 +232,49 @@ pub fn derive_point(
                     })
                     .map_err(|e| e.to_string());
                 push("D_GK", none, r);
+            }
+            if has("ct") {
+                // ν(q) from the decay of C_T(q,t), from three collision times on (kinetic
+                // start), at the hydrodynamic shells; C_T(q,0) at every shell.
+                let opts = ShearOptions::starting_at(3.0 / crate::theory::omega_e(eta, 1.0));
+                for (qt, q, x, v) in q_curves(&paths("ct"), "t")? {
+                    let tx = x.clone();
+                    let ens = Ensemble::new(x, v);
+                    let c0 = ens.as_ref().map_err(|e| e.to_string()).and_then(|e| {
+                        let (m, s) = (e.mean(), e.sem());
+                        if e.x[0] == 0.0 {
+                            Ok((
+                                Estimate {
+                                    value: m[0],
+                                    sigma_cov: s[0],
+                                    sigma_jackknife: s[0],
+                                },
+                                "ensemble mean of C_T(q,0), standard error over runs".to_string(),
+                            ))
+                        } else {
+                            Err("no lag 0".to_string())
+                        }
+                    });
+                    push("C_T0", (qt, q), c0);
+                    if q <= SOUND_Q_MAX {
+                        let r = ens
+                            .and_then(|e| shear_with_errors(&e, q, &opts))
+                            .map(|(f, est)| {
+                                (
+                                    est,
+                                    format!(
+                                        "ln C_T = ln A - nu q^2 t on t = [{:.2}, {:.2}], A = {:.4}, chi2/dof = {:.2}",
+                                        tx[f.window.0],
+                                        tx[f.window.1 - 1],
+                                        f.amplitude,
+                                        f.chi2_per_dof
+                                    ),
+                                )
+                            })
+                            .map_err(|e| e.to_string());
+                        push("nu_T", (qt, q), r);
+                    }
+                }
             }
             if has("fs") {
                 for (qt, q, x, v) in q_curves(&paths("fs"), "t")? {

@@ -21,7 +21,7 @@ pub struct FitArgs {
     #[arg(long, default_value = "results")]
     pub results: PathBuf,
     /// Only this quantity: D, D_GK, tau, omega_max, c, omega_max_fit, c_q, c_fit, c_peak_fit, D_T, nu_l,
-    /// D_T_time or nu_l_time.
+    /// D_T_time, nu_l_time, C_T0 or nu_T.
     #[arg(long)]
     pub quantity: Option<String>,
     /// Print JSON lines instead of a table.
@@ -55,6 +55,8 @@ pub fn run(a: &FitArgs) -> Result<()> {
         "nu_l",
         "D_T_time",
         "nu_l_time",
+        "C_T0",
+        "nu_T",
     ];
     if let Some(q) = &a.quantity
         && !known.contains(&q.as_str())

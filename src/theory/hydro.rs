@@ -170,6 +170,21 @@ impl HydroModel {
     /// r_k e^{−λ_k t}/(2λ_k). F(q,0) = [`s_static`](Self::s_static). Returns NaN if two roots
     /// coincide exactly and loses digits near such a point (critical damping), 0 at q = 0.
     pub fn f_time(&self, q: f64, t: f64, d_t: f64, nu_l: f64) -> f64 {
+        self.f_time_derivative(q, t, d_t, nu_l, 0)
+    }
+
+    /// The equal-time longitudinal current C_l(q,0) = ⟨|j_l(q)|²⟩/N that the model implies,
+    /// −(1/q²) ∂²F/∂t² at t = 0 (= ∫dω/2π ω² S(q,ω)/q², by continuity). With the paper's
+    /// internal noise alone (ε = 1) it is T0/m at every q (equipartition; tested); the external
+    /// noise ξ0² adds the driven excess, which grows like 1/q² below q_c: the kicks feed the
+    /// sound mode, whose energy only viscosity and the coupling to the fast temperature
+    /// relaxation remove (issue 14: "the 1/q² excess of C_l(q,0)").
+    pub fn cl_static(&self, q: f64, d_t: f64, nu_l: f64) -> f64 {
+        -self.f_time_derivative(q, 0.0, d_t, nu_l, 2) / (q * q)
+    }
+
+    /// ∂^m F(q,t)/∂t^m of [`f_time`](Self::f_time) (term by term: (−λ_k)^m).
+    fn f_time_derivative(&self, q: f64, t: f64, d_t: f64, nu_l: f64, m: i32) -> f64 {
         if q == 0.0 {
             return 0.0;
         }
@@ -207,7 +222,7 @@ impl HydroModel {
             if d.norm() == 0.0 {
                 return f64::NAN;
             }
-            sum += p(z) / d * (-lambda * t).exp() / (lambda * 2.0);
+            sum += p(z) / d * (-lambda * t).exp() / (lambda * 2.0) * (-lambda).powi(m);
         }
         sum.re
     }
@@ -512,6 +527,34 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// C_l(q,0) of the model: T0 at every q without driving (the paper's internal noise obeys
+    /// the fluctuation–dissipation relation), the numerical ∫dω/2π C_l(q,ω) of the closed form
+    /// when driven, and a driven excess that grows like 1/q² at small q (q² × excess constant to
+    /// 2 % between q = 0.01 and 0.03).
+    #[test]
+    fn equal_time_current_is_t0_elastic_and_has_a_driven_one_over_q2_excess() {
+        for eta in [0.05, 0.2] {
+            let m = model(eta, 1.0);
+            let t = TransportTheory::Dufty.coefficients(eta, 1.0, 1.0);
+            for q in [0.05, 0.3, 1.0, 3.0] {
+                let c = m.cl_static(q, t.d_t, t.nu_l);
+                assert!((c - 1.0).abs() < 1e-9, "eta = {eta}, q = {q}: {c}");
+            }
+        }
+        let (eta, eps) = (0.2, 0.8);
+        let m = model(eta, eps);
+        let t = TransportTheory::Dufty.coefficients(eta, eps, 1.0);
+        for q in [0.3, 1.0] {
+            let f = |w: f64| m.c_l(q, w, t.d_t, t.nu_l);
+            let num = integrate_real_line(&f, 1.0, 400, 1e-12) / (2.0 * std::f64::consts::PI);
+            let c = m.cl_static(q, t.d_t, t.nu_l);
+            assert!((c / num - 1.0).abs() < 1e-6, "q = {q}: {c} against {num}");
+        }
+        let ex = |q: f64| (m.cl_static(q, t.d_t, t.nu_l) - 1.0) * q * q;
+        let (a, b) = (ex(0.01), ex(0.03));
+        assert!(a > 0.0 && (a / b - 1.0).abs() < 0.02, "{a} {b}");
     }
 
     #[test]

@@ -12,7 +12,8 @@
 //! | [`enskog`] | elastic Enskog η_s, ζ, λ and the Yeh–Hummer correction of D | §6 |
 //! | [`diffusion`] | self-diffusion: Enskog elastic, Enskog driven, Garzó | §4 |
 //! | [`structure`] | Percus–Yevick static structure factor | §6 |
-//! | [`hydro`] | fluctuating hydrodynamics: S(q,ω), C_l(q,ω), poles | §5 |
+//! | [`hydro`] | fluctuating hydrodynamics: S(q,ω), C_l(q,ω), poles, C_l(q,0) | §5 |
+//! | [`transverse`] | transverse current C_T(q,0), C_T(q,t) for global and local pairs | — (derived in the module) |
 //!
 //! Each labelled theory is its own function; they are not mutually consistent (theory.md, preamble).
 
@@ -25,6 +26,7 @@ pub mod sound;
 pub mod state;
 pub mod structure;
 pub mod transport;
+pub mod transverse;
 
 pub use basics::*;
 pub use crossover::q_c;
