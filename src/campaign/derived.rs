@@ -4,7 +4,8 @@
 //! theory it is compared with in the paper. From C_l(q,t) in the time domain
 //! ([`crate::analysis::current_fit`], independent of the lag window): `omega_max_fit` (peak of the
 //! fitted spectrum) and `c_q` = ω_s/q (the sound pole) at every q, and their q → 0 limits
-//! `c_peak_fit` and `c_fit` (c + b q² over q ≤ [`SOUND_Q_MAX`]); from F(q,t) in the time domain
+//! `c_peak_fit` and `c_fit` (c + b q² over the shells with q ℓ ≤ [`HYDRO_QL`], [`sound_q_max`]);
+//! from F(q,t) in the time domain
 //! (the exact transform of the S(q,ω) model, [`crate::analysis::hydro_fit_time`]) `D_T_time`
 //! and `nu_l_time` at every q ≤ [`SOUND_Q_MAX`]. With `vacf`, `D_GK` = ∫₀^t ψ dt to the last lag
 //! (Green–Kubo, [`crate::analysis::green_kubo`]), next to D. With `ct`, `C_T0` = C_T(q,0) at
@@ -35,9 +36,23 @@ use crate::theory::hydro::HydroModel;
 use crate::theory::transport::TransportTheory;
 use std::path::{Path, PathBuf};
 
-/// Largest q of the q → 0 limits of the sound speed from the C_l(q,t) fits (a·q ≤ 1, as for the
-/// raw c).
+/// Largest q of the time-domain fits of F(q,t) and of the raw c (a·q ≤ 1).
 pub const SOUND_Q_MAX: f64 = 1.0;
+
+/// The hydrodynamic criterion of the q → 0 limits `c_fit`, `c_peak_fit`: shells with
+/// q ℓ ≤ `HYDRO_QL`, ℓ the Enskog mean free path ([`crate::theory::mean_free_path`]).
+/// With the whole range a·q ≤ 1 the elastic limit at η = 0.1 read 1.993 ± 0.008 against the
+/// adiabatic 1.932 (+3.1 %, 32 runs of N = 10⁴; q ℓ up to 0.9, where the Burnett dispersion
+/// is no longer c + b q²), with q ℓ ≤ 0.5 it reads within 1 % of it (results/paper/report.md).
+pub const HYDRO_QL: f64 = 0.5;
+
+/// Fewest shells for the q → 0 limit c + b q².
+pub const SOUND_MIN_SHELLS: usize = 3;
+
+/// Largest q of the q → 0 limits of the sound speed at η: min(1, `HYDRO_QL`/ℓ).
+pub fn sound_q_max(eta: f64) -> f64 {
+    SOUND_Q_MAX.min(HYDRO_QL / crate::theory::mean_free_path(eta, 1.0))
+}
 
 /// The hydrodynamic model of a state point, with a campaign error naming it.
 pub(crate) fn hydro_model(eta: f64, eps: f64) -> Result<HydroModel, CampaignError> {
@@ -339,7 +354,8 @@ pub fn derive_point(
                     }
                 }
                 let opts = CurrentFitOptions::default();
-                match dispersion_with_errors(&qs, &ens, &opts, SOUND_Q_MAX) {
+                let q_lim = sound_q_max(eta);
+                match dispersion_with_errors(&qs, &ens, &opts, q_lim) {
                     Ok(d) => {
                         for (r, &key) in d.fits.iter().zip(&keys) {
                             let (fit, peak, pole) = match r {
@@ -366,10 +382,18 @@ pub fn derive_point(
                             push("c_q", key, Ok((per_q(pole), note)));
                         }
                         let note = format!(
-                            "q -> 0 limit c + b q^2 over q = [{:.3}, {:.3}] ({} q)",
+                            "q -> 0 limit c + b q^2 over q = [{:.3}, {:.3}] ({} q; rule q l <= {HYDRO_QL}: q <= {q_lim:.3})",
                             d.q_range.0, d.q_range.1, d.n_q
                         );
+                        let few = d.n_q < SOUND_MIN_SHELLS;
                         let limit = |r: Result<Estimate, AnalysisError>, what: &str| {
+                            if few {
+                                return Err(format!(
+                                    "{what}: only {} shell(s) with q l <= {HYDRO_QL} (q <= {q_lim:.3}, mean free path {:.3}), need {SOUND_MIN_SHELLS}: the box is too small for the hydrodynamic limit",
+                                    d.n_q,
+                                    crate::theory::mean_free_path(eta, 1.0)
+                                ));
+                            }
                             r.map(|e| (e, format!("{what}: {note}")))
                                 .map_err(|e| e.to_string())
                         };

@@ -187,8 +187,11 @@ fn sound_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperEr
          ω_max = c q through the origin of the peak of the transformed C_l(q,ω) over q ≤ 1. \
          **fit**: C_l(q,t) fitted in the time domain by the sound pair and the heat mode \
          (`analysis::current_fit`, independent of the lag window once C_l has decayed), c from the \
-         q → 0 limit c + b q² over q ≤ 1 of the sound pole ω_s/q (c pole) and of the fitted \
-         spectrum's peak ω_max/q (c peak). Jackknife errors over the runs.\n"
+         q → 0 limit c + b q² of the sound pole ω_s/q (c pole) and of the fitted spectrum's peak \
+         ω_max/q (c peak) over the hydrodynamic shells, q ℓ ≤ 0.5 with ℓ the Enskog mean free \
+         path (and q ≤ 1; at least 3 shells, otherwise the box is too small and the cell says so). \
+         At ε = 1 the limit is the adiabatic sound speed, Eq. (c2) with Carnahan–Starling. \
+         Jackknife errors over the runs.\n"
     );
     let mut t = Twin::new(
         &[

@@ -46,6 +46,13 @@ pub fn omega_e(eta: f64, temperature: f64) -> f64 {
     4.0 * PI * chi(eta) * number_density(eta) * (temperature / PI).sqrt()
 }
 
+/// Enskog mean free path ℓ = v̄/ω_E with the mean speed v̄ = √(8T/(π m)): the length below which
+/// the fluid is not hydrodynamic (ℓ = 2.07 / 0.904 / 0.335 at η = 0.05 / 0.1 / 0.2, T = 1);
+/// independent of T.
+pub fn mean_free_path(eta: f64, temperature: f64) -> f64 {
+    (8.0 * temperature / PI).sqrt() / omega_e(eta, temperature)
+}
+
 /// Driving strength that holds the temperature T in the Enskog approximation,
 /// ξ0² = (1 − ε²) ω_E T/(3m) (methods.md §1(b); Γ0 = m ξ0²).
 pub fn xi0_sq(eta: f64, eps: f64, temperature: f64) -> f64 {
@@ -135,6 +142,10 @@ mod tests {
             assert!(close(dchi_deta(eta), dc, 5e-7));
             assert!(close(n_dlnchi_dn(eta), nl, 5e-6));
             assert!(close(omega_e(eta, 1.0), w, 5e-6));
+            // ℓ = √(8/π)/ω_E, independent of T (both scale as √T).
+            let l = (8.0 / PI).sqrt() / w;
+            assert!(close(mean_free_path(eta, 1.0), l, 5e-6));
+            assert!(close(mean_free_path(eta, 2.5), l, 5e-6));
         }
     }
 
