@@ -1,38 +1,37 @@
 //! The driven transverse current against its closed form (issue 14): for the paper's global
 //! pairs, C_T(q,0) = T + ξ0²/(2 ν q²) (`theory::transverse`), with ν measured from the decay of
-//! the same C_T(q,t) (`analysis::shear`), so there is no free parameter.
+//! the same C_T(q,t) (`analysis::shear`), so there is no free parameter; for local pairs the
+//! excess is gone and the engine's books close.
 
-use granfluid::analysis::{Ensemble, ShearOptions, shear_with_errors};
+use granfluid::analysis::{Ensemble, Estimate, ShearOptions, shear_with_errors};
 use granfluid::observe::{Correlators, Observable, ObserveConfig, RunMeta};
-use granfluid::sim::{Phases, SimParams, run_phases};
-use granfluid::theory::transverse::{Pairing, ct_static};
+use granfluid::sim::drive::Pairing;
+use granfluid::sim::{Phases, RunSummary, SimParams, run_phases};
+use granfluid::theory::transverse::{Pairing as TheoryPairing, ct_static};
 use rayon::prelude::*;
 
 /// One shell of one run: (exact q, lags, C_T).
 type Curve = (f64, Vec<f64>, Vec<f64>);
 
-/// η = 0.2, ε = 0.8, N = 2000 (box L = 17.4, smallest shell q = 0.362), 8 runs of 20 elastic +
+/// One run: the summary and its C_T curves.
+type Run = (RunSummary, Vec<Curve>);
+
+/// η = 0.2, ε = 0.8, N = 2000 (box L = 17.4, smallest shell q = 0.362): 8 runs of 20 elastic +
 /// 50 driven + 100 production time units (the slowest transverse mode relaxes in
-/// 1/(2νq²) ≈ 4.5 units). At the four pure shells q = 0.36 … 0.72 the measured C_T(q,0) (mean
-/// over runs, standard error σ_C with 7 degrees of freedom) must equal
-/// T + ξ0²/(2 ν(q) q²), T the runs' mean temperature and ν(q) the fitted decay of the same runs
-/// (jackknife error σ_ν, propagated into the excess as excess·σ_ν/ν), within
-/// 3·√(σ_C² + σ_excess²) × 1.2 (the Student-t factor for 7 degrees of freedom at the 3σ level).
-/// The excess is 0.7–2.6 T here, so a theory that missed the 1/q² law or the factor 2 would
-/// fail by many σ. Measured (seeds 900–907): C_T = 3.31 ± 0.12 against 3.24 at q = 0.362,
-/// 2.334 ± 0.034 against 2.293 at q = 0.512, 1.92 ± 0.05 / 1.87 and 1.68 ± 0.04 / 1.71 above;
-/// ν(q) = 0.81–0.99 (elastic, same N: 0.92–1.09). 12 s on 2 cores.
-#[test]
-fn driven_transverse_current_has_the_closed_form_excess() {
-    let (n, eta, eps) = (2000, 0.2, 0.8);
-    let qs = [0.36, 0.51, 0.63, 0.72];
-    let runs: Vec<(f64, Vec<Curve>)> = (0..8u64)
+/// 1/(2νq²) ≈ 4.5 units), C_T(q,t) at the four pure shells q = 0.36 … 0.72.
+const QS: [f64; 4] = [0.36, 0.51, 0.63, 0.72];
+const STATE: (usize, f64, f64) = (2000, 0.2, 0.8);
+
+fn runs(pairing: Pairing, seed0: u64) -> Vec<Run> {
+    let (n, eta, eps) = STATE;
+    (0..8u64)
         .into_par_iter()
         .map(|r| {
-            let seed = 900 + r;
-            let p = SimParams::new(n, eta, eps, seed);
+            let seed = seed0 + r;
+            let mut p = SimParams::new(n, eta, eps, seed);
+            p.pairing = pairing;
             let phases = Phases::new(20.0, 50.0, 100.0);
-            let mut cfg = ObserveConfig::new(vec![Observable::Ct], qs.to_vec(), 100.0);
+            let mut cfg = ObserveConfig::new(vec![Observable::Ct], QS.to_vec(), 100.0);
             cfg.collective.sample_dt = 0.1;
             cfg.collective.max_lag = 10.0;
             cfg.collective.max_lag_cap = 20.0;
@@ -53,7 +52,7 @@ fn driven_transverse_current_has_the_closed_form_excess() {
                 t.f64_column("t").unwrap(),
                 t.f64_column("value").unwrap(),
             );
-            let curves = qs
+            let curves = QS
                 .iter()
                 .map(|&q| {
                     let idx: Vec<usize> = (0..qt.len()).filter(|&i| qt[i] == q).collect();
@@ -64,29 +63,90 @@ fn driven_transverse_current_has_the_closed_form_excess() {
                     )
                 })
                 .collect();
-            (out.summary.temperature, curves)
+            (out.summary, curves)
         })
-        .collect();
-    let t_mean = runs.iter().map(|r| r.0).sum::<f64>() / runs.len() as f64;
-    let opts = ShearOptions::starting_at(3.0 / granfluid::theory::omega_e(eta, 1.0));
+        .collect()
+}
+
+/// Per shell: (q, C_T(q,0), its standard error over the runs, ν(q) with errors).
+fn shells(runs: &[Run]) -> Vec<(f64, f64, f64, Estimate)> {
+    let opts = ShearOptions::starting_at(3.0 / granfluid::theory::omega_e(STATE.1, 1.0));
+    (0..QS.len())
+        .map(|k| {
+            let q = runs[0].1[k].0;
+            let x = runs[0].1[k].1.clone();
+            let ens = Ensemble::new(x, runs.iter().map(|r| r.1[k].2.clone()).collect()).unwrap();
+            let (_, nu) = shear_with_errors(&ens, q, &opts).unwrap();
+            (q, ens.mean()[0], ens.sem()[0], nu)
+        })
+        .collect()
+}
+
+fn mean_temperature(runs: &[Run]) -> f64 {
+    runs.iter().map(|r| r.0.temperature).sum::<f64>() / runs.len() as f64
+}
+
+/// The paper's global pairs: at the four shells the measured C_T(q,0) (mean over runs, standard
+/// error σ_C with 7 degrees of freedom) must equal T + ξ0²/(2 ν(q) q²), T the runs' mean
+/// temperature and ν(q) the fitted decay of the same runs (jackknife error σ_ν, propagated into
+/// the excess as excess·σ_ν/ν), within 3·√(σ_C² + σ_excess²) × 1.2 (the Student-t factor for 7
+/// degrees of freedom at the 3σ level). The excess is 0.7–2.6 T here, so a theory that missed
+/// the 1/q² law or the factor 2 would fail by many σ. Measured (seeds 900–907): C_T = 3.31 ± 0.12
+/// against 3.24 at q = 0.362, 2.334 ± 0.034 against 2.293 at q = 0.512, 1.92 ± 0.05 / 1.87 and
+/// 1.68 ± 0.04 / 1.71 above; ν(q) = 0.81–0.99 (elastic, same N: 0.92–1.09). 12 s on 2 cores.
+#[test]
+fn driven_transverse_current_has_the_closed_form_excess() {
+    let runs = runs(Pairing::Global, 900);
+    let t_mean = mean_temperature(&runs);
     // The driving strength the runs used (the paper's ξ0² at the target T = 1).
-    let xi = SimParams::new(n, eta, eps, 0).xi0_sq_value();
-    for (k, q_req) in qs.iter().enumerate() {
-        let q = runs[0].1[k].0;
-        let x = runs[0].1[k].1.clone();
-        let ens = Ensemble::new(x, runs.iter().map(|r| r.1[k].2.clone()).collect()).unwrap();
-        let (c0, s0) = (ens.mean()[0], ens.sem()[0]);
-        let (_, nu) = shear_with_errors(&ens, q, &opts).unwrap();
-        let theory = ct_static(t_mean, xi, nu.value, Pairing::Global, q);
+    let xi = SimParams::new(STATE.0, STATE.1, STATE.2, 0).xi0_sq_value();
+    for (q, c0, s0, nu) in shells(&runs) {
+        let theory = ct_static(t_mean, xi, nu.value, TheoryPairing::Global, q);
         let excess = theory - t_mean;
         let sigma = s0.hypot(excess * nu.sigma_jackknife / nu.value);
         println!(
-            "q = {q:.3} (requested {q_req}): C_T(q,0) = {c0:.4} ± {s0:.4}, nu = {:.4} ± {:.4}, closed form {theory:.4} (excess {excess:.3})",
+            "q = {q:.3}: C_T(q,0) = {c0:.4} ± {s0:.4}, nu = {:.4} ± {:.4}, closed form {theory:.4} (excess {excess:.3})",
             nu.value, nu.sigma_jackknife
         );
         assert!(
             (c0 - theory).abs() < 3.0 * 1.2 * sigma,
             "q = {q}: measured {c0} ± {s0}, closed form {theory} ± {sigma}"
+        );
+    }
+}
+
+/// Local pairs (`pairing = "local"`, the same state and seeds): every kick's partner is the
+/// nearest neighbour within the 3×3×3 block of cells (largest separation < 2√3 s, s the cell side
+/// 1.021 here; the root-mean-square separation between the contact distance 1 and 1.5); total
+/// momentum stays at round-off (< 10⁻¹⁰) and the energy books close (< 10⁻⁹) as for global pairs;
+/// T within 2 % of the target 1. The long-wavelength excess of global pairs is gone: at every
+/// shell |C_T(q,0) − T| < 3.6 σ_C + 0.1, while the global excess there is 0.7–2.6 T (a partner
+/// chosen at random over the box would fail at once). The closed form's flat local excess
+/// ξ0²⟨d²⟩/(12ν) ≈ 0.07 T is not seen: measured C_T(q,0) − T = −0.05 ± 0.03, −0.015 ± 0.018,
+/// −0.05 ± 0.02, +0.01 ± 0.02 (seed 77 probe, 10 runs), i.e. the inelastic collisions' own
+/// noise is below the fluctuation–dissipation value 2νTq² by a few per cent (open, issue 14).
+#[test]
+fn local_pairs_conserve_momentum_locally_and_remove_the_excess() {
+    let runs = runs(Pairing::Local, 900);
+    let side = SimParams::new(STATE.0, STATE.1, STATE.2, 0).box_side() / 17.0;
+    for (s, _) in &runs {
+        let d_max = s.kick_d_max.expect("local pairing reports its separations");
+        let d_rms = s.kick_d2_mean.unwrap().sqrt();
+        assert!(d_max < 2.0 * 3f64.sqrt() * side, "d_max = {d_max}");
+        assert!((1.0..1.5).contains(&d_rms), "d_rms = {d_rms}");
+        assert!(s.momentum_max_abs < 1e-10, "{}", s.momentum_max_abs);
+        assert!(s.energy_books_error < 1e-9, "{}", s.energy_books_error);
+        assert!((s.temperature - 1.0).abs() < 0.02, "T = {}", s.temperature);
+    }
+    let t_mean = mean_temperature(&runs);
+    for (q, c0, s0, nu) in shells(&runs) {
+        println!(
+            "q = {q:.3}: C_T(q,0) = {c0:.4} ± {s0:.4}, T = {t_mean:.4}, nu = {:.4} ± {:.4}",
+            nu.value, nu.sigma_jackknife
+        );
+        assert!(
+            (c0 - t_mean).abs() < 3.6 * s0 + 0.1,
+            "q = {q}: C_T(q,0) = {c0} ± {s0}, T = {t_mean}"
         );
     }
 }

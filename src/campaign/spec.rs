@@ -60,6 +60,7 @@ struct RawDriving {
     drive: Option<bool>,
     f_dr: Option<Spanned<f64>>,
     xi0_sq: Option<Spanned<f64>>,
+    pairing: Option<crate::sim::drive::Pairing>,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -80,6 +81,9 @@ pub struct Driving {
     pub f_dr: Option<f64>,
     /// Driving strength; `None` = the Enskog value for each (η, ε).
     pub xi0_sq: Option<f64>,
+    /// How kicks choose their pairs: "global" (default, the paper's) or "local".
+    #[serde(default, skip_serializing_if = "crate::sim::drive::Pairing::is_global")]
+    pub pairing: crate::sim::drive::Pairing,
 }
 
 /// Engine settings of a campaign.
@@ -330,6 +334,7 @@ impl Campaign {
                 drive,
                 f_dr,
                 xi0_sq,
+                pairing: raw.driving.pairing.unwrap_or_default(),
             },
             engine: EngineSettings {
                 delta,
@@ -423,6 +428,7 @@ impl Campaign {
         p.drive = self.driving.drive;
         p.f_dr = self.driving.f_dr;
         p.xi0_sq = self.driving.xi0_sq;
+        p.pairing = self.driving.pairing;
         p
     }
 

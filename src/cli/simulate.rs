@@ -5,6 +5,7 @@ use clap::Args;
 use granfluid::campaign::plan::Task;
 use granfluid::campaign::runner::{RunSpec, execute_run, provenance};
 use granfluid::campaign::store::{RunConfig, RunRecord, RunTimings, write_run_folder};
+use granfluid::sim::drive::Pairing;
 use granfluid::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
 use granfluid::sim::{
     Dissipation, KernelKind, Phases, QueueKind, RunSummary, SimParams, run_phases,
@@ -50,6 +51,10 @@ pub struct SimulateArgs {
     /// Switch driving off (free cooling after the equilibration).
     #[arg(long = "no-drive")]
     pub no_drive: bool,
+    /// How kicks choose their pairs: `global` (pairs fixed at random over the box, the paper's)
+    /// or `local` (a random particle and its nearest neighbour at the time of the kick).
+    #[arg(long, value_enum, default_value_t = Pairing::Global)]
+    pub pairing: Pairing,
     /// Dissipation rule: `hull` (virtual hulls) or `tc` (Luding–McNamara TC model).
     #[arg(long, value_enum, default_value_t = Dissipation::Hull)]
     pub dissipation: Dissipation,
@@ -88,6 +93,7 @@ impl SimulateArgs {
         p.f_dr = self.f_dr;
         p.xi0_sq = self.xi0_sq;
         p.drive = !self.no_drive;
+        p.pairing = self.pairing;
         p.dissipation = self.dissipation;
         p.tc_time = self.tc_time;
         p.sync_dt = self.sync_dt;

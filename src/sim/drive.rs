@@ -4,10 +4,43 @@
 //! R = (N/2) f_Dr; a kick adds Δv to one partner and −Δv to the other, with Δv ~ N(0, v_Dr² I₃)
 //! and v_Dr² f_Dr = ξ0², so that the noise has the paper's correlation
 //! ⟨ξ_i ξ_j⟩ = ξ0² (δ_ij − δ_j,p(i)) δ(t − t′) and the total momentum is conserved at every kick.
+//!
+//! [`Pairing::Local`] (issue 14; the paper's "pairs of neighbouring particles", not pursued
+//! there) keeps the rate and the kick distribution but pairs a uniformly drawn particle with its
+//! nearest neighbour at the time of the kick (the engine finds it in the 3×3×3 block of cells,
+//! `Engine::local_pair`), so that momentum is conserved on the scale of the particle spacing.
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp1, StandardNormal};
+
+/// How a kick chooses its pair.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Pairing {
+    /// One of the N/2 pairs fixed at random over the box at the start (the paper's model).
+    #[default]
+    Global,
+    /// A uniformly drawn particle and its nearest neighbour at the time of the kick.
+    Local,
+}
+
+impl Pairing {
+    /// True for the default (serialised only when not global, so that old outputs keep their bytes).
+    pub fn is_global(&self) -> bool {
+        *self == Pairing::Global
+    }
+}
 
 /// The strength and rate of an active driving.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,8 +58,10 @@ pub struct Drive {
 /// The pairs, their random stream and the time of the next kick.
 #[derive(Debug, Clone)]
 pub struct PairDriving {
-    /// The fixed pairs (i, p(i)); every particle is in exactly one.
+    /// The fixed pairs (i, p(i)); every particle is in exactly one (used with global pairing).
     pub pairs: Vec<[u32; 2]>,
+    /// How a kick chooses its pair.
+    pub pairing: Pairing,
     /// Kick times, pairs and increments, in this order of draws per kick.
     rng: ChaCha8Rng,
     /// Strength and rate, `None` when the driving is off.
@@ -37,9 +72,10 @@ pub struct PairDriving {
 
 impl PairDriving {
     /// Driving switched off, with its pairs and random stream.
-    pub fn new(pairs: Vec<[u32; 2]>, rng: ChaCha8Rng) -> Self {
+    pub fn new(pairs: Vec<[u32; 2]>, pairing: Pairing, rng: ChaCha8Rng) -> Self {
         PairDriving {
             pairs,
+            pairing,
             rng,
             drive: None,
             next_kick: f64::INFINITY,
@@ -83,16 +119,25 @@ impl PairDriving {
         }
     }
 
-    /// Draw the pair and the increment Δv of the kick due now: (a, b, Δv), to be applied as
-    /// v_a += Δv, v_b −= Δv.
-    pub fn draw_kick(&mut self) -> (usize, usize, [f64; 3]) {
-        let v_dr = self.drive.as_ref().expect("kick without driving").v_dr;
+    /// Draw one of the fixed pairs (global pairing): (a, b).
+    pub fn draw_global_pair(&mut self) -> (usize, usize) {
         let k = self.rng.random_range(0..self.pairs.len());
         let [a, b] = self.pairs[k];
-        let dv: [f64; 3] = std::array::from_fn(|_| {
+        (a as usize, b as usize)
+    }
+
+    /// Draw an index uniformly in 0..len (the kicked particle of local pairing).
+    pub fn draw_index(&mut self, len: usize) -> usize {
+        self.rng.random_range(0..len)
+    }
+
+    /// Draw the increment Δv of the kick due now (after its pair), to be applied as
+    /// v_a += Δv, v_b −= Δv.
+    pub fn draw_dv(&mut self) -> [f64; 3] {
+        let v_dr = self.drive.as_ref().expect("kick without driving").v_dr;
+        std::array::from_fn(|_| {
             let z: f64 = StandardNormal.sample(&mut self.rng);
             v_dr * z
-        });
-        (a as usize, b as usize, dv)
+        })
     }
 }

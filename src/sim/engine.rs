@@ -128,7 +128,7 @@ impl Engine {
             cells,
             queue,
             queue_keys: vec![f64::INFINITY; n + 1],
-            driving: PairDriving::new(pairs, seeded(stream::KICKS)),
+            driving: PairDriving::new(pairs, params.pairing, seeded(stream::KICKS)),
             t_now: 0.0,
             t_origin: 0.0,
             t_end: f64::INFINITY,

@@ -3,6 +3,7 @@
 //! [`super::rules`] and [`super::drive`].
 
 use super::cells::unpack;
+use super::drive::Pairing;
 use super::engine::Engine;
 use super::particle::{PairKind, Scheduled, dot, sub};
 use super::rules::{Contact, apply_normal_impulse};
@@ -126,11 +127,47 @@ impl Engine {
         }
     }
 
+    /// Local pairing: a uniformly drawn particle a and its nearest neighbour b at time t, found
+    /// among the particles of the 3×3×3 block of cells around a (so |r_ab| < 2√3 s, s the cell
+    /// side, and in practice the nearest-neighbour distance); a is redrawn while its block holds
+    /// no other particle.
+    pub(super) fn local_pair(&mut self, t: f64) -> (usize, usize) {
+        loop {
+            let a = self.driving.draw_index(self.n);
+            let ra = self.particles[a].position_at(t);
+            let nc = self
+                .cells
+                .gather27(self.particles[a].cell, &mut self.candidates);
+            let mut best = (f64::INFINITY, usize::MAX);
+            for &j in &self.candidates[..nc] {
+                let j = j as usize;
+                if j == a {
+                    continue;
+                }
+                let d = self.geom.separation(ra, self.particles[j].position_at(t));
+                let d2 = dot(d, d);
+                if d2 < best.0 {
+                    best = (d2, j);
+                }
+            }
+            if best.1 != usize::MAX {
+                self.stats.kick_d2_sum += best.0;
+                self.stats.kick_d_max = self.stats.kick_d_max.max(best.0.sqrt());
+                return (a, best.1);
+            }
+            self.stats.kick_redraws += 1;
+        }
+    }
+
     /// One pair kick at time t: v_a += Δv, v_b −= Δv with Δv ~ N(0, v_Dr² I₃).
     pub(super) fn kick(&mut self, t: f64) {
         self.t_now = t;
         self.stats.kicks += 1;
-        let (a, b, dv) = self.driving.draw_kick();
+        let (a, b) = match self.driving.pairing {
+            Pairing::Global => self.driving.draw_global_pair(),
+            Pairing::Local => self.local_pair(t),
+        };
+        let dv = self.driving.draw_dv();
         self.particles[a].stream_to(t);
         self.particles[b].stream_to(t);
         let g = sub(self.particles[a].v, self.particles[b].v);

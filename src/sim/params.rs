@@ -76,6 +76,9 @@ pub struct SimParams {
     pub f_dr: Option<f64>,
     /// Driving strength ξ0²; `None` = the Enskog value (1 − ε²) ω_E T/(3m) with T = 1.
     pub xi0_sq: Option<f64>,
+    /// How kicks choose their pairs (default global, the paper's; [`super::drive::Pairing`]).
+    #[serde(default, skip_serializing_if = "super::drive::Pairing::is_global")]
+    pub pairing: super::drive::Pairing,
     /// Interval between synchronisation points (rebasing, scalar samples); default 1.
     pub sync_dt: f64,
     /// Event queue.
@@ -98,6 +101,7 @@ impl SimParams {
             drive: true,
             f_dr: None,
             xi0_sq: None,
+            pairing: super::drive::Pairing::Global,
             sync_dt: DEFAULT_SYNC_DT,
             queue: QueueKind::Calendar,
             kernel: KernelKind::Auto,

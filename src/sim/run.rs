@@ -91,6 +91,16 @@ pub struct RunSummary {
     pub crossings: u64,
     /// Pair kicks in production.
     pub kicks: u64,
+    /// How kicks chose their pairs (written only when not global).
+    #[serde(default, skip_serializing_if = "super::drive::Pairing::is_global")]
+    pub pairing: super::drive::Pairing,
+    /// Local pairing: mean squared separation ⟨d²⟩ of the kicked pairs in production (for the
+    /// pair factor 1 − ⟨sin qd/qd⟩ of `theory::transverse`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kick_d2_mean: Option<f64>,
+    /// Local pairing: the largest separation of a kicked pair in production.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kick_d_max: Option<f64>,
     /// Stale predictions popped in production.
     pub invalid: u64,
     /// Wall-clock seconds of production.
@@ -287,6 +297,11 @@ pub fn run_phases_with(
         hull_exits: s.hull_exits,
         crossings: s.crossings,
         kicks: s.kicks,
+        pairing: params.pairing,
+        kick_d2_mean: (params.pairing == super::drive::Pairing::Local && s.kicks > 0)
+            .then(|| s.kick_d2_sum / s.kicks as f64),
+        kick_d_max: (params.pairing == super::drive::Pairing::Local && s.kicks > 0)
+            .then_some(s.kick_d_max),
         invalid: s.invalid,
         wall_s,
         wall_total_s: start.elapsed().as_secs_f64(),

@@ -3,6 +3,14 @@
 
 use serde::{Deserialize, Serialize};
 
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+fn is_zero_u64(x: &u64) -> bool {
+    *x == 0
+}
+
 /// Counters and integrals of one phase (reset at the start of each phase).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PhaseStats {
@@ -16,6 +24,16 @@ pub struct PhaseStats {
     pub crossings: u64,
     /// Pair kicks of the driving.
     pub kicks: u64,
+    /// With local pairing: Σ d² of the kicked pairs' separations (written only when non-zero).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub kick_d2_sum: f64,
+    /// With local pairing: the largest separation of a kicked pair.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub kick_d_max: f64,
+    /// With local pairing: kicked particles redrawn because no other particle was in their
+    /// block of 3×3×3 cells.
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
+    pub kick_redraws: u64,
     /// Popped predictions found stale (partner changed since) and re-predicted.
     pub invalid: u64,
     /// Synchronisation points (rebasing, scalar samples).
