@@ -5,6 +5,7 @@
 
 use granfluid::analysis::{Ensemble, Estimate, ShearOptions, shear_with_errors};
 use granfluid::observe::{Correlators, Observable, ObserveConfig, RunMeta};
+use granfluid::sim::cells::CellList;
 use granfluid::sim::drive::Pairing;
 use granfluid::sim::{Phases, RunSummary, SimParams, run_phases};
 use granfluid::theory::transverse::{Pairing as TheoryPairing, ct_static};
@@ -116,8 +117,8 @@ fn driven_transverse_current_has_the_closed_form_excess() {
 }
 
 /// Local pairs (`pairing = "local"`, the same state and seeds): every kick's partner is the
-/// nearest neighbour within the 3×3×3 block of cells (largest separation < 2√3 s, s the cell side
-/// 1.021 here; the root-mean-square separation between the contact distance 1 and 1.5); total
+/// nearest particle within the 3×3×3 block of cells (largest separation < 2√3 s, s the cell side
+/// 1.021 here; root-mean-square separation < 1.5, no redraws at this density); total
 /// momentum stays at round-off (< 10⁻¹⁰) and the energy books close (< 10⁻⁹) as for global pairs;
 /// T within 2 % of the target 1. The long-wavelength excess of global pairs is gone: at every
 /// shell |C_T(q,0) − T| < 3.6 σ_C + 0.1, while the global excess there is 0.7–2.6 T (a partner
@@ -128,12 +129,19 @@ fn driven_transverse_current_has_the_closed_form_excess() {
 #[test]
 fn local_pairs_conserve_momentum_locally_and_remove_the_excess() {
     let runs = runs(Pairing::Local, 900);
-    let side = SimParams::new(STATE.0, STATE.1, STATE.2, 0).box_side() / 17.0;
+    let side = CellList::for_params(&SimParams::new(STATE.0, STATE.1, STATE.2, 0))
+        .unwrap()
+        .side;
     for (s, _) in &runs {
         let d_max = s.kick_d_max.expect("local pairing reports its separations");
         let d_rms = s.kick_d2_mean.unwrap().sqrt();
         assert!(d_max < 2.0 * 3f64.sqrt() * side, "d_max = {d_max}");
-        assert!((1.0..1.5).contains(&d_rms), "d_rms = {d_rms}");
+        assert!(d_rms < 1.5, "d_rms = {d_rms}");
+        assert_eq!(
+            s.kick_redraws,
+            Some(0),
+            "every block holds another particle at η = 0.2"
+        );
         assert!(s.momentum_max_abs < 1e-10, "{}", s.momentum_max_abs);
         assert!(s.energy_books_error < 1e-9, "{}", s.energy_books_error);
         assert!((s.temperature - 1.0).abs() < 0.02, "T = {}", s.temperature);

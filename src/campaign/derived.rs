@@ -242,7 +242,7 @@ pub fn derive_point(
                     .map(|(t_end, est)| {
                         (
                             est,
-                            format!("Green-Kubo: integral of psi from 0 to t = {t_end:.3} (trapezoid on the lags)"),
+                            format!("Green-Kubo: integral of psi from 0 to t = {t_end:.3} (third-order rule on the lags)"),
                         )
                     })
                     .map_err(|e| e.to_string());
@@ -389,7 +389,7 @@ pub fn derive_point(
                         let limit = |r: Result<Estimate, AnalysisError>, what: &str| {
                             if few {
                                 return Err(format!(
-                                    "{what}: only {} shell(s) with q l <= {HYDRO_QL} (q <= {q_lim:.3}, mean free path {:.3}), need {SOUND_MIN_SHELLS}: the box is too small for the hydrodynamic limit",
+                                    "{what}: only {} usable shell(s) with q l <= {HYDRO_QL} (q <= {q_lim:.3}, mean free path {:.3}), need {SOUND_MIN_SHELLS}: the box is too small for the hydrodynamic limit",
                                     d.n_q,
                                     crate::theory::mean_free_path(eta, 1.0)
                                 ));

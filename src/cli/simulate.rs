@@ -52,7 +52,7 @@ pub struct SimulateArgs {
     #[arg(long = "no-drive")]
     pub no_drive: bool,
     /// How kicks choose their pairs: `global` (pairs fixed at random over the box, the paper's)
-    /// or `local` (a random particle and its nearest neighbour at the time of the kick).
+    /// or `local` (a random particle and the particle nearest to it in its 3×3×3 block of cells).
     #[arg(long, value_enum, default_value_t = Pairing::Global)]
     pub pairing: Pairing,
     /// Dissipation rule: `hull` (virtual hulls) or `tc` (Luding–McNamara TC model).

@@ -1292,8 +1292,14 @@ mod tests {
             let mut cur = vec![[0.0; 2]; k.n_vectors()];
             let mut tr = vec![[0.0; 2]; 2 * k.n_vectors()];
             k.accumulate(&pos, Some(&vel), l, &[true], &mut rho, &mut cur);
-            let (mut rho2, mut cur2) = (rho.clone(), cur.clone());
+            let (mut rho2, mut cur2) =
+                (vec![[0.0; 2]; k.n_vectors()], vec![[0.0; 2]; k.n_vectors()]);
             k.accumulate_transverse(&pos, &vel, l, &[true], &mut rho2, &mut cur2, &mut tr);
+            assert!(
+                rho2 == rho && cur2 == cur,
+                "{}: transverse mode moved ρ or j",
+                p.name()
+            );
             (rho, cur, tr)
         };
         let first = sums(paths[0]);

@@ -168,7 +168,7 @@ impl SelfCorrelator {
         vacf: bool,
     ) -> Result<SelfCorrelator, ObserveError> {
         cfg.validate()?;
-        let need = cfg.memory_bytes(n) * if vacf { 2 } else { 1 };
+        let need = cfg.memory_bytes(n) + if vacf { 24 * n * cfg.max_origins() } else { 0 };
         let limit = cfg.mem_limit_mib * 1024.0 * 1024.0;
         if need as f64 > limit {
             return Err(ObserveError::Memory {
@@ -237,10 +237,15 @@ impl SelfCorrelator {
         })
     }
 
-    /// Bytes of the stored origins and scratch ([`SelfConfig::memory_bytes`], twice with the
-    /// velocities of `vacf`).
+    /// Bytes of the stored origins and scratch ([`SelfConfig::memory_bytes`], plus 24·N per
+    /// origin for the velocities of `vacf`).
     pub fn memory_bytes(&self) -> usize {
-        self.cfg.memory_bytes(self.n) * if self.vacf.is_some() { 2 } else { 1 }
+        let vel = if self.vacf.is_some() {
+            24 * self.n * self.cfg.max_origins()
+        } else {
+            0
+        };
+        self.cfg.memory_bytes(self.n) + vel
     }
 
     /// The lag ladder in time units.

@@ -6,9 +6,10 @@
 //! ⟨ξ_i ξ_j⟩ = ξ0² (δ_ij − δ_j,p(i)) δ(t − t′) and the total momentum is conserved at every kick.
 //!
 //! [`Pairing::Local`] (issue 14; the paper's "pairs of neighbouring particles", not pursued
-//! there) keeps the rate and the kick distribution but pairs a uniformly drawn particle with its
-//! nearest neighbour at the time of the kick (the engine finds it in the 3×3×3 block of cells,
-//! `Engine::local_pair`), so that momentum is conserved on the scale of the particle spacing.
+//! there) keeps the rate and the kick distribution but pairs a uniformly drawn particle with the
+//! particle nearest to it within its 3×3×3 block of cells at the time of the kick (the engine's
+//! `local_pair`: closer than 2√3 cell sides, its true nearest neighbour when closer than one),
+//! so that momentum is conserved on the scale of the particle spacing.
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -31,7 +32,8 @@ pub enum Pairing {
     /// One of the N/2 pairs fixed at random over the box at the start (the paper's model).
     #[default]
     Global,
-    /// A uniformly drawn particle and its nearest neighbour at the time of the kick.
+    /// A uniformly drawn particle and the particle nearest to it in its 3×3×3 block of cells at
+    /// the time of the kick.
     Local,
 }
 

@@ -127,12 +127,15 @@ impl Engine {
         }
     }
 
-    /// Local pairing: a uniformly drawn particle a and its nearest neighbour b at time t, found
-    /// among the particles of the 3×3×3 block of cells around a (so |r_ab| < 2√3 s, s the cell
-    /// side, and in practice the nearest-neighbour distance); a is redrawn while its block holds
-    /// no other particle.
+    /// Local pairing: a uniformly drawn particle a and the particle b nearest to it at time t
+    /// among those in the 3×3×3 block of cells around a (so |r_ab| < 2√3 s, s the cell side).
+    /// This is a's nearest neighbour whenever |r_ab| ≤ s; beyond s a nearer particle may sit
+    /// just outside the block, and the block's cube is not centred on a, so the pair vectors
+    /// are slightly aligned with the cell grid. a is redrawn while its block holds no other
+    /// particle; after N redraws in a row (an extremely dilute box) a's nearest neighbour is
+    /// found over all particles instead, so the kick always happens.
     pub(super) fn local_pair(&mut self, t: f64) -> (usize, usize) {
-        loop {
+        for _ in 0..self.n {
             let a = self.driving.draw_index(self.n);
             let ra = self.particles[a].position_at(t);
             let nc = self
@@ -157,6 +160,21 @@ impl Engine {
             }
             self.stats.kick_redraws += 1;
         }
+        let a = self.driving.draw_index(self.n);
+        let ra = self.particles[a].position_at(t);
+        let mut best = (f64::INFINITY, usize::MAX);
+        for (j, p) in self.particles.iter().enumerate() {
+            if j != a {
+                let d = self.geom.separation(ra, p.position_at(t));
+                let d2 = dot(d, d);
+                if d2 < best.0 {
+                    best = (d2, j);
+                }
+            }
+        }
+        self.stats.kick_d2_sum += best.0;
+        self.stats.kick_d_max = self.stats.kick_d_max.max(best.0.sqrt());
+        (a, best.1)
     }
 
     /// One pair kick at time t: v_a += Δv, v_b −= Δv with Δv ~ N(0, v_Dr² I₃).

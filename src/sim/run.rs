@@ -101,6 +101,10 @@ pub struct RunSummary {
     /// Local pairing: the largest separation of a kicked pair in production.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kick_d_max: Option<f64>,
+    /// Local pairing: kicked particles redrawn in production because their block of cells held
+    /// no other particle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kick_redraws: Option<u64>,
     /// Stale predictions popped in production.
     pub invalid: u64,
     /// Wall-clock seconds of production.
@@ -302,6 +306,7 @@ pub fn run_phases_with(
             .then(|| s.kick_d2_sum / s.kicks as f64),
         kick_d_max: (params.pairing == super::drive::Pairing::Local && s.kicks > 0)
             .then_some(s.kick_d_max),
+        kick_redraws: (params.pairing == super::drive::Pairing::Local).then_some(s.kick_redraws),
         invalid: s.invalid,
         wall_s,
         wall_total_s: start.elapsed().as_secs_f64(),
