@@ -165,11 +165,7 @@ pub fn diffusion_fit_window(
         intercept: f.intercept,
         window,
         t_window: (t[a], t[b - 1]),
-        chi2_per_dof: if f.dof > 0 {
-            f.chi2 / f.dof as f64
-        } else {
-            f64::NAN
-        },
+        chi2_per_dof: f.chi2_per_dof(),
     })
 }
 

@@ -27,6 +27,15 @@ impl LineFit {
     pub fn intercept_err(&self) -> f64 {
         self.covariance[1][1].sqrt()
     }
+
+    /// χ²/dof (NaN without degrees of freedom).
+    pub fn chi2_per_dof(&self) -> f64 {
+        if self.dof > 0 {
+            self.chi2 / self.dof as f64
+        } else {
+            f64::NAN
+        }
+    }
 }
 
 /// Weighted linear least squares of y = a x + b (or y = a x with `through_origin`), weights

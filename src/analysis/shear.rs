@@ -125,11 +125,7 @@ pub fn shear_fit_window(
         nu_err: f.slope_err() / q2,
         amplitude: f.intercept.exp(),
         window,
-        chi2_per_dof: if f.dof > 0 {
-            f.chi2 / f.dof as f64
-        } else {
-            f64::NAN
-        },
+        chi2_per_dof: f.chi2_per_dof(),
     })
 }
 

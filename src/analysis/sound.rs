@@ -359,11 +359,7 @@ pub fn sound_speed(
         intercept: opts.intercept.then(|| (f.intercept, f.intercept_err())),
         q_range: (qs[0], qs[qs.len() - 1]),
         n_q: qs.len(),
-        chi2_per_dof: if f.dof > 0 {
-            f.chi2 / f.dof as f64
-        } else {
-            f64::NAN
-        },
+        chi2_per_dof: f.chi2_per_dof(),
     })
 }
 

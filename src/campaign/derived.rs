@@ -130,6 +130,19 @@ pub fn q_curves(paths: &[PathBuf], x: &str) -> Result<QCurves, CampaignError> {
     Ok(out)
 }
 
+/// The lag column `t` (of the last run) and column `value` of every run of a table without
+/// shells (`msd`, `vacf`).
+fn lag_curves(paths: &[PathBuf], value: &str) -> Result<(Vec<f64>, Vec<Vec<f64>>), CampaignError> {
+    let mut t = Vec::new();
+    let mut per_run = Vec::new();
+    for p in paths {
+        let (tab, _) = granfluid_io::read_parquet(p)?;
+        t = tab.f64_column("t").unwrap_or_default().to_vec();
+        per_run.push(tab.f64_column(value).unwrap_or_default().to_vec());
+    }
+    Ok((t, per_run))
+}
+
 /// Compute every derived quantity the campaign's observables allow.
 pub fn derive(c: &Campaign, results: &Path) -> Result<Vec<DerivedRow>, CampaignError> {
     let mut rows = Vec::new();
@@ -186,13 +199,7 @@ pub fn derive_point(
             };
             let none = (f64::NAN, f64::NAN);
             if has("msd") {
-                let mut t = Vec::new();
-                let mut per_run = Vec::new();
-                for p in paths("msd") {
-                    let (tab, _) = granfluid_io::read_parquet(&p)?;
-                    t = tab.f64_column("t").unwrap_or_default().to_vec();
-                    per_run.push(tab.f64_column("msd").unwrap_or_default().to_vec());
-                }
+                let (t, per_run) = lag_curves(&paths("msd"), "msd")?;
                 // Drop the t = 0 point (MSD = 0 exactly, zero error).
                 let keep: Vec<usize> = (0..t.len()).filter(|&k| t[k] > 0.0).collect();
                 let x: Vec<f64> = keep.iter().map(|&k| t[k]).collect();
@@ -230,13 +237,7 @@ pub fn derive_point(
                 push("D", none, r);
             }
             if has("vacf") {
-                let mut t = Vec::new();
-                let mut per_run = Vec::new();
-                for p in paths("vacf") {
-                    let (tab, _) = granfluid_io::read_parquet(&p)?;
-                    t = tab.f64_column("t").unwrap_or_default().to_vec();
-                    per_run.push(tab.f64_column("value").unwrap_or_default().to_vec());
-                }
+                let (t, per_run) = lag_curves(&paths("vacf"), "value")?;
                 let r = Ensemble::new(t, per_run)
                     .and_then(|e| green_kubo_with_errors(&e))
                     .map(|(t_end, est)| {

@@ -135,46 +135,44 @@ impl Engine {
     /// particle; after N redraws in a row (an extremely dilute box) a's nearest neighbour is
     /// found over all particles instead, so the kick always happens.
     pub(super) fn local_pair(&mut self, t: f64) -> (usize, usize) {
+        let mut found = None;
         for _ in 0..self.n {
             let a = self.driving.draw_index(self.n);
-            let ra = self.particles[a].position_at(t);
             let nc = self
                 .cells
                 .gather27(self.particles[a].cell, &mut self.candidates);
-            let mut best = (f64::INFINITY, usize::MAX);
-            for &j in &self.candidates[..nc] {
-                let j = j as usize;
-                if j == a {
-                    continue;
-                }
-                let d = self.geom.separation(ra, self.particles[j].position_at(t));
-                let d2 = dot(d, d);
-                if d2 < best.0 {
-                    best = (d2, j);
-                }
-            }
-            if best.1 != usize::MAX {
-                self.stats.kick_d2_sum += best.0;
-                self.stats.kick_d_max = self.stats.kick_d_max.max(best.0.sqrt());
-                return (a, best.1);
+            let block = self.candidates[..nc].iter().map(|&j| j as usize);
+            if let Some(b) = self.nearest(a, t, block) {
+                found = Some((a, b));
+                break;
             }
             self.stats.kick_redraws += 1;
         }
-        let a = self.driving.draw_index(self.n);
+        let (a, (d2, b)) = found.unwrap_or_else(|| {
+            let a = self.driving.draw_index(self.n);
+            let b = self.nearest(a, t, 0..self.n).expect("N ≥ 2");
+            (a, b)
+        });
+        self.stats.kick_d2_sum += d2;
+        self.stats.kick_d_max = self.stats.kick_d_max.max(d2.sqrt());
+        (a, b)
+    }
+
+    /// The particle among `others` (a excluded) nearest to a at time t: (d², index).
+    fn nearest(
+        &self,
+        a: usize,
+        t: f64,
+        others: impl Iterator<Item = usize>,
+    ) -> Option<(f64, usize)> {
         let ra = self.particles[a].position_at(t);
-        let mut best = (f64::INFINITY, usize::MAX);
-        for (j, p) in self.particles.iter().enumerate() {
-            if j != a {
-                let d = self.geom.separation(ra, p.position_at(t));
-                let d2 = dot(d, d);
-                if d2 < best.0 {
-                    best = (d2, j);
-                }
-            }
-        }
-        self.stats.kick_d2_sum += best.0;
-        self.stats.kick_d_max = self.stats.kick_d_max.max(best.0.sqrt());
-        (a, best.1)
+        others
+            .filter(|&j| j != a)
+            .map(|j| {
+                let d = self.geom.separation(ra, self.particles[j].position_at(t));
+                (dot(d, d), j)
+            })
+            .min_by(|x, y| x.0.total_cmp(&y.0))
     }
 
     /// One pair kick at time t: v_a += Δv, v_b −= Δv with Δv ~ N(0, v_Dr² I₃).
