@@ -22,6 +22,11 @@
 //! | `z_pressure` | Z | compressibility factor p/(nT) from the collisional virial |
 //! | `a2` | a2 | Sonine coefficient, (3/5)⟨v⁴⟩/⟨v²⟩² − 1 |
 //! | `t_eq`, `t_relax`, `t_run` | | durations of elastic equilibration, relaxation, production |
+//! | `ct`, `C_T0` | C_T(q,t), C_T(q,0) | transverse current correlation per component, ⟨j_T(q,t)·j_T*(q,0)⟩/N |
+//! | `nu`, `nu_T` | ν, ν(q) | kinematic shear viscosity η_s/(mn), and its value from the decay of C_T(q,t) |
+//! | `vacf`, `psi` | ψ(t) | velocity autocorrelation ⟨v(t)·v(0)⟩/3; D_GK = ∫ψ dt |
+//! | `psi_alpha`, `psi_A` | α, A | the tail ψ ≈ A t^{−α} |
+//! | `pairing` | p(i) | global: partners fixed at random over the box (the paper's); local: the nearest neighbour at the kick |
 //!
 //! ## Layers
 //! - [`analysis`]: estimators with covariance and jackknife errors (D, τ, ω_max, c, D_T, ν_l).

@@ -214,6 +214,31 @@ pub fn derived_md(campaign: &str, etas: &[f64], epss: &[f64], rows: &[DerivedRow
                     diffusion::d_garzo(eta, eps, 1.0)
                 );
             }
+            // The transverse columns and ν only where C_T was measured (issue 14).
+            let transverse = sel.iter().any(|r| r.quantity == "C_T0");
+            // Issue 14: D at the fixed window, Green–Kubo D and the tail of ψ, where measured.
+            for r in sel
+                .iter()
+                .filter(|r| r.quantity == "D_secant" || r.quantity == "D_GK")
+            {
+                let _ = writeln!(
+                    md,
+                    "- {} = {} ({})",
+                    r.quantity,
+                    pm_estimate(&r.est),
+                    r.note
+                );
+            }
+            let find = |name: &str| sel.iter().find(|r| r.quantity == name);
+            if let (Some(a), Some(amp)) = (find("psi_alpha"), find("psi_A")) {
+                let _ = writeln!(
+                    md,
+                    "- tail of psi: exponent alpha = {}, amplitude A = {} ({})",
+                    pm_estimate(&a.est),
+                    pm_estimate(&amp.est),
+                    a.note
+                );
+            }
             for r in sel
                 .iter()
                 .filter(|r| ["c", "c_fit", "c_peak_fit"].contains(&r.quantity.as_str()))
@@ -240,6 +265,23 @@ pub fn derived_md(campaign: &str, etas: &[f64], epss: &[f64], rows: &[DerivedRow
             })
             .collect();
             let _ = writeln!(md, "- theory: {}\n", th.join("; "));
+            if transverse {
+                let nu = |t: TransportTheory| {
+                    let k = t.coefficients(eta, eps, 1.0);
+                    format!(
+                        "{} {:.4}",
+                        t.short(),
+                        k.eta_s / crate::theory::number_density(eta)
+                    )
+                };
+                let _ = writeln!(
+                    md,
+                    "- kinematic shear viscosity ν = η_s/n: Enskog elastic {:.4}; {}\n",
+                    crate::theory::enskog::enskog_elastic(eta, 1.0).eta_s
+                        / crate::theory::number_density(eta),
+                    TransportTheory::ALL.map(nu).join(", ")
+                );
+            }
             let mut qs: Vec<f64> = sel
                 .iter()
                 .filter(|r| r.q_target.is_finite())
@@ -248,21 +290,32 @@ pub fn derived_md(campaign: &str, etas: &[f64], epss: &[f64], rows: &[DerivedRow
             qs.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
             qs.dedup();
             if !qs.is_empty() {
+                let (head, rule) = if transverse {
+                    (" C_T(q,0) | ν(q) from C_T |", "---|---|")
+                } else {
+                    ("", "")
+                };
                 let _ = writeln!(
                     md,
-                    "| q bin | q (collective) | τ | ω_max | ω_max (fit) | c(q) = ω_s/q | D_T | ν_l |"
+                    "| q bin | q (collective) | τ | ω_max | ω_max (fit) | c(q) = ω_s/q | D_T | ν_l |{head}"
                 );
-                let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+                let _ = writeln!(md, "|---|---|---|---|---|---|---|---|{rule}");
                 for q in qs {
                     let find =
                         |name: &str| sel.iter().find(|r| r.quantity == name && r.q_target == q);
                     let get = |name: &str| find(name).map_or("".into(), |r| pm_estimate(&r.est));
                     let qc = find("omega_max")
                         .or(find("D_T"))
+                        .or(find("C_T0"))
                         .map_or("".into(), |r| format!("{:.3}", r.q));
+                    let tail = if transverse {
+                        format!(" {} | {} |", get("C_T0"), get("nu_T"))
+                    } else {
+                        String::new()
+                    };
                     let _ = writeln!(
                         md,
-                        "| {q} | {qc} | {} | {} | {} | {} | {} | {} |",
+                        "| {q} | {qc} | {} | {} | {} | {} | {} | {} |{tail}",
                         get("tau"),
                         get("omega_max"),
                         get("omega_max_fit"),

@@ -1,7 +1,8 @@
 //! The driven transverse current against its closed form (issue 14): for the paper's global
 //! pairs, C_T(q,0) = T + ξ0²/(2 ν q²) (`theory::transverse`), with ν measured from the decay of
 //! the same C_T(q,t) (`analysis::shear`), so there is no free parameter; for local pairs the
-//! excess is gone and the engine's books close.
+//! excess is gone and the engine's books close; at ε = 1 the measured ν extrapolates to
+//! Enskog's shear viscosity.
 
 use granfluid::analysis::{Ensemble, Estimate, ShearOptions, shear_with_errors};
 use granfluid::observe::{Correlators, Observable, ObserveConfig, RunMeta};
@@ -22,17 +23,19 @@ type Run = (RunSummary, Vec<Curve>);
 /// 1/(2νq²) ≈ 4.5 units), C_T(q,t) at the four pure shells q = 0.36 … 0.72.
 const QS: [f64; 4] = [0.36, 0.51, 0.63, 0.72];
 const STATE: (usize, f64, f64) = (2000, 0.2, 0.8);
+/// Relaxation and production of the driven runs.
+const DRIVEN: (f64, f64) = (50.0, 100.0);
 
-fn runs(pairing: Pairing, seed0: u64) -> Vec<Run> {
-    let (n, eta, eps) = STATE;
+fn runs(pairing: Pairing, eps: f64, seed0: u64, (t_relax, t_run): (f64, f64)) -> Vec<Run> {
+    let (n, eta, _) = STATE;
     (0..8u64)
         .into_par_iter()
         .map(|r| {
             let seed = seed0 + r;
             let mut p = SimParams::new(n, eta, eps, seed);
             p.pairing = pairing;
-            let phases = Phases::new(20.0, 50.0, 100.0);
-            let mut cfg = ObserveConfig::new(vec![Observable::Ct], QS.to_vec(), 100.0);
+            let phases = Phases::new(20.0, t_relax, t_run);
+            let mut cfg = ObserveConfig::new(vec![Observable::Ct], QS.to_vec(), t_run);
             cfg.collective.sample_dt = 0.1;
             cfg.collective.max_lag = 10.0;
             cfg.collective.max_lag_cap = 20.0;
@@ -97,7 +100,7 @@ fn mean_temperature(runs: &[Run]) -> f64 {
 /// 1.68 ± 0.04 / 1.71 above; ν(q) = 0.81–0.99 (elastic, same N: 0.92–1.09). 12 s on 2 cores.
 #[test]
 fn driven_transverse_current_has_the_closed_form_excess() {
-    let runs = runs(Pairing::Global, 900);
+    let runs = runs(Pairing::Global, STATE.2, 900, DRIVEN);
     let t_mean = mean_temperature(&runs);
     // The driving strength the runs used (the paper's ξ0² at the target T = 1).
     let xi = SimParams::new(STATE.0, STATE.1, STATE.2, 0).xi0_sq_value();
@@ -128,7 +131,7 @@ fn driven_transverse_current_has_the_closed_form_excess() {
 /// noise is below the fluctuation–dissipation value 2νTq² by a few per cent (open, issue 14).
 #[test]
 fn local_pairs_conserve_momentum_locally_and_remove_the_excess() {
-    let runs = runs(Pairing::Local, 900);
+    let runs = runs(Pairing::Local, STATE.2, 900, DRIVEN);
     let side = CellList::for_params(&SimParams::new(STATE.0, STATE.1, STATE.2, 0))
         .unwrap()
         .side;
@@ -157,4 +160,45 @@ fn local_pairs_conserve_momentum_locally_and_remove_the_excess() {
             "q = {q}: C_T(q,0) = {c0} ± {s0}, T = {t_mean}"
         );
     }
+}
+
+/// The elastic fluid (ε = 1, the same state, seeds 910–917, 300 time units of production after
+/// the equilibration): the kinematic shear viscosity from
+/// the decay of C_T(q,t) at the four shells, extrapolated to q → 0 by a weighted fit
+/// ν(q) = ν0 + b q², against Enskog's η_s/n (theory::enskog, 0.958 at η = 0.2). The reference
+/// with its known correction: Alder, Gass & Wainwright, J. Chem. Phys. 53, 3813 (1970), found
+/// the MD shear viscosity of hard spheres within ≈ 10 % of Enskog's for V/V0 ≥ 3 (η ≤ 0.25),
+/// the ring-collision (correlated-collision) enhancement growing to ≈ 2 only near freezing
+/// (η ≈ 0.49). Asserted: |ν0/ν_E − 1| < 0.10 + 3σ(ν0)/ν_E, σ the covariance error of the
+/// extrapolation scaled by √(χ²/dof) when that exceeds 1. Measured (these seeds, 25 s on 2
+/// cores): ν(q) = 0.981 ± 0.038, 0.931 ± 0.022, 0.896 ± 0.027, 0.911 ± 0.013 at q = 0.36 … 0.72,
+/// ν0 = 0.967 ± 0.034 (χ²/dof 0.84) against Enskog's 0.958 (+0.9 %); the 16000-particle study
+/// gives ν(q) = 0.95 ± 0.06 … 0.92 ± 0.01 at q = 0.18 … 0.68 (results/diffusion/tables.md).
+#[test]
+fn elastic_shear_viscosity_is_enskog_within_the_ring_correction() {
+    let runs = runs(Pairing::Global, 1.0, 910, (0.0, 300.0));
+    let sh = shells(&runs);
+    let x: Vec<f64> = sh.iter().map(|s| s.0 * s.0).collect();
+    let y: Vec<f64> = sh.iter().map(|s| s.3.value).collect();
+    let e: Vec<f64> = sh.iter().map(|s| s.3.sigma_jackknife).collect();
+    for (q, c0, s0, nu) in &sh {
+        println!(
+            "q = {q:.3}: C_T(q,0) = {c0:.4} ± {s0:.4}, nu = {:.4} ± {:.4}",
+            nu.value, nu.sigma_jackknife
+        );
+    }
+    let f = granfluid::analysis::fit_line("nu0", &x, &y, &e, false).unwrap();
+    let sigma = f.intercept_err() * f.chi2_per_dof().sqrt().max(1.0);
+    let n0 = granfluid::theory::number_density(STATE.1);
+    let nu_e = granfluid::theory::enskog::enskog_elastic(STATE.1, 1.0).eta_s / n0;
+    println!(
+        "nu0 = {:.4} ± {sigma:.4} (chi2/dof {:.2}), Enskog {nu_e:.4}",
+        f.intercept,
+        f.chi2_per_dof()
+    );
+    assert!(
+        (f.intercept / nu_e - 1.0).abs() < 0.10 + 3.0 * sigma / nu_e,
+        "nu0 = {} ± {sigma}, Enskog {nu_e}",
+        f.intercept
+    );
 }

@@ -25,7 +25,7 @@
 //! points of the window, which leaves a small bias (−0.24 σ in the calibration test,
 //! `tests/analysis_coverage.rs`). Smaller `n_sigma` reduces it at the price of shorter windows.
 
-use super::ensemble::{Ensemble, Estimate, jackknife};
+use super::ensemble::{Ensemble, Estimate, jackknife, mean_sem};
 use super::linear::fit_line;
 use super::{AnalysisError, check_shape, check_sigma};
 
@@ -238,6 +238,45 @@ pub fn diffusion_tail_with_errors(
     let n = t.len();
     let n_tail = ((n as f64 * opts.tail_fraction).round() as usize).clamp(3, n);
     fit_on_window(ens, &mean, &sem, (n - n_tail, n))
+}
+
+/// D at a fixed window [t1, t2]: the secant [⟨Δr²(t2)⟩ − ⟨Δr²(t1)⟩]/(6(t2 − t1)) between the
+/// lags nearest to t1 and t2 (issue 14: with a slow tail of ψ the local slope keeps growing and
+/// any D is a property of its window, so a window fixed in time units compares boxes and
+/// pairings). The estimator is linear in the runs: its jackknife error is their standard error.
+/// Returns ((t1, t2) of the lags used, D).
+pub fn diffusion_secant_with_errors(
+    ens: &Ensemble,
+    t1: f64,
+    t2: f64,
+) -> Result<((f64, f64), Estimate), AnalysisError> {
+    let t = &ens.x;
+    let nearest = |x: f64| {
+        (0..t.len())
+            .min_by(|&a, &b| (t[a] - x).abs().total_cmp(&(t[b] - x).abs()))
+            .unwrap_or(0)
+    };
+    let (a, b) = (nearest(t1), nearest(t2));
+    if t.is_empty() || b <= a {
+        return Err(AnalysisError::WindowTooShort {
+            quantity: "D_secant",
+            reason: format!("no two distinct lags near t = {t1} and {t2}"),
+        });
+    }
+    let per_run: Vec<f64> = ens
+        .runs
+        .iter()
+        .map(|r| (r[b] - r[a]) / (6.0 * (t[b] - t[a])))
+        .collect();
+    let (m, s) = mean_sem(&per_run);
+    Ok((
+        (t[a], t[b]),
+        Estimate {
+            value: m,
+            sigma_cov: s,
+            sigma_jackknife: s,
+        },
+    ))
 }
 
 /// The running Green–Kubo integral ∫₀^{t_k} ψ(t′) dt′ of the velocity autocorrelation ψ on the

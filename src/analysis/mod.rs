@@ -51,6 +51,7 @@
 //! - [`hydro_fit`](mod@hydro_fit): Levenberg–Marquardt fit of (D_T, ν_l) to S(q,ω), or to
 //!   F(q,t) in the time domain (the exact transform of the same model).
 //! - [`shear`]: the kinematic shear viscosity ν(q) from the decay of C_T(q,t).
+//! - [`tail`]: the power-law tail ψ ≈ A t^{−α} of the velocity autocorrelation.
 
 pub mod current_fit;
 pub mod diffusion;
@@ -60,6 +61,7 @@ pub mod linear;
 pub mod relaxation;
 pub mod shear;
 pub mod sound;
+pub mod tail;
 
 pub use current_fit::{
     CurrentFit, CurrentFitOptions, CurrentModel, Dispersion, current_fit, current_fit_with_errors,
@@ -67,8 +69,9 @@ pub use current_fit::{
 };
 pub use diffusion::{
     DiffusionFit, DiffusionOptions, diffusion_fit_window, diffusion_from_msd,
-    diffusion_tail_with_errors, diffusion_window, diffusion_with_errors, gaussian_approximation,
-    green_kubo, green_kubo_with_errors, non_gaussian_alpha2,
+    diffusion_secant_with_errors, diffusion_tail_with_errors, diffusion_window,
+    diffusion_with_errors, gaussian_approximation, green_kubo, green_kubo_with_errors,
+    non_gaussian_alpha2,
 };
 pub use ensemble::{Curve, Ensemble, Estimate, Jackknife, jackknife, mean_sem};
 pub use hydro_fit::{
@@ -84,6 +87,7 @@ pub use sound::{
     PeakFit, PeakOptions, SoundSpeedFit, SoundSpeedOptions, SoundSpeedResult, omega_max,
     omega_max_fixed, omega_max_with_errors, peak_window, sound_speed, sound_speed_with_errors,
 };
+pub use tail::{TailFit, TailOptions, tail_fit, tail_fit_window, tail_window, tail_with_errors};
 
 use thiserror::Error;
 

@@ -8,7 +8,10 @@
 //! from F(q,t) in the time domain
 //! (the exact transform of the S(q,ω) model, [`crate::analysis::hydro_fit_time`]) `D_T_time`
 //! and `nu_l_time` at every q ≤ [`SOUND_Q_MAX`]. With `vacf`, `D_GK` = ∫₀^t ψ dt to the last lag
-//! (Green–Kubo, [`crate::analysis::green_kubo`]), next to D. With `ct`, `C_T0` = C_T(q,0) at
+//! (Green–Kubo, [`crate::analysis::green_kubo`]), next to D, and the tail exponent `psi_alpha`
+//! and amplitude `psi_A` of ψ ≈ A t^{−α} ([`crate::analysis::tail`], from [`TAIL_START`]
+//! collision times). With `msd`, `D_secant` is D at the fixed window [t_last/[`SECANT_SPAN`],
+//! t_last] (the MSD's secant), next to the automatic window's D. With `ct`, `C_T0` = C_T(q,0) at
 //! every shell and `nu_T` = ν(q) from the decay of C_T(q,t) ([`crate::analysis::shear`]) at
 //! q ≤ [`SOUND_Q_MAX`]. Written to `tables/derived.parquet` and
 //! `tables/derived.md` by `campaign tables`.
@@ -25,10 +28,11 @@ use super::spec::Campaign;
 use super::store::Store;
 use crate::analysis::{
     AnalysisError, CurrentFitOptions, DiffusionOptions, Ensemble, Estimate, HydroFitOptions,
-    PeakOptions, ShearOptions, SoundSpeedOptions, diffusion_tail_with_errors,
-    diffusion_with_errors, dispersion_with_errors, green_kubo_with_errors,
-    hydro_fit_time_with_errors, hydro_fit_with_errors, omega_max_with_errors, shear_with_errors,
-    sound_speed_with_errors, tau_with_errors,
+    PeakOptions, ShearOptions, SoundSpeedOptions, TailOptions, diffusion_secant_with_errors,
+    diffusion_tail_with_errors, diffusion_with_errors, dispersion_with_errors,
+    green_kubo_with_errors, hydro_fit_time_with_errors, hydro_fit_with_errors,
+    omega_max_with_errors, shear_with_errors, sound_speed_with_errors, tail_with_errors,
+    tau_with_errors,
 };
 use crate::render;
 use crate::schema::DerivedRow;
@@ -45,6 +49,17 @@ pub const SOUND_Q_MAX: f64 = 1.0;
 /// adiabatic 1.932 (+3.1 %, 32 runs of N = 10⁴; q ℓ up to 0.9, where the Burnett dispersion
 /// is no longer c + b q²), with q ℓ ≤ 0.5 it reads within 1 % of it (results/paper/report.md).
 pub const HYDRO_QL: f64 = 0.5;
+
+/// `D_secant` is the MSD's secant over [t_last/`SECANT_SPAN`, t_last] (t_last: the last lag).
+pub const SECANT_SPAN: f64 = 5.0;
+
+/// The tail fit of ψ(t) (`psi_alpha`, `psi_A`) starts `TAIL_START` collision times 1/ω_E in
+/// (t ≥ 1.7 at η = 0.2). The Enskog exponential e^{−t/τ_v}, τ_v = D_E/T ≈ 1.5/ω_E, is then
+/// e^{−5} ≈ 0.7 % of ψ(0), below the measured ψ(1.7) ≈ 2 %: at η = 0.2 the elastic ψ already
+/// decays as a power (t^{−2} over t = 1 … 4, results/diffusion/tables.md) from t ≈ 1 on. The
+/// fitted α is an effective exponent of the window, box cut-off included: compare it with the
+/// mode-coupling curve fitted on the same lags ([`crate::paper::diffusion`]).
+pub const TAIL_START: f64 = 8.0;
 
 /// Fewest shells for the q → 0 limit c + b q².
 pub const SOUND_MIN_SHELLS: usize = 3;
@@ -208,7 +223,23 @@ pub fn derive_point(
                     .map(|r| keep.iter().map(|&k| r[k]).collect())
                     .collect();
                 let opts = DiffusionOptions::default();
-                let r = Ensemble::new(x, runs_v)
+                let ens = Ensemble::new(x, runs_v);
+                // D at the fixed window [t_last/SECANT_SPAN, t_last] (issue 14).
+                let secant = ens
+                    .as_ref()
+                    .map_err(|e| e.clone())
+                    .and_then(|e| {
+                        let t_last = e.x[e.x.len() - 1];
+                        diffusion_secant_with_errors(e, t_last / SECANT_SPAN, t_last)
+                    })
+                    .map(|((a, b), est)| {
+                        (
+                            est,
+                            format!("secant of the MSD between the lags t = {a:.3} and {b:.3}"),
+                        )
+                    })
+                    .map_err(|e| e.to_string());
+                let r = ens
                     .and_then(|e| match diffusion_with_errors(&e, &opts) {
                         Ok((f, est)) => Ok((f, est, "")),
                         // No converged window: fit the last quarter of the lags and say so.
@@ -235,11 +266,15 @@ pub fn derive_point(
                     })
                     .map_err(|e| e.to_string());
                 push("D", none, r);
+                push("D_secant", none, secant);
             }
             if has("vacf") {
                 let (t, per_run) = lag_curves(&paths("vacf"), "value")?;
-                let r = Ensemble::new(t, per_run)
-                    .and_then(|e| green_kubo_with_errors(&e))
+                let ens = Ensemble::new(t, per_run);
+                let r = ens
+                    .as_ref()
+                    .map_err(|e| e.clone())
+                    .and_then(green_kubo_with_errors)
                     .map(|(t_end, est)| {
                         (
                             est,
@@ -248,6 +283,25 @@ pub fn derive_point(
                     })
                     .map_err(|e| e.to_string());
                 push("D_GK", none, r);
+                // The power-law tail ψ ≈ A t^{-α} from TAIL_START collision times on.
+                let opts = TailOptions::starting_at(TAIL_START / crate::theory::omega_e(eta, 1.0));
+                match ens.and_then(|e| tail_with_errors(&e, &opts).map(|r| (r, e.x))) {
+                    Ok(((f, alpha, amp), t)) => {
+                        let note = format!(
+                            "psi = A t^-alpha on t = [{:.3}, {:.3}] (from {TAIL_START} collision times to psi < {} sigma), chi2/dof = {:.2}",
+                            t[f.window.0],
+                            t[f.window.1 - 1],
+                            opts.n_sigma,
+                            f.chi2_per_dof
+                        );
+                        push("psi_alpha", none, Ok((alpha, note.clone())));
+                        push("psi_A", none, Ok((amp, note)));
+                    }
+                    Err(e) => {
+                        push("psi_alpha", none, Err(e.to_string()));
+                        push("psi_A", none, Err(e.to_string()));
+                    }
+                }
             }
             if has("ct") {
                 // ν(q) from the decay of C_T(q,t), from three collision times on (kinetic

@@ -36,6 +36,8 @@ enum Command {
     Paper(paper::PaperArgs),
     /// The figures a reduced campaign supports, into results/NAME/figures/.
     Plot(paper::PlotArgs),
+    /// Figures and tables of the diffusion study (issue 14) into results/diffusion/.
+    Diffusion(paper::DiffusionArgs),
     /// Print the kinetic-theory and hydrodynamic predictions for a state point (or the paper's tables).
     Theory(theory::TheoryArgs),
 }
@@ -53,5 +55,6 @@ pub fn main_entry() -> anyhow::Result<()> {
         Command::BenchObserve(a) => observe::bench(&a),
         Command::Paper(a) => paper::run_paper(&a),
         Command::Plot(a) => paper::run_plot(&a),
+        Command::Diffusion(a) => paper::run_diffusion(&a),
     }
 }

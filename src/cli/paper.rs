@@ -20,6 +20,17 @@ pub struct PaperArgs {
     results: PathBuf,
 }
 
+/// Arguments of `granfluid diffusion`.
+#[derive(Debug, Args)]
+pub struct DiffusionArgs {
+    /// Results folder: the study is read from and written to RESULTS/diffusion/.
+    #[arg(long, default_value = "results")]
+    results: PathBuf,
+    /// Folder of the study's campaign files (diffusion-*.toml).
+    #[arg(long, default_value = "campaigns")]
+    campaigns: PathBuf,
+}
+
 /// Arguments of `granfluid plot`.
 #[derive(Debug, Args)]
 pub struct PlotArgs {
@@ -61,5 +72,16 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
     let dir = a.results.join(&cs[0].name).join("figures");
     let figs = paper::draw(&src, &dir)?;
     println!("wrote {} figures into {}", figs.len(), dir.display());
+    Ok(())
+}
+
+/// `granfluid diffusion`.
+pub fn run_diffusion(a: &DiffusionArgs) -> anyhow::Result<()> {
+    let files = paper::diffusion::make(&a.results, &a.campaigns)?;
+    println!(
+        "wrote {} files into {}",
+        files.len(),
+        a.results.join("diffusion").display()
+    );
     Ok(())
 }

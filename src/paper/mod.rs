@@ -8,6 +8,7 @@
 //! [`crate::theory`]. Run costs come from the runs' records when they are present.
 
 pub mod data;
+pub mod diffusion;
 pub mod figures;
 pub mod report;
 
@@ -62,6 +63,8 @@ pub struct Sources {
     pub costs: Vec<(String, usize, usize, f64)>,
     /// `results/speed-accuracy/study.parquet`, if present.
     pub study: Option<Tab>,
+    /// The diffusion study under `results/diffusion/` ([`diffusion`]), if present.
+    pub diffusion: Option<diffusion::Study>,
 }
 
 /// Load the reduced tables of one campaign.
@@ -107,6 +110,7 @@ pub fn sources(campaigns: &[Campaign], results: &Path) -> Result<Sources, PaperE
         collective: None,
         costs: Vec::new(),
         study: Tab::read(&results.join("speed-accuracy").join("study.parquet"))?,
+        diffusion: None,
     };
     for c in campaigns {
         let p = load_part(c, results)?;
@@ -128,6 +132,12 @@ pub fn draw(src: &Sources, dir: &Path) -> Result<Vec<(String, String)>, PaperErr
     if let Some(study) = &src.study {
         all.extend(figures::speed_accuracy(study)?);
     }
+    // The diffusion study (issue 14) where it belongs, next to Sec. III's D (`make_paper` only).
+    if let Some(d) = &src.diffusion {
+        all.extend(figures::diffusion::all(d).into_iter().filter(|f| {
+            ["diffusion_psi", "diffusion_size", "diffusion_eta"].contains(&f.stem.as_str())
+        }));
+    }
     for f in all {
         let path = dir.join(format!("{}.png", f.stem));
         granfluid_plot::render(&f.figure, &path).map_err(|e| PaperError::Plot {
@@ -146,7 +156,9 @@ pub fn make_paper(
     results: &Path,
     name: &str,
 ) -> Result<Vec<PathBuf>, PaperError> {
-    let src = sources(campaigns, results)?;
+    let mut src = sources(campaigns, results)?;
+    let study = diffusion::load(results, Path::new("campaigns"))?;
+    src.diffusion = Some(study).filter(|d| !d.cases.is_empty());
     let root = results.join(name);
     let figs = draw(&src, &root.join("figures"))?;
     let mut files: Vec<PathBuf> = figs

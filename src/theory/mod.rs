@@ -14,6 +14,7 @@
 //! | [`structure`] | Percus–Yevick static structure factor | §6 |
 //! | [`hydro`] | fluctuating hydrodynamics: S(q,ω), C_l(q,ω), poles, C_l(q,0) | §5 |
 //! | [`transverse`] | transverse current C_T(q,0), C_T(q,t) for global and local pairs | — (derived in the module) |
+//! | [`tails`] | mode coupling: the tail of ψ(t), the growth of D(t), the finite-box D(L, t) | — (derived in the module) |
 //!
 //! Each labelled theory is its own function; they are not mutually consistent (theory.md, preamble).
 
@@ -25,6 +26,7 @@ pub mod hydro;
 pub mod sound;
 pub mod state;
 pub mod structure;
+pub mod tails;
 pub mod transport;
 pub mod transverse;
 

@@ -15,6 +15,7 @@
 //! error over the independent runs) are data, lines through them are for the eye unless stated.
 
 mod collective;
+pub mod diffusion;
 mod hydro;
 mod selfpart;
 mod speed;
