@@ -53,7 +53,8 @@ fn paper_draws_figures_and_tables_from_reduced_campaigns() {
         granfluid::campaign::derived::write_derived(&c, &res).unwrap();
         cs.push(c);
     }
-    let files = granfluid::paper::make_paper(&cs, &res, "p").unwrap();
+    let files =
+        granfluid::paper::make_paper(&cs, &res, "p", std::path::Path::new("campaigns")).unwrap();
     let root = res.join("p");
     for stem in [
         "fsqt", "tau", "msdeps08", "Gaussian", "Dofeta", "superpos", "Fqt", "Clt", "Clomega",
@@ -84,7 +85,7 @@ fn paper_draws_figures_and_tables_from_reduced_campaigns() {
     }
     // A campaign that was never reduced is named in the error.
     let other = Campaign::from_toml(&SELF.replace("tiny-self", "never-run"), "c.toml").unwrap();
-    let e = granfluid::paper::make_paper(&[other], &res, "q")
+    let e = granfluid::paper::make_paper(&[other], &res, "q", std::path::Path::new("campaigns"))
         .err()
         .unwrap()
         .to_string();

@@ -8,8 +8,8 @@
 //! A weighted line fit of ln ψ against ln t on the window [t_min, t_end]: slope = −α,
 //! σ(ln ψ) = σ/ψ. The window starts at the first lag ≥ `t_min` (the caller passes many collision
 //! times: the kinetic, exponential part of ψ must be over) and ends before the first lag beyond
-//! `t_max` or where ψ < `n_sigma` σ (default 3: the logarithm's bias σ²/2ψ² stays below 6 %
-//! of σ/ψ there). It must span at least `min_decades` of t (default 1) and `min_points` lags.
+//! `t_max` or where ψ < `n_sigma` σ (default 3: the logarithm's bias σ²/2ψ² is then below
+//! 0.06 in ln ψ, a sixth of its error σ/ψ). It must span at least `min_decades` of t (default 1) and `min_points` lags.
 //! The window is chosen on the full ensemble and held fixed for the jackknife
 //! ([`tail_with_errors`]); neighbouring lags are correlated, so only the jackknife error is
 //! meaningful (the covariance error is reported for comparison).
@@ -57,6 +57,8 @@ pub struct TailFit {
     pub exponent_err: f64,
     /// A (ψ at t = 1 on the fitted line).
     pub amplitude: f64,
+    /// Covariance error of ln A (the intercept).
+    pub ln_amplitude_err: f64,
     /// Index range [start, end) of the fitted lags.
     pub window: (usize, usize),
     /// χ²/dof of the line fit.
@@ -131,6 +133,7 @@ pub fn tail_fit_window(
         exponent: -f.slope,
         exponent_err: f.slope_err(),
         amplitude: f.intercept.exp(),
+        ln_amplitude_err: f.intercept_err(),
         window,
         chi2_per_dof: f.chi2_per_dof(),
     })
@@ -166,7 +169,7 @@ pub fn tail_with_errors(
     };
     let amp = Estimate {
         value: fit.amplitude,
-        sigma_cov: fit.amplitude * fit.exponent_err,
+        sigma_cov: fit.amplitude * fit.ln_amplitude_err,
         sigma_jackknife: jk.sigma[1],
     };
     Ok((fit, alpha, amp))

@@ -55,7 +55,7 @@ pub const SECANT_SPAN: f64 = 5.0;
 
 /// The tail fit of ψ(t) (`psi_alpha`, `psi_A`) starts `TAIL_START` collision times 1/ω_E in
 /// (t ≥ 1.7 at η = 0.2). The Enskog exponential e^{−t/τ_v}, τ_v = D_E/T ≈ 1.5/ω_E, is then
-/// e^{−5} ≈ 0.7 % of ψ(0), below the measured ψ(1.7) ≈ 2 %: at η = 0.2 the elastic ψ already
+/// e^{−5.3} ≈ 0.5 % of ψ(0), below the measured ψ(1.7) ≈ 2 %: at η = 0.2 the elastic ψ already
 /// decays as a power (t^{−2} over t = 1 … 4, results/diffusion/tables.md) from t ≈ 1 on. The
 /// fitted α is an effective exponent of the window, box cut-off included: compare it with the
 /// mode-coupling curve fitted on the same lags ([`crate::paper::diffusion`]).
@@ -229,7 +229,7 @@ pub fn derive_point(
                     .as_ref()
                     .map_err(|e| e.clone())
                     .and_then(|e| {
-                        let t_last = e.x[e.x.len() - 1];
+                        let t_last = e.x.last().copied().unwrap_or(0.0);
                         diffusion_secant_with_errors(e, t_last / SECANT_SPAN, t_last)
                     })
                     .map(|((a, b), est)| {

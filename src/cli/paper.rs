@@ -56,7 +56,12 @@ pub fn run_paper(a: &PaperArgs) -> anyhow::Result<()> {
         a.name
     );
     let cs = load(&a.files)?;
-    let files = paper::make_paper(&cs, &a.results, &a.name)?;
+    // The diffusion study's campaign files sit next to the paper's (campaigns/).
+    let study_dir = a.files[0]
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let files = paper::make_paper(&cs, &a.results, &a.name, study_dir)?;
     println!(
         "wrote {} files; report: {}",
         files.len(),

@@ -118,11 +118,8 @@ impl Case {
             Excess::None
         } else if self.pairing == "local" {
             Excess::Local {
-                d2_mean: if self.d2_mean.is_finite() {
-                    self.d2_mean
-                } else {
-                    1.0
-                },
+                // NaN when unknown: the curves and tables then show no value.
+                d2_mean: self.d2_mean,
             }
         } else {
             Excess::Global {
@@ -152,7 +149,7 @@ impl Case {
     pub fn ct_closed_form_with(&self, q: f64, nu: f64) -> f64 {
         let pairing = if self.pairing == "local" {
             transverse::Pairing::LocalShell {
-                d: self.d2_mean.max(0.0).sqrt(),
+                d: self.d2_mean.sqrt(),
             }
         } else {
             transverse::Pairing::Global
@@ -358,9 +355,13 @@ pub fn load(results: &Path, campaigns: &Path) -> Result<Study, PaperError> {
     let mut study = Study::default();
     for name in CAMPAIGNS {
         let file = campaigns.join(format!("{name}.toml"));
-        let Ok(c) = Campaign::load(&file) else {
+        if !file.exists() {
             continue;
-        };
+        }
+        let c = Campaign::load(&file).map_err(|e| PaperError::Study {
+            path: file.clone(),
+            reason: e.to_string(),
+        })?;
         let pairing = if c.driving.pairing.is_global() {
             "global"
         } else {
@@ -382,6 +383,22 @@ pub fn load(results: &Path, campaigns: &Path) -> Result<Study, PaperError> {
                 .extend(load_folder(&dir.join(&name), &name, pairing, |_, _| {
                     PROBE_PHASES
                 })?);
+        }
+    }
+    // ⟨d²⟩ of the kicks depends on the state (the nearest-neighbour distances at η), not on N:
+    // local cases without their own (the first probe's, whose run files are gone) take it from
+    // a local campaign of the study at the same (η, ε).
+    let known: Vec<(f64, f64, f64)> = study
+        .cases
+        .iter()
+        .filter(|c| c.d2_mean.is_finite())
+        .map(|c| (c.eta, c.eps, c.d2_mean))
+        .collect();
+    for c in study.cases.iter_mut().filter(|c| c.pairing == "local") {
+        if !c.d2_mean.is_finite()
+            && let Some(&(_, _, d2)) = known.iter().find(|k| k.0 == c.eta && k.1 == c.eps)
+        {
+            c.d2_mean = d2;
         }
     }
     if let Ok(text) = std::fs::read_to_string(dir.join("cost.tsv")) {

@@ -41,6 +41,14 @@ pub enum PaperError {
         /// The column.
         column: String,
     },
+    /// A campaign file of the diffusion study exists but cannot be read.
+    #[error("diffusion study: {path}: {reason}")]
+    Study {
+        /// The campaign file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
     /// A campaign has not been reduced.
     #[error(
         "campaign {name}: no reduced tables under {path} (run `granfluid campaign reduce` and `campaign tables` first)"
@@ -151,13 +159,15 @@ pub fn draw(src: &Sources, dir: &Path) -> Result<Vec<(String, String)>, PaperErr
 
 /// Figures, tables and report of a paper made of `campaigns`, into `results/name/`.
 /// Returns the files written.
+/// The diffusion study's campaign files (`diffusion-*.toml`) are looked up in `study_dir`.
 pub fn make_paper(
     campaigns: &[Campaign],
     results: &Path,
     name: &str,
+    study_dir: &Path,
 ) -> Result<Vec<PathBuf>, PaperError> {
     let mut src = sources(campaigns, results)?;
-    let study = diffusion::load(results, Path::new("campaigns"))?;
+    let study = diffusion::load(results, study_dir)?;
     src.diffusion = Some(study).filter(|d| !d.cases.is_empty());
     let root = results.join(name);
     let figs = draw(&src, &root.join("figures"))?;

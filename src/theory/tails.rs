@@ -85,14 +85,20 @@ pub struct TailModel {
 
 /// θ(s) = (1/L) Σ_{k∈Z} e^{−s (2πk/L)²}, the one-dimensional lattice sum (Poisson-resummed,
 /// (4πs)^{−1/2} Σ_m e^{−m² L²/(4s)}, for s < L²/(4π)).
+#[cfg(test)]
 fn theta(s: f64, l: f64) -> f64 {
-    let sum = |c: f64| {
-        // 1 + 2 Σ_{k≥1} e^{−c k²}, to the last term above 1e-17.
-        let mut acc = 1.0;
+    (1.0 + theta_excess(s, l)) / l
+}
+
+/// x = θ(s) L − 1 without the cancellation of θL − 1 at large s (where the direct sum's terms
+/// are tiny): 2 Σ_{k≥1} e^{−s(2πk/L)²} directly, or the Poisson form minus one for small s.
+fn theta_excess(s: f64, l: f64) -> f64 {
+    let tail = |c: f64| {
+        // 2 Σ_{k≥1} e^{−c k²}, to the last term above 1e-17 (a NaN term ends it too).
+        let mut acc = 0.0;
         let mut k = 1.0f64;
         loop {
             let term = (-c * k * k).exp();
-            // (also ends on a non-finite term: a NaN side gives NaN, not an endless loop)
             if term.is_nan() || term < 1e-17 {
                 break;
             }
@@ -102,9 +108,9 @@ fn theta(s: f64, l: f64) -> f64 {
         acc
     };
     if s * 4.0 * PI > l * l {
-        sum(s * (2.0 * PI / l).powi(2)) / l
+        tail(s * (2.0 * PI / l).powi(2))
     } else {
-        sum(l * l / (4.0 * s)) / (4.0 * PI * s).sqrt()
+        (1.0 + tail(l * l / (4.0 * s))) * l / (4.0 * PI * s).sqrt() - 1.0
     }
 }
 
@@ -117,7 +123,9 @@ pub fn lattice_kernel(s: f64, l: f64) -> f64 {
     if l.is_infinite() {
         (4.0 * PI * s).powf(-1.5)
     } else {
-        theta(s, l).powi(3) - 1.0 / (l * l * l)
+        // (θL)³ − 1 = x(3 + 3x + x²) with x = θL − 1: exact where K is small.
+        let x = theta_excess(s, l);
+        x * (3.0 + x * (3.0 + x)) / (l * l * l)
     }
 }
 
@@ -156,8 +164,11 @@ impl TailModel {
     fn global_integral(&self, s: f64, a1: f64, a2: f64) -> f64 {
         let (u1, u2) = (2.0 * self.nu * a1, 2.0 * self.nu * a2);
         let l = self.box_length;
+        if u2 <= 0.0 {
+            return 0.0;
+        }
         let w = |u: f64| {
-            if u <= u1 {
+            if u <= u1 || !u2.is_finite() {
                 1.0
             } else if u >= u2 {
                 0.0
@@ -221,8 +232,8 @@ impl TailModel {
     /// at time t (→ −ξ_EW T/(6π n0 a L) for the elastic fluid as t → ∞: Yeh–Hummer).
     pub fn box_correction(&self, t: f64) -> f64 {
         let inf = self.infinite();
-        // The difference vanishes like t^0 · (−1/V) at small t: start at a small fraction of the
-        // box's sound-free relaxation time L²/a.
+        // The difference tends to a constant at small t (−(2T/(3n0))/V for the elastic fluid,
+        // the missing q = 0 term): start at a small fraction of the box time L²/a.
         let t0 = 1e-6 * self.box_length * self.box_length / self.a();
         let diff = |x: f64| self.psi(x) - inf.psi(x);
         diff(t0) * t0 + log_simpson(diff, t0, t.max(2.0 * t0), 2000)

@@ -90,13 +90,13 @@ pub fn psi_tail(study: &Study) -> Option<Fig> {
     );
     Some(Fig::single(
         "diffusion_psi",
-        "ψ(t) = ⟨v(t)·v(0)⟩/3 over T at η = 0.2, N = 16000 (8 runs each; points with ψ > σ): the paper's global pairs at ε = 0.8, local pairs at ε = 0.8 and the elastic fluid. Dashed: mode coupling with the run's own T, ξ0², ν(q_min) and D, the box's lattice of q and the modes' age (no fitted parameter). Dotted guides: t^−1/2, t^−1, t^−3/2.",
+        "ψ(t) = ⟨v(t)·v(0)⟩/3 over T at η = 0.2, N = 16000 (8 runs each; points with ψ > σ): the paper's global pairs at ε = 0.8, local pairs at ε = 0.8 and the elastic fluid. Dashed: mode coupling with the run's own T, ξ0², ν (mean of ν(q) over q ≤ 0.7) and D, the box's lattice of q and the modes' age (no fitted parameter). Dash-dotted guides: t^−1/2, t^−1, t^−3/2.",
         p,
     ))
 }
 
-/// Fig. diffusion_dt: the MSD's local slope D(t) against ln t for the three tail cases and the
-/// probe's N = 128000 global run, with the mode-coupling growth from t = 15/ω_E on.
+/// Fig. diffusion_dt: the MSD's local slope D(t) against ln t for the three tail cases, with the
+/// mode-coupling growth from t = 15/ω_E on.
 pub fn d_of_t(study: &Study) -> Option<Fig> {
     let cases = tail_cases(study);
     if cases.is_empty() {
@@ -242,10 +242,13 @@ pub fn d_vs_n(study: &Study) -> Option<Fig> {
             })
             .collect();
         cs.sort_by_key(|c| c.n);
-        let pick = |f: &dyn Fn(&Case) -> (f64, f64)| XY {
-            x: cs.iter().map(|c| c.n as f64).collect(),
-            y: cs.iter().map(|c| f(c).0).collect(),
-            err: cs.iter().map(|c| f(c).1).collect(),
+        let pick = |f: &dyn Fn(&Case) -> (f64, f64)| {
+            let v: Vec<(f64, f64)> = cs.iter().map(|c| f(c)).collect();
+            XY {
+                x: cs.iter().map(|c| c.n as f64).collect(),
+                y: v.iter().map(|p| p.0).collect(),
+                err: v.iter().map(|p| p.1).collect(),
+            }
         };
         let d = pick(&|c| c.value("D_secant"));
         if d.is_empty() {
@@ -256,7 +259,8 @@ pub fn d_vs_n(study: &Study) -> Option<Fig> {
             // The same with the mode-coupling finite-box term at this window removed.
             let mc = pick(&|c| {
                 let (v, e) = c.value("D_secant");
-                (v - secant_box_term(c).unwrap_or(f64::NAN), e)
+                let b = secant_box_term(c).unwrap_or(f64::NAN);
+                (v - b, e)
             });
             sv.push(with_err(
                 format!("{label} − box term (mode coupling)"),
