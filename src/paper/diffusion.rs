@@ -439,17 +439,17 @@ pub fn local_slope(msd: &XY) -> XY {
     out
 }
 
-/// The running Green–Kubo integral D(t) = ∫₀^t ψ (trapezoids) of a ψ curve.
+/// The running Green–Kubo integral D(t) = ∫₀^t ψ of a ψ curve ([`crate::analysis::green_kubo`],
+/// the rule of `D_GK`), from the first lag after t = 0; empty if the curve does not start at 0.
 pub fn running_integral(psi: &XY) -> XY {
-    let mut out = XY::default();
-    let mut acc = 0.0;
-    for k in 1..psi.x.len() {
-        acc += 0.5 * (psi.y[k] + psi.y[k - 1]) * (psi.x[k] - psi.x[k - 1]);
-        out.x.push(psi.x[k]);
-        out.y.push(acc);
-        out.err.push(f64::NAN);
+    let Ok(g) = crate::analysis::green_kubo(&psi.x, &psi.y) else {
+        return XY::default();
+    };
+    XY {
+        x: psi.x[1..].to_vec(),
+        y: g[1..].to_vec(),
+        err: vec![f64::NAN; g.len() - 1],
     }
-    out
 }
 
 /// The effective exponent of the mode-coupling ψ on the lags of the measured tail fit (the
