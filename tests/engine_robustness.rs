@@ -115,20 +115,29 @@ fn queues_agree_from_the_first_event() {
     }
 }
 
-/// The AVX-512 and scalar kernels give bit-identical trajectories (driven, inelastic, dense).
+/// The AVX2, AVX-512 and scalar kernels give bit-identical trajectories (driven, inelastic,
+/// dense), each vector kernel where the processor has it.
 #[test]
 fn kernels_give_identical_trajectories() {
-    if !Kernel::avx512_testable("kernels_give_identical_trajectories") {
-        return;
-    }
     let phases = Phases::new(2.0, 3.0, 5.0);
     let mut p = SimParams::new(2000, 0.4, 0.8, 8);
     p.kernel = KernelKind::Scalar;
     let a = summary(&p, phases);
-    p.kernel = KernelKind::Avx512;
-    let b = summary(&p, phases);
     assert!(a.collisions > 100_000);
-    assert_eq!(physics_json(&a), physics_json(&b));
+    let mut kinds = Vec::new();
+    if Kernel::avx2_available() {
+        kinds.push(KernelKind::Avx2);
+    } else {
+        eprintln!("kernels_give_identical_trajectories: no AVX2 here, its kernel is not tested");
+    }
+    if Kernel::avx512_testable("kernels_give_identical_trajectories") {
+        kinds.push(KernelKind::Avx512);
+    }
+    for kind in kinds {
+        p.kernel = kind;
+        let b = summary(&p, phases);
+        assert_eq!(physics_json(&a), physics_json(&b), "{kind:?}");
+    }
 }
 
 /// Observers see exact sample times and do not perturb the dynamics.

@@ -70,6 +70,7 @@ struct RawEngine {
     dissipation: Option<Dissipation>,
     tc_time: Option<Spanned<f64>>,
     sync_dt: Option<Spanned<f64>>,
+    cell_side: Option<Spanned<f64>>,
 }
 
 /// Driving settings of a campaign.
@@ -97,6 +98,9 @@ pub struct EngineSettings {
     pub tc_time: f64,
     /// Synchronisation interval.
     pub sync_dt: f64,
+    /// Smallest cell side of the cell list; `None` = the engine's choice.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cell_side: Option<f64>,
 }
 
 /// A validated, normalised campaign (η and ε sorted ascending).
@@ -293,6 +297,7 @@ impl Campaign {
             optional("engine.tc_time", &e.tc_time, &limits::TC_TIME)?.unwrap_or(DEFAULT_TC_TIME);
         let sync_dt =
             optional("engine.sync_dt", &e.sync_dt, &limits::SYNC_DT)?.unwrap_or(DEFAULT_SYNC_DT);
+        let cell_side = optional("engine.cell_side", &e.cell_side, &limits::CELL_SIDE)?;
         let mut points = Vec::new();
         for (k, pt) in raw.point.iter().enumerate() {
             let key = |f: &str| format!("point[{k}].{f}");
@@ -341,6 +346,7 @@ impl Campaign {
                 dissipation,
                 tc_time,
                 sync_dt,
+                cell_side,
             },
             observe: raw.observe,
             points,
@@ -425,6 +431,7 @@ impl Campaign {
         p.dissipation = self.engine.dissipation;
         p.tc_time = self.engine.tc_time;
         p.sync_dt = self.engine.sync_dt;
+        p.cell_side = self.engine.cell_side;
         p.drive = self.driving.drive;
         p.f_dr = self.driving.f_dr;
         p.xi0_sq = self.driving.xi0_sq;

@@ -84,6 +84,10 @@ pub struct EngineKinds {
     /// trajectories are identical.
     #[arg(long, value_enum, default_value_t = KernelKind::Auto)]
     pub kernel: KernelKind,
+    /// Smallest cell side of the cell list [a] (default: chosen from the density); any side
+    /// ≥ (1+δ)a gives the same physics, trajectories differ only at round-off.
+    #[arg(long = "cell-side")]
+    pub cell_side: Option<f64>,
 }
 
 impl SimulateArgs {
@@ -99,6 +103,7 @@ impl SimulateArgs {
         p.sync_dt = self.sync_dt;
         p.queue = self.engine.queue;
         p.kernel = self.engine.kernel;
+        p.cell_side = self.engine.cell_side;
         p
     }
 }
@@ -318,6 +323,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
             let mut p = SimParams::new(n, eta, eps, 1000 + r as u64);
             p.queue = a.engine.queue;
             p.kernel = a.engine.kernel;
+            p.cell_side = a.engine.cell_side;
             p.drive = eps < 1.0;
             let omega = theory::omega_e(eta, 1.0);
             let t_run = a.collisions as f64 / (0.5 * n as f64 * omega);

@@ -36,8 +36,12 @@ pub struct CellList {
     pub side: f64,
     /// Slots per cell (multiple of [`CHUNK`]).
     pub cap: usize,
+    /// `cap` slots per cell, then one block of `cap` slots that stays empty ([`u32::MAX`]):
+    /// empty cells are gathered from it, so a dilute box never touches their own slots.
     slots: Vec<u32>,
     count: Vec<u8>,
+    /// Start of the always-empty block in `slots`.
+    empty: usize,
     /// `wrap[k + 1] = k mod M` for k ∈ [−1, M].
     wrap: Vec<u32>,
 }
@@ -48,7 +52,14 @@ impl CellList {
     pub fn for_params(params: &SimParams) -> Result<CellList, SimError> {
         let l = params.box_side();
         let hull = 1.0 + params.delta;
-        CellList::new(l, hull).ok_or_else(|| {
+        let side = params.cell_side_value();
+        // A requested side that leaves fewer than three cells falls back to the largest that fits.
+        let side = if l / side >= 3.0 {
+            side
+        } else {
+            (l / 3.0).max(hull)
+        };
+        CellList::new(l, side).ok_or_else(|| {
             SimError::Infeasible(format!(
                 "box side L = {l:.4} (n = {}, eta = {}) must hold between 3 and 1023 cells of side (1+delta)a = {hull}: \
                  use n ≥ {} at this eta",
@@ -82,8 +93,9 @@ impl CellList {
             m,
             side,
             cap,
-            slots: vec![u32::MAX; ncell * cap],
+            slots: vec![u32::MAX; (ncell + 1) * cap],
             count: vec![0; ncell],
+            empty: ncell * cap,
             wrap,
         })
     }
@@ -140,16 +152,23 @@ impl CellList {
 
     /// Append the occupants of one cell (linear index) to `buf` at `cur`; returns the new cursor.
     /// `buf` must have `cap` free entries after `cur`.
+    ///
+    /// Only the occupied chunks of 8 slots are copied (at least one, so that the common case of
+    /// a cell with at most 8 spheres is one fixed-size copy without a branch), and an empty cell
+    /// is copied from the always-empty block instead of its own slots: in a dilute box most
+    /// cells are empty, and the slot array (32 bytes per cell) no longer fits in cache, while
+    /// the one-byte counts do. The gathered list is the same either way.
     #[inline(always)]
     fn gather_cell(&self, ci: usize, buf: &mut [u32], cur: usize) -> usize {
-        let base = ci * self.cap;
-        let mut off = 0;
-        while off < self.cap {
+        let k = self.count[ci] as usize;
+        let base = std::hint::select_unpredictable(k == 0, self.empty, ci * self.cap);
+        let chunks = k.div_ceil(CHUNK).max(1);
+        for c in 0..chunks {
+            let off = c * CHUNK;
             buf[cur + off..cur + off + CHUNK]
                 .copy_from_slice(&self.slots[base + off..base + off + CHUNK]);
-            off += CHUNK;
         }
-        cur + self.count[ci] as usize
+        cur + k
     }
 
     /// Gather the occupants of the 27 cells around `c` (itself included) into `buf`; returns

@@ -34,6 +34,10 @@ pub struct Probe {
 /// AVX-512; see [`Kernel::avx512_testable`].
 pub const REQUIRE_AVX512_ENV: &str = "GRANFLUID_REQUIRE_AVX512";
 
+/// Candidate lists shorter than this go through the scalar loop in the AVX2 kernel (measured:
+/// the transposes do not pay for one or two candidates).
+pub const AVX2_MIN_LEN: usize = 3;
+
 /// "No partner".
 pub const NONE: u32 = u32::MAX;
 
@@ -42,13 +46,17 @@ pub const NONE: u32 = u32::MAX;
 pub enum Kernel {
     /// Portable branch-free scalar loop.
     Scalar,
+    /// AVX2 (4 candidates per step, records loaded whole and transposed).
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
     /// AVX-512 (8 candidates per step, masked gathers from the particle records).
     #[cfg(target_arch = "x86_64")]
     Avx512,
 }
 
 impl Kernel {
-    /// The kernel for a requested kind: AVX-512 when asked for (or `auto`) and available.
+    /// The kernel for a requested kind: `auto` takes AVX-512 where available, else AVX2, else
+    /// the scalar loop.
     pub fn select(kind: KernelKind, n: usize) -> Result<Kernel, SimError> {
         #[cfg(target_arch = "x86_64")]
         {
@@ -56,7 +64,12 @@ impl Kernel {
             match kind {
                 KernelKind::Scalar => Ok(Kernel::Scalar),
                 KernelKind::Auto if Kernel::avx512_available() && fits => Ok(Kernel::Avx512),
+                KernelKind::Auto if Kernel::avx2_available() => Ok(Kernel::Avx2),
                 KernelKind::Auto => Ok(Kernel::Scalar),
+                KernelKind::Avx2 if Kernel::avx2_available() => Ok(Kernel::Avx2),
+                KernelKind::Avx2 => Err(SimError::Infeasible(
+                    "kernel = avx2 needs a processor with AVX2; use kernel = auto or scalar".into(),
+                )),
                 KernelKind::Avx512 if Kernel::avx512_available() && fits => Ok(Kernel::Avx512),
                 KernelKind::Avx512 => Err(SimError::Infeasible(
                     "kernel = avx512 needs a processor with AVX-512F/VL and n < 2^28; use kernel = auto or scalar".into(),
@@ -67,8 +80,8 @@ impl Kernel {
         {
             let _ = n;
             match kind {
-                KernelKind::Avx512 => Err(SimError::Infeasible(
-                    "kernel = avx512 is only available on x86_64".into(),
+                KernelKind::Avx512 | KernelKind::Avx2 => Err(SimError::Infeasible(
+                    "kernels avx512 and avx2 are only available on x86_64".into(),
                 )),
                 _ => Ok(Kernel::Scalar),
             }
@@ -93,6 +106,18 @@ impl Kernel {
         false
     }
 
+    /// Whether this processor can run the AVX2 kernel.
+    pub fn avx2_available() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
     /// Whether this processor can run the AVX-512 kernel.
     pub fn avx512_available() -> bool {
         #[cfg(target_arch = "x86_64")]
@@ -112,6 +137,13 @@ impl Kernel {
     pub fn scan(self, p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> (f64, u32) {
         match self {
             Kernel::Scalar => scan_scalar(p, cand, probe, geom),
+            // Lists shorter than a vector (dilute systems) are cheaper in the scalar loop; the
+            // bits are the same either way.
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 if cand.len() < AVX2_MIN_LEN => scan_scalar(p, cand, probe, geom),
+            // SAFETY: this variant is only constructed after `avx2_available()` returned true.
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => unsafe { scan_avx2(p, cand, probe, geom) },
             // SAFETY: this variant is only constructed after `avx512_available()` returned true.
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx512 => unsafe { scan_avx512(p, cand, probe, geom) },
@@ -150,6 +182,156 @@ pub fn scan_scalar(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox
         bj = if better { j } else { bj };
     }
     (best, bj)
+}
+
+/// The AVX2 kernel: 4 candidates per step. Each candidate's 64-byte record is loaded as two
+/// 256-bit halves, (r, t) and (v, ·), and the four records are transposed in registers (no
+/// gathers, which are slow on processors without AVX-512). The tail is padded with the probe
+/// itself, which the self-test excludes. Same operations in the same order as
+/// [`scan_scalar`], so the results are bit-identical.
+///
+/// # Safety
+/// The processor must support AVX2; every candidate index must be < p.len().
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub unsafe fn scan_avx2(
+    p: &[Particle],
+    cand: &[u32],
+    probe: Probe,
+    geom: PeriodicBox,
+) -> (f64, u32) {
+    use std::arch::x86_64::*;
+    let Probe { i, r: ri, v: vi, t } = probe;
+    let (l, inv_l) = (geom.side, geom.inv_side);
+    let inf = _mm256_set1_pd(f64::INFINITY);
+    let zero = _mm256_setzero_pd();
+    let one = _mm256_set1_pd(1.0);
+    let vt = _mm256_set1_pd(t);
+    let vl = _mm256_set1_pd(l);
+    let vinv = _mm256_set1_pd(inv_l);
+    let r = [
+        _mm256_set1_pd(ri[0]),
+        _mm256_set1_pd(ri[1]),
+        _mm256_set1_pd(ri[2]),
+    ];
+    let v = [
+        _mm256_set1_pd(vi[0]),
+        _mm256_set1_pd(vi[1]),
+        _mm256_set1_pd(vi[2]),
+    ];
+    let self_idx = _mm256_set1_epi64x(i as i64);
+    let mut best = inf;
+    let mut bj = _mm256_set1_epi64x(NONE as i64);
+    let mut k = 0;
+    while k < cand.len() {
+        // Pad the last group with the probe's own index (never a partner).
+        let idx: [u32; 4] = std::array::from_fn(|m| cand.get(k + m).copied().unwrap_or(i));
+        // SAFETY: every index is < p.len() (the caller's contract, and i itself); each record
+        // is 64 bytes, read as two unaligned 32-byte halves.
+        let (lo, hi) = unsafe {
+            let rec = |m: usize| p.as_ptr().add(idx[m] as usize) as *const f64;
+            (
+                [0, 1, 2, 3].map(|m| _mm256_loadu_pd(rec(m))),
+                [0, 1, 2, 3].map(|m| _mm256_loadu_pd(rec(m).add(4))),
+            )
+        };
+        // 4×4 transposes: lo → (rx, ry, rz, t), hi → (vx, vy, vz, ·).
+        let tr = |a: [__m256d; 4]| {
+            let t0 = _mm256_unpacklo_pd(a[0], a[1]);
+            let t1 = _mm256_unpackhi_pd(a[0], a[1]);
+            let t2 = _mm256_unpacklo_pd(a[2], a[3]);
+            let t3 = _mm256_unpackhi_pd(a[2], a[3]);
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+            ]
+        };
+        let [qx, qy, qz, qt] = tr(lo);
+        let [wx, wy, wz, _] = tr(hi);
+        let q = [qx, qy, qz];
+        let w = [wx, wy, wz];
+        let dtj = _mm256_sub_pd(vt, qt);
+        let mut d = [zero; 3];
+        let mut gv = [zero; 3];
+        for a in 0..3 {
+            let x = _mm256_sub_pd(r[a], _mm256_add_pd(q[a], _mm256_mul_pd(w[a], dtj)));
+            let rnd = _mm256_round_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(
+                _mm256_mul_pd(x, vinv),
+            );
+            d[a] = _mm256_sub_pd(x, _mm256_mul_pd(vl, rnd));
+            gv[a] = _mm256_sub_pd(v[a], w[a]);
+        }
+        let b = _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(d[0], gv[0]), _mm256_mul_pd(d[1], gv[1])),
+            _mm256_mul_pd(d[2], gv[2]),
+        );
+        let g2 = _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(gv[0], gv[0]), _mm256_mul_pd(gv[1], gv[1])),
+            _mm256_mul_pd(gv[2], gv[2]),
+        );
+        let r2 = _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(d[0], d[0]), _mm256_mul_pd(d[1], d[1])),
+            _mm256_mul_pd(d[2], d[2]),
+        );
+        let c = _mm256_sub_pd(r2, one);
+        let disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(g2, c));
+        let tc = _mm256_div_pd(
+            _mm256_max_pd(c, zero),
+            _mm256_sub_pd(_mm256_sqrt_pd(_mm256_max_pd(disc, zero)), b),
+        );
+        let ok = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero),
+            _mm256_cmp_pd::<_CMP_GT_OQ>(disc, zero),
+        );
+        // ok also requires a partner other than the probe (the padding is the probe itself).
+        let idxv = _mm256_cvtepu32_epi64(_mm_set_epi32(
+            idx[3] as i32,
+            idx[2] as i32,
+            idx[1] as i32,
+            idx[0] as i32,
+        ));
+        let not_self = _mm256_castsi256_pd(_mm256_xor_si256(
+            _mm256_cmpeq_epi64(idxv, self_idx),
+            _mm256_set1_epi64x(-1),
+        ));
+        let ok = _mm256_and_pd(ok, not_self);
+        let tc = _mm256_blendv_pd(inf, tc, ok);
+        // The scalar loop's running minimum, lane by lane, with its tie rule (the smaller index
+        // wins); indices are below 2³² so signed 64-bit comparisons order them.
+        let smaller = _mm256_castsi256_pd(_mm256_cmpgt_epi64(bj, idxv));
+        let better = _mm256_or_pd(
+            _mm256_cmp_pd::<_CMP_LT_OQ>(tc, best),
+            _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_EQ_OQ>(tc, best),
+                _mm256_and_pd(smaller, ok),
+            ),
+        );
+        best = _mm256_blendv_pd(best, tc, better);
+        bj = _mm256_castpd_si256(_mm256_blendv_pd(
+            _mm256_castsi256_pd(bj),
+            _mm256_castsi256_pd(idxv),
+            better,
+        ));
+        k += 4;
+    }
+    let mut bt = [0.0f64; 4];
+    let mut bi = [0i64; 4];
+    // SAFETY: plain unaligned stores into local arrays of the right size.
+    unsafe {
+        _mm256_storeu_pd(bt.as_mut_ptr(), best);
+        _mm256_storeu_si256(bi.as_mut_ptr() as *mut __m256i, bj);
+    }
+    let (mut tbest, mut jbest) = (f64::INFINITY, NONE);
+    for lane in 0..4 {
+        let j = bi[lane] as u32;
+        if bt[lane] < tbest || (bt[lane] == tbest && j < jbest) {
+            tbest = bt[lane];
+            jbest = j;
+        }
+    }
+    (tbest, jbest)
 }
 
 /// The AVX-512 kernel: 8 candidates per step; the fields of each candidate's 64-byte record
@@ -260,13 +442,25 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// Both kernels agree bit for bit on random candidate sets, including overlapping pairs,
-    /// exact ties, the particle itself and every tail length.
+    /// The vector kernels this processor can run, as [`Kernel`] values.
+    fn vector_kernels(test: &str) -> Vec<Kernel> {
+        let mut ks = Vec::new();
+        if Kernel::avx2_available() {
+            ks.push(Kernel::Avx2);
+        } else {
+            eprintln!("{test}: no AVX2 on this processor, its kernel is not tested here");
+        }
+        if Kernel::avx512_testable(test) {
+            ks.push(Kernel::Avx512);
+        }
+        ks
+    }
+
+    /// The vector kernels agree bit for bit with the scalar one on random candidate sets,
+    /// including overlapping pairs, exact ties, the particle itself and every tail length.
     #[test]
     fn kernels_agree_bit_for_bit() {
-        if !Kernel::avx512_testable("kernels_agree_bit_for_bit") {
-            return;
-        }
+        let kernels = vector_kernels("kernels_agree_bit_for_bit");
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         let l = 6.0;
         let mut p: Vec<Particle> = (0..200)
@@ -301,12 +495,14 @@ mod tests {
                 PeriodicBox::new(l),
             );
             let a = scan_scalar(&p, &cand, probe, geom);
-            let b = unsafe { scan_avx512(&p, &cand, probe, geom) };
-            assert_eq!(
-                (a.0.to_bits() & !(1 << 63), a.1),
-                (b.0.to_bits() & !(1 << 63), b.1),
-                "trial {trial}"
-            );
+            for &k in &kernels {
+                let b = k.scan(&p, &cand, probe, geom);
+                assert_eq!(
+                    (a.0.to_bits() & !(1 << 63), a.1),
+                    (b.0.to_bits() & !(1 << 63), b.1),
+                    "{k:?}, trial {trial}"
+                );
+            }
         }
     }
 }

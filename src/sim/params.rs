@@ -44,11 +44,13 @@ pub enum QueueKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum KernelKind {
-    /// AVX-512 when the processor has it, otherwise scalar.
+    /// AVX-512 when the processor has it, else AVX2, else scalar.
     #[default]
     Auto,
     /// Portable branch-free scalar code.
     Scalar,
+    /// AVX2 (an error where the processor lacks it).
+    Avx2,
     /// AVX-512 (an error where the processor lacks it).
     Avx512,
 }
@@ -85,6 +87,11 @@ pub struct SimParams {
     pub queue: QueueKind,
     /// Pair-prediction kernel.
     pub kernel: KernelKind,
+    /// Smallest cell side of the cell list [a]; `None` = [`SimParams::cell_side_value`]'s
+    /// choice from the density. Any side ≥ (1+δ)a gives the same physics; trajectories differ
+    /// only at round-off (predictions are made at other event times).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cell_side: Option<f64>,
 }
 
 impl SimParams {
@@ -105,12 +112,20 @@ impl SimParams {
             sync_dt: DEFAULT_SYNC_DT,
             queue: QueueKind::Calendar,
             kernel: KernelKind::Auto,
+            cell_side: None,
         }
     }
 
     /// Box side L from N and η: η = Nπa³/(6L³).
     pub fn box_side(&self) -> f64 {
         super::geometry::PeriodicBox::side_for(self.n, self.eta)
+    }
+
+    /// The smallest cell side the cell list is built with [a]: the one asked for, else
+    /// (1+δ)a (the smallest the method allows). Never below (1+δ)a.
+    pub fn cell_side_value(&self) -> f64 {
+        let hull = 1.0 + self.delta;
+        self.cell_side.unwrap_or(hull).max(hull)
     }
 
     /// The kick rate per particle actually used.
@@ -131,6 +146,9 @@ impl SimParams {
         Self::check_eps(self.eps)?;
         SimError::check(&limits::DELTA, self.delta)?;
         SimError::check(&limits::TC_TIME, self.tc_time)?;
+        if let Some(s) = self.cell_side {
+            SimError::check(&limits::CELL_SIDE, s)?;
+        }
         SimError::check(&limits::SYNC_DT, self.sync_dt)?;
         if self.drive {
             Self::check_driving(self.n, self.f_dr, self.xi0_sq)?;
