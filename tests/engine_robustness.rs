@@ -270,3 +270,36 @@ fn impossible_input_names_the_parameter_and_range() {
             .contains("t_run")
     );
 }
+
+/// The cell side is a numerical knob only: larger cells (fewer crossings, more candidates)
+/// give the same trajectory up to round-off. Over 2 time units of a dilute elastic fluid
+/// (≈ 1.5 collisions per sphere, before chaos amplifies 10⁻¹⁶ differences to visible ones)
+/// the two runs make the same collisions and end at the same positions to 10⁻⁹ a.
+#[test]
+fn cell_side_changes_trajectories_only_at_round_off() {
+    let mut p = SimParams::new(2000, 0.05, 1.0, 3);
+    p.drive = false;
+    let run = |p: &SimParams| {
+        let mut e = Engine::new(p).unwrap();
+        e.begin_phase();
+        e.run(2.0, &mut []);
+        (e.stats().collisions, e.stats().crossings, e.positions_now())
+    };
+    let (c1, x1, r1) = run(&p);
+    p.cell_side = Some(2.0);
+    let (c2, x2, r2) = run(&p);
+    assert!(c1 > 1000, "{c1} collisions");
+    assert_eq!(c1, c2, "collisions");
+    assert!(x2 < x1, "larger cells cross less: {x2} against {x1}");
+    let dmax = r1
+        .iter()
+        .zip(&r2)
+        .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(dmax < 1e-9, "positions differ by {dmax}");
+    // A side that leaves fewer than three cells per axis falls back to the largest that fits.
+    p.n = 500;
+    p.eta = 0.4;
+    p.cell_side = Some(8.0);
+    assert!(Engine::new(&p).is_ok());
+}

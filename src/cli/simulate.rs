@@ -84,8 +84,9 @@ pub struct EngineKinds {
     /// trajectories are identical.
     #[arg(long, value_enum, default_value_t = KernelKind::Auto)]
     pub kernel: KernelKind,
-    /// Smallest cell side of the cell list [a] (default: chosen from the density); any side
-    /// ≥ (1+δ)a gives the same physics, trajectories differ only at round-off.
+    /// Smallest cell side of the cell list [a] (default (1+δ)a); any side ≥ (1+δ)a gives the
+    /// same physics (trajectories differ only at round-off) except with local pairing, which
+    /// searches partners in the 3×3×3 cells around a particle. 1.5 is ≈ 8 % faster at η = 0.05.
     #[arg(long = "cell-side")]
     pub cell_side: Option<f64>,
 }
@@ -316,6 +317,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         );
         println!("|---|---|---|---|---|---|---|---|---|---|---|");
     }
+    let mut medians: Vec<((usize, f64, f64), f64)> = Vec::new();
     for (n, eta, eps) in points {
         let mut rates = Vec::new();
         let mut last = None;
@@ -340,6 +342,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
         let s = last.expect("at least one repeat");
         let c = s.collisions as f64;
         let med = median(rates.clone());
+        medians.push(((n, eta, eps), med));
         let mn = rates.iter().copied().fold(f64::INFINITY, f64::min);
         let mx = rates.iter().copied().fold(0.0, f64::max);
         if a.json {
@@ -361,5 +364,66 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
             );
         }
     }
+    if !a.json {
+        print_bench_goals(a.n, &medians);
+    }
     Ok(())
+}
+
+/// The goals of the engine-speed issue beside the measured ratios: driven against elastic rate
+/// at each η (≥ 0.65 at η ≤ 0.2, ≥ 0.5 above) and the rate at large N against the rate at
+/// the base N (η = 0.2, ≥ 0.7 at N = 2·10⁵).
+fn print_bench_goals(n_base: usize, medians: &[((usize, f64, f64), f64)]) {
+    let rate = |n: usize, eta: f64, elastic: bool| {
+        medians
+            .iter()
+            .find(|((m, e, eps), _)| *m == n && *e == eta && (*eps == 1.0) == elastic)
+            .map(|p| p.1)
+    };
+    let verdict = |x: f64, goal: f64| if x >= goal { "met" } else { "not met" };
+    let mut rows = Vec::new();
+    let mut etas: Vec<f64> = medians
+        .iter()
+        .filter(|((m, _, _), _)| *m == n_base)
+        .map(|((_, e, _), _)| *e)
+        .collect();
+    etas.dedup();
+    for eta in etas {
+        if let (Some(el), Some(dr)) = (rate(n_base, eta, true), rate(n_base, eta, false)) {
+            let goal = if eta <= 0.2 { 0.65 } else { 0.5 };
+            let x = dr / el;
+            rows.push(format!(
+                "| driven / elastic, N = {n_base}, eta = {eta} | {x:.2} | ≥ {goal} | {} |",
+                verdict(x, goal)
+            ));
+        }
+    }
+    for elastic in [true, false] {
+        let Some(base) = rate(n_base, 0.2, elastic) else {
+            continue;
+        };
+        for ((n, eta, eps), r) in medians {
+            if *n == n_base || *eta != 0.2 || (*eps == 1.0) != elastic {
+                continue;
+            }
+            let kind = if elastic { "elastic" } else { "driven" };
+            let x = r / base;
+            let goal = if *n == 200_000 {
+                format!("≥ 0.7 | {}", verdict(x, 0.7))
+            } else {
+                "— | —".into()
+            };
+            rows.push(format!(
+                "| rate(N = {n}) / rate(N = {n_base}), eta = 0.2, {kind} | {x:.2} | {goal} |"
+            ));
+        }
+    }
+    if !rows.is_empty() {
+        println!();
+        println!("| goal (issue 12) | measured | goal | |");
+        println!("|---|---|---|---|");
+        for r in rows {
+            println!("{r}");
+        }
+    }
 }

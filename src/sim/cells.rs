@@ -1,11 +1,13 @@
 //! Cell list with fixed-capacity cells.
 //!
-//! The box of side L is cut into M³ cubic cells of side s = L/M ≥ (1+δ)a, so that every pair
-//! closer than the hull diameter sits in neighbouring cells. Each cell stores its particles in
-//! `cap` slots (a multiple of 8, fixed for the run), so gathering candidates is a fixed-size copy
-//! per cell with no branch. The capacity is 8 whenever s < 2a/√3, because such a cube cannot hold
-//! more than 8 centres at mutual distance ≥ a; larger cells (only in tiny boxes) get a packing
-//! bound instead.
+//! The box of side L is cut into M³ cubic cells of side s = L/M ≥ s_min ≥ (1+δ)a
+//! ([`SimParams::cell_side_value`]), so that every pair closer than the hull diameter sits in
+//! neighbouring cells. Each cell stores its particles in `cap` slots (a multiple of 8, fixed for
+//! the run), so gathering a cell of up to 8 spheres is one fixed-size copy with no branch; an
+//! empty cell is copied from a shared empty block, so a dilute box does not stream its (mostly
+//! empty) slot array through the cache. The capacity is 8 whenever s < 2a/√3, because such a
+//! cube cannot hold more than 8 centres at mutual distance ≥ a; larger cells (a larger
+//! `cell_side`, or tiny boxes) get a packing bound instead.
 //!
 //! Cell coordinates are packed into one `u32` (10 bits per axis), so M ≤ 1023.
 

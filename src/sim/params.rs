@@ -87,9 +87,10 @@ pub struct SimParams {
     pub queue: QueueKind,
     /// Pair-prediction kernel.
     pub kernel: KernelKind,
-    /// Smallest cell side of the cell list [a]; `None` = [`SimParams::cell_side_value`]'s
-    /// choice from the density. Any side ≥ (1+δ)a gives the same physics; trajectories differ
-    /// only at round-off (predictions are made at other event times).
+    /// Smallest cell side of the cell list [a]; `None` = (1+δ)a, the measured optimum for
+    /// η ≥ 0.1 (README, "Cell size"). Any side ≥ (1+δ)a gives the same physics and trajectories
+    /// that differ only at round-off (predictions are made at other event times), except with
+    /// local pairing, whose partner search covers the 3×3×3 cells around a particle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cell_side: Option<f64>,
 }
@@ -122,7 +123,8 @@ impl SimParams {
     }
 
     /// The smallest cell side the cell list is built with [a]: the one asked for, else
-    /// (1+δ)a (the smallest the method allows). Never below (1+δ)a.
+    /// (1+δ)a (the smallest the method allows). Never below (1+δ)a; a box too small for three
+    /// such cells per axis gets the largest side that fits ([`super::cells::CellList`]).
     pub fn cell_side_value(&self) -> f64 {
         let hull = 1.0 + self.delta;
         self.cell_side.unwrap_or(hull).max(hull)
