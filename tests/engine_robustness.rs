@@ -303,3 +303,48 @@ fn cell_side_changes_trajectories_only_at_round_off() {
     p.cell_side = Some(8.0);
     assert!(Engine::new(&p).is_ok());
 }
+
+/// Renumbering the particle records in cell order ([`granfluid::sim::reorder`]) never changes
+/// a trajectory: runs that renumber at every synchronisation point and runs that never do give
+/// the same summary and the same final positions and velocities, bit for bit — driven with
+/// global and with local pairs, the hull and the TC rule, and dense and dilute.
+#[test]
+fn reordering_does_not_change_trajectories() {
+    use granfluid::sim::Dissipation;
+    use granfluid::sim::drive::Pairing;
+    let cases = [
+        (0.3, 0.8, Pairing::Global, Dissipation::Hull),
+        (0.1, 0.6, Pairing::Local, Dissipation::Hull),
+        (0.4, 0.7, Pairing::Global, Dissipation::Tc),
+    ];
+    for (eta, eps, pairing, dissipation) in cases {
+        let mut p = SimParams::new(2000, eta, eps, 11);
+        p.pairing = pairing;
+        p.dissipation = dissipation;
+        p.sync_dt = 0.5;
+        let run = |p: &SimParams| {
+            // The observer sees particle 0 (by identity) and the total momentum.
+            let mut rec = Recorder::new(0.1, 40);
+            let out = run_phases(p, &Phases::new(2.0, 3.0, 4.0), &mut [&mut rec]).unwrap();
+            let e = &out.engine;
+            (
+                (physics_json(&out.summary), rec.samples, rec.momentum),
+                e.positions_now(),
+                e.velocities(),
+                e.reorders(),
+            )
+        };
+        p.reorder_dt = Some(0.0);
+        let (s0, r0, v0, n0) = run(&p);
+        p.reorder_dt = Some(0.5);
+        let (s1, r1, v1, n1) = run(&p);
+        let case = format!("eta = {eta}, eps = {eps}, {pairing:?}, {dissipation:?}");
+        assert_eq!(n0, 0, "{case}");
+        assert!(n1 >= 17, "{case}: {n1} renumberings");
+        assert_eq!(s0, s1, "{case}");
+        assert!(
+            r0 == r1 && v0 == v1,
+            "{case}: positions or velocities differ"
+        );
+    }
+}

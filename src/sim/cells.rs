@@ -95,8 +95,8 @@ impl CellList {
             m,
             side,
             cap,
-            slots: vec![u32::MAX; (ncell + 1) * cap],
-            count: vec![0; ncell],
+            slots: super::memory::filled((ncell + 1) * cap, u32::MAX),
+            count: super::memory::filled(ncell, 0),
             empty: ncell * cap,
             wrap,
         })
@@ -113,6 +113,12 @@ impl CellList {
     pub fn cell_of(&self, r: &[f64; 3]) -> u32 {
         let k = |x: f64| ((x / self.side).floor() as i64).clamp(0, self.m as i64 - 1) as u32;
         pack(k(r[0]), k(r[1]), k(r[2]))
+    }
+
+    /// Empty every cell.
+    pub fn clear(&mut self) {
+        self.slots.fill(u32::MAX);
+        self.count.fill(0);
     }
 
     /// Put particle `i` into cell `c`. Panics if the cell is full (impossible for hard spheres

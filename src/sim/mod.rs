@@ -3,7 +3,7 @@
 //! Layers, after DynamO's split of roles:
 //! - [`params`]: inputs, their ranges and defaults; [`init`]: lattice, velocities, pairing;
 //! - [`particle`]: one sphere's state at its local clock and its scheduled events;
-//! - [`geometry`]: the periodic box; [`cells`]: the cell list; [`queue`]: event queues;
+//! - [`memory`]: the large arrays on huge pages; [`geometry`]: the periodic box; [`cells`]: the cell list; [`queue`]: event queues;
 //! - [`kernel`]: pair prediction (when two spheres meet); [`predict`]: every particle's next
 //!   pair event and cell crossing, and the queue;
 //! - [`rules`]: what happens when they do (restitution, virtual hulls, the TC model);
@@ -11,6 +11,7 @@
 //! - [`systems`]: synchronisation points, observer samples, energy books, diagnostics;
 //! - [`engine`]: the state and the event loop, which dispatches to [`events`] (crossings, pair
 //!   events, kicks) and [`systems`];
+//! - [`reorder`]: renumbering the records in cell order at synchronisation points (large N);
 //! - [`observer`]: the sampling hook; [`stats`]: on-the-fly scalars; [`run`]: the three phases
 //!   of a run.
 
@@ -22,11 +23,13 @@ pub mod events;
 pub mod geometry;
 pub mod init;
 pub mod kernel;
+pub mod memory;
 pub mod observer;
 pub mod params;
 pub mod particle;
 pub mod predict;
 pub mod queue;
+pub mod reorder;
 pub mod rules;
 pub mod run;
 pub mod stats;
