@@ -106,8 +106,6 @@ pub const DELTA: Limit = limit("delta", "", Open(0.0), Open(0.1));
 /// Smallest cell side of the cell list, when set by hand (the engine also needs at least
 /// (1+δ)a and three cells per axis).
 pub const CELL_SIDE: Limit = limit("cell_side", "a", Closed(1.0), Closed(8.0));
-/// Interval between renumberings of the particle records in cell order (0 = never).
-pub const REORDER_DT: Limit = limit("reorder_dt", "a√(m/T)", Closed(0.0), Unbounded);
 /// TC time t_c of the TC model.
 pub const TC_TIME: Limit = limit("tc_time", "a√(m/T)", Closed(0.0), Unbounded);
 /// Interval between synchronisation points.
@@ -133,9 +131,8 @@ pub const RUNS: Limit = limit("runs", "", Closed(1.0), Closed(1_000_000.0));
 pub const EVEN_N_WHEN_DRIVEN: &str = "an even n when pair driving is on";
 
 /// Every limit of the table, for documentation and tests.
-pub const ALL: [Limit; 15] = [
-    ETA, EPS, DELTA, CELL_SIDE, REORDER_DT, TC_TIME, SYNC_DT, T0, F_DR, XI0_SQ, T_EQ, T_RELAX,
-    T_RUN, N, RUNS,
+pub const ALL: [Limit; 14] = [
+    ETA, EPS, DELTA, CELL_SIDE, TC_TIME, SYNC_DT, T0, F_DR, XI0_SQ, T_EQ, T_RELAX, T_RUN, N, RUNS,
 ];
 
 #[cfg(test)]

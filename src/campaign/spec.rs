@@ -71,7 +71,6 @@ struct RawEngine {
     tc_time: Option<Spanned<f64>>,
     sync_dt: Option<Spanned<f64>>,
     cell_side: Option<Spanned<f64>>,
-    reorder_dt: Option<Spanned<f64>>,
 }
 
 /// Driving settings of a campaign.
@@ -102,9 +101,6 @@ pub struct EngineSettings {
     /// Smallest cell side of the cell list; `None` = the engine's choice.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cell_side: Option<f64>,
-    /// Interval between renumberings of the particle records; `None` = the engine's default.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reorder_dt: Option<f64>,
 }
 
 /// A validated, normalised campaign (η and ε sorted ascending).
@@ -302,7 +298,6 @@ impl Campaign {
         let sync_dt =
             optional("engine.sync_dt", &e.sync_dt, &limits::SYNC_DT)?.unwrap_or(DEFAULT_SYNC_DT);
         let cell_side = optional("engine.cell_side", &e.cell_side, &limits::CELL_SIDE)?;
-        let reorder_dt = optional("engine.reorder_dt", &e.reorder_dt, &limits::REORDER_DT)?;
         let mut points = Vec::new();
         for (k, pt) in raw.point.iter().enumerate() {
             let key = |f: &str| format!("point[{k}].{f}");
@@ -352,7 +347,6 @@ impl Campaign {
                 tc_time,
                 sync_dt,
                 cell_side,
-                reorder_dt,
             },
             observe: raw.observe,
             points,
@@ -438,7 +432,6 @@ impl Campaign {
         p.tc_time = self.engine.tc_time;
         p.sync_dt = self.engine.sync_dt;
         p.cell_side = self.engine.cell_side;
-        p.reorder_dt = self.engine.reorder_dt;
         p.drive = self.driving.drive;
         p.f_dr = self.driving.f_dr;
         p.xi0_sq = self.driving.xi0_sq;

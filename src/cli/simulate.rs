@@ -89,10 +89,6 @@ pub struct EngineKinds {
     /// searches partners in the 3×3×3 cells around a particle. 1.5 is ≈ 8 % faster at η = 0.05.
     #[arg(long = "cell-side")]
     pub cell_side: Option<f64>,
-    /// Renumber the particle records in cell order every this many time units (0 = never;
-    /// default: every 10 from N = 32768 on). Trajectories are identical; only speed differs.
-    #[arg(long = "reorder-dt")]
-    pub reorder_dt: Option<f64>,
 }
 
 impl SimulateArgs {
@@ -109,7 +105,6 @@ impl SimulateArgs {
         p.queue = self.engine.queue;
         p.kernel = self.engine.kernel;
         p.cell_side = self.engine.cell_side;
-        p.reorder_dt = self.engine.reorder_dt;
         p
     }
 }
@@ -331,7 +326,6 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
             p.queue = a.engine.queue;
             p.kernel = a.engine.kernel;
             p.cell_side = a.engine.cell_side;
-            p.reorder_dt = a.engine.reorder_dt;
             p.drive = eps < 1.0;
             let omega = theory::omega_e(eta, 1.0);
             let t_run = a.collisions as f64 / (0.5 * n as f64 * omega);

@@ -115,12 +115,6 @@ impl CellList {
         pack(k(r[0]), k(r[1]), k(r[2]))
     }
 
-    /// Empty every cell.
-    pub fn clear(&mut self) {
-        self.slots.fill(u32::MAX);
-        self.count.fill(0);
-    }
-
     /// Put particle `i` into cell `c`. Panics if the cell is full (impossible for hard spheres
     /// without overlap, by the capacity bound).
     #[inline]

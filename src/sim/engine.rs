@@ -62,17 +62,6 @@ pub struct Engine {
     pub(super) scheduled: Vec<Scheduled>,
     /// Periodic image counters: the unwrapped position is r + L·image.
     pub(super) images: Vec<[i32; 3]>,
-    /// The particle (identity, the index users see) held in each record; records are
-    /// renumbered in cell order by [`super::reorder`], identities never change.
-    pub(super) ids: Vec<u32>,
-    /// The record of each particle: `slot_of[ids[k]] = k`.
-    pub(super) slot_of: Vec<u32>,
-    /// Synchronisation points between renumberings (0 = never).
-    pub(super) reorder_every: u64,
-    /// Synchronisation points since the last renumbering.
-    pub(super) syncs_since_reorder: u64,
-    /// Renumberings so far.
-    pub(super) reorders: u64,
     /// The cell list (cell side ≥ (1+δ)a).
     pub(super) cells: CellList,
     /// The event queue: slot i < N for particle i, slot N for the next global event.
@@ -135,11 +124,6 @@ impl Engine {
             particles: super::memory::filled(n, Particle::default()),
             scheduled: super::memory::filled(n, Scheduled::default()),
             images: vec![[0; 3]; n],
-            ids: (0..n as u32).collect(),
-            slot_of: (0..n as u32).collect(),
-            reorder_every: params.reorder_syncs(),
-            syncs_since_reorder: 0,
-            reorders: 0,
             candidates: vec![0; cells.buffer_len()],
             cells,
             queue,
@@ -248,13 +232,7 @@ impl Engine {
 
     /// Exact kinetic energy Σ v²/2 (m = 1), O(N).
     pub fn kinetic_energy(&self) -> f64 {
-        0.5 * self.by_id().map(|q| dot(q.v, q.v)).sum::<f64>()
-    }
-
-    /// The particle records in identity order (sums over particles run in this order, so they
-    /// do not depend on the renumbering of [`super::reorder`]).
-    pub(super) fn by_id(&self) -> impl Iterator<Item = &Particle> + '_ {
-        self.slot_of.iter().map(|&s| &self.particles[s as usize])
+        0.5 * self.particles.iter().map(|q| dot(q.v, q.v)).sum::<f64>()
     }
 
     /// Kinetic temperature now, 2E/(3N).
@@ -265,7 +243,7 @@ impl Engine {
     /// Total momentum Σ v (m = 1).
     pub fn momentum(&self) -> [f64; 3] {
         let mut s = [0.0; 3];
-        for q in self.by_id() {
+        for q in &self.particles {
             for k in 0..3 {
                 s[k] += q.v[k];
             }
@@ -273,17 +251,15 @@ impl Engine {
         s
     }
 
-    /// Velocities of all particles (a copy), in identity order.
+    /// Velocities of all particles (a copy).
     pub fn velocities(&self) -> Vec<[f64; 3]> {
-        self.by_id().map(|q| q.v).collect()
+        self.particles.iter().map(|q| q.v).collect()
     }
 
-    /// Unwrapped positions of all particles now, r_i(t) + L·image_i (a copy), in identity
-    /// order, O(N).
+    /// Unwrapped positions of all particles now, r_i(t) + L·image_i (a copy), O(N).
     pub fn positions_now(&self) -> Vec<[f64; 3]> {
         (0..self.n)
-            .map(|id| {
-                let i = self.slot(id);
+            .map(|i| {
                 let r = self.particles[i].position_at(self.t_now);
                 std::array::from_fn(|k| self.geom.unwrap(r[k], self.images[i][k]))
             })

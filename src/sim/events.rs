@@ -58,12 +58,7 @@ impl Engine {
         }
         self.particles[i].stream_to(t);
         self.particles[j].stream_to(t);
-        // Ordered by identity, so the event's arithmetic does not depend on the renumbering.
-        let (lo, hi) = if self.ids[i] < self.ids[j] {
-            (i, j)
-        } else {
-            (j, i)
-        };
+        let (lo, hi) = if i < j { (i, j) } else { (j, i) };
         if e.kind == PairKind::Core {
             self.core_collision(lo, hi, t);
         } else {
@@ -142,8 +137,7 @@ impl Engine {
     pub(super) fn local_pair(&mut self, t: f64) -> (usize, usize) {
         let mut found = None;
         for _ in 0..self.n {
-            let id = self.driving.draw_index(self.n);
-            let a = self.slot(id);
+            let a = self.driving.draw_index(self.n);
             let nc = self
                 .cells
                 .gather27(self.particles[a].cell, &mut self.candidates);
@@ -155,8 +149,7 @@ impl Engine {
             self.stats.kick_redraws += 1;
         }
         let (a, (d2, b)) = found.unwrap_or_else(|| {
-            let id = self.driving.draw_index(self.n);
-            let a = self.slot(id);
+            let a = self.driving.draw_index(self.n);
             let b = self.nearest(a, t, 0..self.n).expect("N ≥ 2");
             (a, b)
         });
@@ -187,10 +180,7 @@ impl Engine {
         self.t_now = t;
         self.stats.kicks += 1;
         let (a, b) = match self.driving.pairing {
-            Pairing::Global => {
-                let (a, b) = self.driving.draw_global_pair();
-                (self.slot(a), self.slot(b))
-            }
+            Pairing::Global => self.driving.draw_global_pair(),
             Pairing::Local => self.local_pair(t),
         };
         let dv = self.driving.draw_dv();

@@ -11,7 +11,6 @@
 //! - [`systems`]: synchronisation points, observer samples, energy books, diagnostics;
 //! - [`engine`]: the state and the event loop, which dispatches to [`events`] (crossings, pair
 //!   events, kicks) and [`systems`];
-//! - [`reorder`]: renumbering the records in cell order at synchronisation points (large N);
 //! - [`observer`]: the sampling hook; [`stats`]: on-the-fly scalars; [`run`]: the three phases
 //!   of a run.
 
@@ -29,7 +28,6 @@ pub mod params;
 pub mod particle;
 pub mod predict;
 pub mod queue;
-pub mod reorder;
 pub mod rules;
 pub mod run;
 pub mod stats;

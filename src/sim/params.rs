@@ -93,11 +93,6 @@ pub struct SimParams {
     /// local pairing, whose partner search covers the 3×3×3 cells around a particle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cell_side: Option<f64>,
-    /// Interval between renumberings of the particle records in cell order [a√(m/T)]
-    /// ([`super::reorder`]; 0 = never); `None` = every 10 time units from N = 32768 on, never
-    /// below. Trajectories do not depend on it (tested bit for bit); only speed does.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reorder_dt: Option<f64>,
 }
 
 impl SimParams {
@@ -119,7 +114,6 @@ impl SimParams {
             queue: QueueKind::Calendar,
             kernel: KernelKind::Auto,
             cell_side: None,
-            reorder_dt: None,
         }
     }
 
@@ -134,22 +128,6 @@ impl SimParams {
     pub fn cell_side_value(&self) -> f64 {
         let hull = 1.0 + self.delta;
         self.cell_side.unwrap_or(hull).max(hull)
-    }
-
-    /// Synchronisation points between renumberings of the records (0 = never), from
-    /// `reorder_dt` or its default ([`super::reorder::AUTO_MIN_N`], [`super::reorder::AUTO_INTERVAL`]).
-    pub fn reorder_syncs(&self) -> u64 {
-        use super::reorder::{AUTO_INTERVAL, AUTO_MIN_N};
-        let dt = self.reorder_dt.unwrap_or(if self.n >= AUTO_MIN_N {
-            AUTO_INTERVAL
-        } else {
-            0.0
-        });
-        if dt > 0.0 {
-            ((dt / self.sync_dt).round() as u64).max(1)
-        } else {
-            0
-        }
     }
 
     /// The kick rate per particle actually used.
@@ -172,9 +150,6 @@ impl SimParams {
         SimError::check(&limits::TC_TIME, self.tc_time)?;
         if let Some(s) = self.cell_side {
             SimError::check(&limits::CELL_SIDE, s)?;
-        }
-        if let Some(r) = self.reorder_dt {
-            SimError::check(&limits::REORDER_DT, r)?;
         }
         SimError::check(&limits::SYNC_DT, self.sync_dt)?;
         if self.drive {

@@ -60,20 +60,6 @@ impl PendingPairs {
         true
     }
 
-    /// Renumber the particles: the lists of new index k are those of old index `order[k]`, with
-    /// every partner mapped through `new_of` (old index → new index).
-    pub fn renumber(&mut self, order: &[u32], new_of: &[u32]) {
-        let partners = order
-            .iter()
-            .map(|&o| {
-                self.partners[o as usize].map(|p| if p == NONE { NONE } else { new_of[p as usize] })
-            })
-            .collect();
-        let count = order.iter().map(|&o| self.count[o as usize]).collect();
-        self.partners = partners;
-        self.count = count;
-    }
-
     /// Remove (i, j) from both lists (no-op if not pending).
     pub fn unmark(&mut self, i: usize, j: usize) {
         for (a, b) in [(i, j), (j, i)] {

@@ -67,11 +67,9 @@ impl Engine {
         self.t_now = t;
         self.stats.syncs += 1;
         self.books.flush(t, &mut self.stats);
+        let (mut v2, mut v4, mut mom) = (0.0, 0.0, [0.0; 3]);
         for q in self.particles.iter_mut() {
             q.stream_to(t);
-        }
-        let (mut v2, mut v4, mut mom) = (0.0, 0.0, [0.0; 3]);
-        for q in self.by_id() {
             let v = q.v;
             let s = dot(v, v);
             v2 += s;
@@ -108,9 +106,6 @@ impl Engine {
         self.books.t_flushed = 0.0;
         self.t_now = 0.0;
         self.next_sync = self.sync_dt;
-        if self.reorder_due() {
-            self.reorder();
-        }
         self.rebuild_queue();
     }
 
@@ -132,16 +127,15 @@ impl Engine {
             snap.vel = vec![[0.0; 3]; self.n];
         }
         let mut mom = [0.0; 3];
-        for id in 0..self.n {
-            let i = self.slot_of[id] as usize;
+        for i in 0..self.n {
             let r = self.particles[i].position_at(t);
             let v = self.particles[i].v;
             for k in 0..3 {
-                snap.unwrapped[id][k] = self.geom.unwrap(r[k], self.images[i][k]);
-                snap.pos[id][k] = self.geom.fold(r[k]);
+                snap.unwrapped[i][k] = self.geom.unwrap(r[k], self.images[i][k]);
+                snap.pos[i][k] = self.geom.fold(r[k]);
                 mom[k] += v[k];
             }
-            snap.vel[id] = v;
+            snap.vel[i] = v;
         }
         self.note_momentum(mom);
         let s = self.next_sample_phase;
