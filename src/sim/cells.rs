@@ -180,15 +180,26 @@ impl CellList {
         let (x, y, z) = unpack(c);
         let m = self.m as usize;
         let xs = [self.nb(x, -1) as usize, x as usize, self.nb(x, 1) as usize];
-        let mut cur = 0;
+        let mut cells = [0usize; 27];
+        let mut k = 0;
         for dz in -1..=1 {
             let zz = self.nb(z, dz) as usize;
             for dy in -1..=1 {
                 let row = (zz * m + self.nb(y, dy) as usize) * m;
                 for &xx in &xs {
-                    cur = self.gather_cell(row + xx, buf, cur);
+                    cells[k] = row + xx;
+                    k += 1;
                 }
             }
+        }
+        // In large boxes the slots are far out of cache and each cell's slots are read only
+        // after its count: ask for all 27 slot lines at once, so the misses overlap.
+        for &ci in &cells {
+            prefetch(&self.slots[ci * self.cap]);
+        }
+        let mut cur = 0;
+        for &ci in &cells {
+            cur = self.gather_cell(ci, buf, cur);
         }
         cur
     }
@@ -238,6 +249,20 @@ impl CellList {
     pub fn buffer_len(&self) -> usize {
         28 * self.cap
     }
+}
+
+/// Hint that the cache line holding `x` will be read soon (no effect on results).
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and has no architectural effect.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            x as *const T as *const i8,
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 #[cfg(test)]
