@@ -186,9 +186,8 @@ pub fn scan_scalar(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox
 
 /// The AVX2 kernel: 4 candidates per step. Each candidate's 64-byte record is loaded as two
 /// 256-bit halves, (r, t) and (v, ·), and the four records are transposed in registers (no
-/// gathers, which are slow on processors without AVX-512). The tail is padded with the probe
-/// itself, which the self-test excludes. Same operations in the same order as
-/// [`scan_scalar`], so the results are bit-identical.
+/// gathers). The tail is padded with the probe itself, which the self-test excludes. Same
+/// operations in the same order as [`scan_scalar`], so the results are bit-identical.
 ///
 /// # Safety
 /// The processor must support AVX2; every candidate index must be < p.len().
