@@ -124,16 +124,7 @@ fn kernels_give_identical_trajectories() {
     p.kernel = KernelKind::Scalar;
     let a = summary(&p, phases);
     assert!(a.collisions > 100_000);
-    let mut kinds = Vec::new();
-    if Kernel::avx2_available() {
-        kinds.push(KernelKind::Avx2);
-    } else {
-        eprintln!("kernels_give_identical_trajectories: no AVX2 here, its kernel is not tested");
-    }
-    if Kernel::avx512_testable("kernels_give_identical_trajectories") {
-        kinds.push(KernelKind::Avx512);
-    }
-    for kind in kinds {
+    for kind in Kernel::vector_kinds_testable("kernels_give_identical_trajectories") {
         p.kernel = kind;
         let b = summary(&p, phases);
         assert_eq!(physics_json(&a), physics_json(&b), "{kind:?}");

@@ -106,6 +106,21 @@ impl Kernel {
         false
     }
 
+    /// For tests of the vector kernels: the kinds this processor can run (AVX2, and AVX-512
+    /// under the rule of [`Kernel::avx512_testable`]); a missing AVX2 is printed as skipped.
+    pub fn vector_kinds_testable(test: &str) -> Vec<KernelKind> {
+        let mut kinds = Vec::new();
+        if Kernel::avx2_available() {
+            kinds.push(KernelKind::Avx2);
+        } else {
+            eprintln!("{test}: no AVX2 on this processor, its kernel is not tested here");
+        }
+        if Kernel::avx512_testable(test) {
+            kinds.push(KernelKind::Avx512);
+        }
+        kinds
+    }
+
     /// Whether this processor can run the AVX2 kernel.
     pub fn avx2_available() -> bool {
         #[cfg(target_arch = "x86_64")]
@@ -441,25 +456,14 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// The vector kernels this processor can run, as [`Kernel`] values.
-    fn vector_kernels(test: &str) -> Vec<Kernel> {
-        let mut ks = Vec::new();
-        if Kernel::avx2_available() {
-            ks.push(Kernel::Avx2);
-        } else {
-            eprintln!("{test}: no AVX2 on this processor, its kernel is not tested here");
-        }
-        if Kernel::avx512_testable(test) {
-            ks.push(Kernel::Avx512);
-        }
-        ks
-    }
-
     /// The vector kernels agree bit for bit with the scalar one on random candidate sets,
     /// including overlapping pairs, exact ties, the particle itself and every tail length.
     #[test]
     fn kernels_agree_bit_for_bit() {
-        let kernels = vector_kernels("kernels_agree_bit_for_bit");
+        let kernels: Vec<Kernel> = Kernel::vector_kinds_testable("kernels_agree_bit_for_bit")
+            .into_iter()
+            .map(|k| Kernel::select(k, 200).unwrap())
+            .collect();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         let l = 6.0;
         let mut p: Vec<Particle> = (0..200)
