@@ -8,7 +8,8 @@
 #   1. the default campaign (`make campaign`: run, tables),
 #   2. the quick paper pipeline (`make paper-quick`: both campaigns, tables, figures, report),
 #   3. one fixed-seed `granfluid simulate --json` with every observable written (--out),
-# and hashes (SHA-256) every Parquet file, every PNG and Markdown file, and every JSON file
+# and hashes (SHA-256) every Parquet file, every PNG, Markdown and extended-XYZ file (the
+# configurations of --dump-every), and every JSON file
 # (including simulate's stdout) after removing the fields that measure time on this machine
 # (Markdown tables with a CPU-time column are left out too)
 # (wall_s, wall_total_s, collisions_per_s, events_per_s, timings, and the campaign's
@@ -31,6 +32,9 @@ trap 'rm -rf "$work"' EXIT
 res="$work/results"
 jobs="${GOLDEN_JOBS:-2}"
 
+# Every Parquet file names the build's commit (granfluid.commit); one fixed value lets the
+# outputs of different builds compare byte for byte.
+export GRANFLUID_COMMIT=golden
 "$bin" campaign run campaigns/default.toml --results "$res" --jobs "$jobs" --progress never >/dev/null
 "$bin" campaign tables campaigns/default.toml --results "$res" >/dev/null
 for c in paper-self-quick paper-collective-quick; do
@@ -41,7 +45,7 @@ done
   --name paper-quick --results "$res" >/dev/null
 mkdir -p "$res/simulate"
 "$bin" simulate --n 864 --eta 0.2 --eps 0.8 --seed 11 --t-eq 5 --t-relax 5 --t-run 12 \
-  --observe all --q 0.6,1.2,2.5,6.5 --out "$res/simulate/obs" --json >"$res/simulate/stdout.json"
+  --observe all --q 0.6,1.2,2.5,6.5 --dump-every 4 --out "$res/simulate/obs" --json >"$res/simulate/stdout.json"
 "$bin" simulate --n 864 --eta 0.2 --eps 0.8 --seed 11 --t-eq 5 --t-relax 5 --t-run 12 \
   --json >"$res/simulate/summary.json"
 
@@ -51,7 +55,7 @@ import hashlib, json, os, sys
 root, out = sys.argv[1], sys.argv[2]
 # Fields that measure the machine, not the physics.
 DROP = {"wall_s", "wall_total_s", "collisions_per_s", "events_per_s", "timings",
-        "created", "updated", "started", "finished", "host", "hostname", "cpu_s"}
+        "created", "updated", "started", "finished", "host", "hostname", "cpu_s", "machine"}
 def strip(x):
     if isinstance(x, dict):
         return {k: strip(v) for k, v in x.items() if k not in DROP}
@@ -81,7 +85,7 @@ for d, _, files in os.walk(root):
                     if not skip:
                         keep.append(line)
             b = "".join(keep).encode()
-        elif f.endswith((".parquet", ".png")):
+        elif f.endswith((".parquet", ".png", ".extxyz")):
             with open(p, "rb") as fh:
                 b = fh.read()
         else:

@@ -45,9 +45,11 @@
 
 pub mod analysis;
 pub mod campaign;
+pub mod extxyz;
 pub mod limits;
 pub mod observe;
 pub mod paper;
+pub mod provenance;
 pub mod render;
 pub mod schema;
 pub mod sim;

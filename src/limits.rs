@@ -97,8 +97,34 @@ const fn limit(name: &'static str, unit: &'static str, lo: End, hi: End) -> Limi
 
 use End::{Closed, Open, Unbounded};
 
-/// Volume fraction η = Nπa³/(6V), below close packing.
-pub const ETA: Limit = limit("eta", "", Open(0.0), Open(0.74));
+/// Volume fraction η = Nπa³/(6V) of a simulation: below melting, [`ETA_MELTING`]. Runs start
+/// from an FCC lattice that melts during the elastic equilibration; above melting the lattice
+/// is the stable state and stays (η = 0.55 keeps Z ≈ 11.7, a crystal's), so no fluid can be
+/// measured there. Between freezing and melting ([`ETA_FREEZING`] ≤ η < [`ETA_MELTING`], fluid–
+/// crystal coexistence) a run is allowed but warned about ([`eta_warning`]).
+pub const ETA: Limit = limit("eta", "", Open(0.0), Open(ETA_MELTING));
+/// Volume fraction of the closed forms of the theory (Carnahan–Starling, Enskog, …): below
+/// close packing π/√18 ≈ 0.7405, where they are defined (not where they are accurate: they
+/// describe the fluid, η < [`ETA_FREEZING`]).
+pub const ETA_THEORY: Limit = limit("eta", "", Open(0.0), Open(0.74));
+/// Freezing volume fraction of hard spheres (Hoover and Ree): above it the equilibrium state
+/// is fluid–crystal coexistence.
+pub const ETA_FREEZING: f64 = 0.494;
+/// Melting volume fraction of hard spheres (Hoover and Ree): above it the equilibrium state is
+/// the crystal.
+pub const ETA_MELTING: f64 = 0.545;
+
+/// The warning for a simulation at `eta` between freezing and melting (None below freezing).
+pub fn eta_warning(eta: f64) -> Option<String> {
+    (eta >= ETA_FREEZING).then(|| {
+        format!(
+            "eta = {eta} is above freezing ({ETA_FREEZING}): the equilibrium state is fluid–crystal \
+             coexistence, the lattice start may not melt and the run may crystallise; check Z \
+             against Carnahan–Starling (granfluid theory) and the MSD. Set above_freezing = true \
+             (campaign) or --above-freezing (simulate) to run without this warning"
+        )
+    })
+}
 /// Coefficient of normal restitution ε.
 pub const EPS: Limit = limit("eps", "", Closed(0.0), Closed(1.0));
 /// Relative hull width δ: dissipation at (1+δ)a.
@@ -122,6 +148,11 @@ pub const T_EQ: Limit = limit("t_eq", "a√(m/T)", Closed(0.0), Unbounded);
 pub const T_RELAX: Limit = limit("t_relax", "a√(m/T)", Closed(0.0), Unbounded);
 /// Duration of production.
 pub const T_RUN: Limit = limit("t_run", "a√(m/T)", Open(0.0), Unbounded);
+/// A requested wave number |q| of the correlators. The first peak of S(q) lies at q ≈ 2π/a
+/// (6.5–7); beyond q = 40, six times that, S(q) = 1 to better than 1 % and F(q,t) decays within
+/// the free-flight time 1/q, so larger q carry no structure and only cost: their shells hold
+/// ∝ (qL)² vectors to enumerate.
+pub const Q: Limit = limit("q", "1/a", Open(0.0), Closed(40.0));
 /// Number of spheres N (≈ 200 bytes of state each: 10⁸ spheres already need ≈ 20 GB).
 pub const N: Limit = limit("n", "", Closed(2.0), Closed(100_000_000.0));
 /// Independent runs per state point.
@@ -131,8 +162,9 @@ pub const RUNS: Limit = limit("runs", "", Closed(1.0), Closed(1_000_000.0));
 pub const EVEN_N_WHEN_DRIVEN: &str = "an even n when pair driving is on";
 
 /// Every limit of the table, for documentation and tests.
-pub const ALL: [Limit; 14] = [
-    ETA, EPS, DELTA, CELL_SIDE, TC_TIME, SYNC_DT, T0, F_DR, XI0_SQ, T_EQ, T_RELAX, T_RUN, N, RUNS,
+pub const ALL: [Limit; 15] = [
+    ETA, ETA_THEORY, EPS, DELTA, CELL_SIDE, TC_TIME, SYNC_DT, T0, F_DR, XI0_SQ, T_EQ, T_RELAX,
+    T_RUN, N, RUNS,
 ];
 
 #[cfg(test)]
@@ -141,7 +173,8 @@ mod tests {
 
     #[test]
     fn ranges_read_as_intervals() {
-        assert_eq!(ETA.range(), "0 < eta < 0.74");
+        assert_eq!(ETA.range(), "0 < eta < 0.545");
+        assert_eq!(ETA_THEORY.range(), "0 < eta < 0.74");
         assert_eq!(EPS.range(), "0 ≤ eps ≤ 1");
         assert_eq!(T_EQ.range(), "t_eq ≥ 0");
         assert_eq!(T_RUN.range(), "t_run > 0");
@@ -151,7 +184,8 @@ mod tests {
     #[test]
     fn ends_are_respected_and_non_finite_values_refused() {
         assert!(EPS.contains(0.0) && EPS.contains(1.0) && !EPS.contains(1.0 + 1e-15));
-        assert!(!ETA.contains(0.0) && ETA.contains(1e-9) && !ETA.contains(0.74));
+        assert!(!ETA.contains(0.0) && ETA.contains(1e-9) && !ETA.contains(0.545));
+        assert!(ETA.contains(0.5) && eta_warning(0.5).is_some() && eta_warning(0.49).is_none());
         assert!(!T_RUN.contains(0.0) && T_RUN.contains(1e300));
         for l in ALL {
             assert!(

@@ -104,6 +104,16 @@ impl MdTable {
     }
 }
 
+/// `x` with `decimals` decimals, or `–` when it is missing (not finite): no table or message
+/// prints `NaN`.
+pub fn num(x: f64, decimals: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.decimals$}")
+    } else {
+        "–".into()
+    }
+}
+
 /// `value ± error` with a fixed number of decimals (the error left out when it is not finite).
 pub fn pm_fixed(value: f64, err: f64, decimals: usize) -> String {
     if err.is_finite() {

@@ -40,6 +40,17 @@ pub struct RunMeta {
     pub run: u64,
 }
 
+/// The column of the spectra (`sqw`, `clw`, `ctw`) that names the window function of each
+/// spectrum (`none`, `hann`, `gaussian:SIGMA`). Not `window`, a reserved word of SQL.
+pub const WINDOW_COLUMN: &str = "window_fn";
+
+/// The window column of a spectrum table: [`WINDOW_COLUMN`], or `window` in files of
+/// granfluid ≤ 0.1 (the committed ensembles of earlier sessions).
+pub fn window_column(t: &Table) -> Option<&[String]> {
+    t.str_column(WINDOW_COLUMN)
+        .or_else(|| t.str_column("window"))
+}
+
 /// The identity columns of [`RunMeta`], in the order every per-run table starts with.
 pub const IDENTITY_COLUMNS: [&str; 5] = ["eta", "eps", "n", "seed", "run"];
 
@@ -184,8 +195,11 @@ impl StaticRow {
     }
 }
 
-/// The rows of `sqw`, `clw`: per shell, `window` (label of the window applied before the
-/// transform) and `omega`, the spectrum `value` (paper, Eqs. for S(q,ω) and C_l(q,ω), no 1/2π).
+/// The rows of `sqw`, `clw`: per shell, `window_fn` ([`WINDOW_COLUMN`]: label of the window
+/// applied before the transform) and `omega`, the spectrum `value` (paper, Eqs. for S(q,ω) and
+/// C_l(q,ω), no 1/2π). Only ω ≥ 0 is stored: the spectra of the real, even correlation
+/// functions are even in ω, S(q,−ω) = S(q,ω). The static structure factor is their integral,
+/// S(q) = F(q,0) = (1/π)∫₀^∞ S(q,ω) dω (also in `sq`).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SpectrumRows {
     shell: Vec<ShellKey>,
@@ -208,7 +222,7 @@ impl SpectrumRows {
 
     fn into_table(self, head: Table) -> Table {
         shell_columns(head, &self.shell)
-            .str("window", self.window)
+            .str(WINDOW_COLUMN, self.window)
             .f64("omega", self.omega)
             .f64("value", self.value)
     }
@@ -303,10 +317,38 @@ impl CorrelationRows {
     }
 }
 
+/// File stem of the per-run time series of the scalars ([`timeseries_table`]).
+pub const TIMESERIES: &str = "timeseries";
+
+/// The value columns of `timeseries` (what an ensemble averages; `phase` and `t` are keys).
+pub const TIMESERIES_VALUES: [&str; 4] = ["temperature", "a2", "z_pressure", "collision_rate"];
+
+/// `timeseries.parquet` of a run: one row per synchronisation point of every phase, `phase`
+/// (`equilibration`, `relaxation`, `production`), `t` (time since the phase's start), the
+/// instantaneous `temperature` and `a2` of the velocities, and `z_pressure` and
+/// `collision_rate` over the interval since the previous point ([`crate::sim::SyncSample`]).
+/// It shows when a run has reached its steady state.
+pub fn timeseries_table(
+    head: Table,
+    rows: &[(crate::sim::Phase, crate::sim::SyncSample)],
+) -> Table {
+    let col = |f: fn(&crate::sim::SyncSample) -> f64| rows.iter().map(|(_, s)| f(s)).collect();
+    head.str(
+        "phase",
+        rows.iter().map(|(p, _)| p.name().to_string()).collect(),
+    )
+    .f64("t", col(|s| s.t))
+    .f64("temperature", col(|s| s.temperature))
+    .f64("a2", col(|s| s.a2))
+    .f64("z_pressure", col(|s| s.z_pressure))
+    .f64("collision_rate", col(|s| s.collision_rate))
+}
+
 /// One row of `tables/derived.parquet`.
 ///
 /// Columns: `eta`, `eps` (f64), `quantity` (string: `D`, `tau`, `omega_max`, `c`, `D_T`,
-/// `nu_l`), `q_target` (requested |q|, NaN for D and c), `q` (mean |q| of the shell's vectors),
+/// `nu_l`, …), `unit` (string, [`crate::provenance::quantity_unit`]), `q_target` (requested
+/// |q|; NaN in memory and null in the file for D and c), `q` (mean |q| of the shell's vectors),
 /// `value`, `sigma_cov` (least squares with the pointwise SEM), `sigma_jackknife`
 /// (leave-one-out over runs: the error to quote), `n_runs` (u64), `note` (fit window or why
 /// there is no value).
@@ -344,6 +386,12 @@ impl DerivedRow {
             .str(
                 "quantity",
                 rows.iter().map(|r| r.quantity.clone()).collect(),
+            )
+            .str(
+                "unit",
+                rows.iter()
+                    .map(|r| crate::provenance::quantity_unit(&r.quantity).to_string())
+                    .collect(),
             )
             .f64("q_target", col(&|r| r.q_target))
             .f64("q", col(&|r| r.q))

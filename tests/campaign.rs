@@ -91,10 +91,10 @@ fn ensemble_is_identical_for_one_and_two_workers() {
     run_lib(&f, &tmp.path().join("r2"), 2);
     let a = reduced_files(&tmp.path().join("r1/det"));
     let b = reduced_files(&tmp.path().join("r2/det"));
-    // scalars, msd, fs, fqt, cl, sq, sqw + the two tables.
+    // scalars, timeseries, msd, fs, fqt, cl, sq, sqw + the two tables.
     assert_eq!(
         a.len(),
-        11,
+        12,
         "{:?}",
         a.iter().map(|x| &x.0).collect::<Vec<_>>()
     );
@@ -155,7 +155,7 @@ fn sigkill_and_resume_give_the_uninterrupted_result() {
         reduced_files(&reference.join("kill"))
     );
     // Exactly the 16 runs, each complete, no leftovers.
-    let runs: Vec<_> = fs::read_dir(res.join("kill/runs/eta=0.1/eps=0.9"))
+    let runs: Vec<_> = fs::read_dir(res.join("kill/runs/eta0.1/eps0.9"))
         .unwrap()
         .collect();
     assert_eq!(runs.len(), 16);
@@ -178,13 +178,13 @@ fn extending_a_campaign_keeps_existing_runs() {
     let res = tmp.path().join("res");
     let f4 = write_campaign(tmp.path(), &toml("ext", 256, "[0.1]", "[0.9]", 4, 5.0));
     run_lib(&f4, &res, 2);
-    let dir = res.join("ext/runs/eta=0.1/eps=0.9");
+    let dir = res.join("ext/runs/eta0.1/eps0.9");
     let before: Vec<Vec<u8>> = (0..4)
-        .map(|r| fs::read(dir.join(format!("run={r:04}/summary.parquet"))).unwrap())
+        .map(|r| fs::read(dir.join(format!("run{r:04}/summary.parquet"))).unwrap())
         .collect();
     let mtimes: Vec<_> = (0..4)
         .map(|r| {
-            fs::metadata(dir.join(format!("run={r:04}/run.json")))
+            fs::metadata(dir.join(format!("run{r:04}/run.json")))
                 .unwrap()
                 .modified()
                 .unwrap()
@@ -194,11 +194,11 @@ fn extending_a_campaign_keeps_existing_runs() {
     run_lib(&f8, &res, 2);
     for r in 0..4 {
         assert_eq!(
-            fs::read(dir.join(format!("run={r:04}/summary.parquet"))).unwrap(),
+            fs::read(dir.join(format!("run{r:04}/summary.parquet"))).unwrap(),
             before[r]
         );
         assert_eq!(
-            fs::metadata(dir.join(format!("run={r:04}/run.json")))
+            fs::metadata(dir.join(format!("run{r:04}/run.json")))
                 .unwrap()
                 .modified()
                 .unwrap(),
@@ -206,11 +206,8 @@ fn extending_a_campaign_keeps_existing_runs() {
             "run {r} was redone"
         );
     }
-    assert!(dir.join("run=0007/run.json").exists());
-    assert!(
-        res.join("ext/runs/eta=0.2/eps=0.9/run=0007/run.json")
-            .exists()
-    );
+    assert!(dir.join("run0007/run.json").exists());
+    assert!(res.join("ext/runs/eta0.2/eps0.9/run0007/run.json").exists());
     // Shrinking is refused.
     let c4 = Campaign::load(&f4).unwrap();
     let e = run_all(&c4, &res, 1).unwrap_err().to_string();
@@ -249,12 +246,12 @@ fn damaged_run_files_are_redone_not_trusted() {
     let res = tmp.path().join("res");
     run_lib(&f, &res, 2);
     let good = reduced_files(&res.join("dmg"));
-    let run1 = res.join("dmg/runs/eta=0.1/eps=0.9/run=0001");
+    let run1 = res.join("dmg/runs/eta0.1/eps0.9/run0001");
     let pq = run1.join("summary.parquet");
     let bytes = fs::read(&pq).unwrap();
     fs::write(&pq, &bytes[..bytes.len() / 2]).unwrap(); // truncated table
     fs::write(
-        res.join("dmg/runs/eta=0.1/eps=0.9/run=0002/run.json"),
+        res.join("dmg/runs/eta0.1/eps0.9/run0002/run.json"),
         b"{ not json",
     )
     .unwrap();
@@ -336,13 +333,14 @@ fn reported_errors_agree_with_sub_ensemble_scatter() {
     }
 }
 
-/// The per-run and ensemble tables read as one dataset with an external reader (pyarrow, hive
-/// partitioning from the eta=…/eps=…/run=… folders). `.ci/run` installs pyarrow from PyPI and
-/// sets GRANFLUID_REQUIRE_PYARROW=1, so there the test cannot be skipped.
+/// The per-run and ensemble tables read as one dataset with three external readers (pyarrow,
+/// polars, DuckDB): the README's snippets give typed columns, all three agree on every per-run
+/// table, no float is NaN. `.ci/run` installs the readers from PyPI and sets
+/// GRANFLUID_REQUIRE_PYARROW=1, so there the test cannot be skipped.
 #[test]
-fn dataset_reads_with_pyarrow() {
+fn dataset_reads_with_pyarrow_polars_and_duckdb() {
     let have = Command::new("python3")
-        .args(["-c", "import pyarrow.dataset"])
+        .args(["-c", "import pyarrow.dataset, polars, duckdb"])
         .status()
         .map(|s| s.success())
         .unwrap_or(false);
@@ -351,11 +349,13 @@ fn dataset_reads_with_pyarrow() {
             std::env::var("GRANFLUID_REQUIRE_PYARROW").is_err(),
             "pyarrow is required here but missing"
         );
-        eprintln!("pyarrow not installed: dataset test skipped");
+        eprintln!("pyarrow, polars or duckdb not installed: dataset test skipped");
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let f = write_campaign(tmp.path(), &toml("pa", 256, "[0.1, 0.2]", "[0.9]", 3, 5.0));
+    let observe = "[observe]\nobservables = [\"msd\", \"fs\", \"fqt\", \"sq\", \"sqw\"]\nq = [1.0, 2.0]\nsample_dt = 0.1\nmax_lag = 1.0\n";
+    let text = toml("pa", 256, "[0.1, 0.2]", "[0.9]", 3, 5.0) + observe;
+    let f = write_campaign(tmp.path(), &text);
     let res = tmp.path().join("res");
     run_lib(&f, &res, 2);
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_dataset.py");
@@ -370,7 +370,7 @@ fn dataset_reads_with_pyarrow() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("rows 6"));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("rows 6 tables 7"));
 }
 
 /// Runs whose summary has non-finite values (calibration leaves no relaxation temperature; a
@@ -430,4 +430,43 @@ fn point_tables_set_phases_and_runs_per_state_point() {
     let r = run_all(&c, &res, 2).unwrap();
     assert_eq!((r.skipped, r.ran), (9, 0));
     // Bad [[point]] tables: tests/bad-input/point.toml.
+}
+
+/// A results folder in the hive-style layout of granfluid ≤ 0.1 (`eta=0.1/eps=0.9/run=0000`) is
+/// renamed to today's layout by the next `campaign run` and resumes: no complete run is redone
+/// and the files are unchanged.
+#[test]
+fn old_hive_layout_is_migrated_and_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = write_campaign(tmp.path(), &toml("mig", 256, "[0.1, 0.2]", "[0.9]", 2, 2.0));
+    let c = Campaign::load(&f).unwrap();
+    let res = tmp.path().join("res");
+    run_all(&c, &res, 2).unwrap();
+    let runs = res.join("mig/runs");
+    let before = fs::read(runs.join("eta0.2/eps0.9/run0001/summary.parquet")).unwrap();
+    // Back to the old names, level by level (leaves first).
+    for (eta, eps) in [("0.1", "0.9"), ("0.2", "0.9")] {
+        let point = runs.join(format!("eta{eta}/eps{eps}"));
+        for r in 0..2 {
+            fs::rename(
+                point.join(format!("run{r:04}")),
+                point.join(format!("run={r:04}")),
+            )
+            .unwrap();
+        }
+        fs::rename(&point, runs.join(format!("eta{eta}/eps={eps}"))).unwrap();
+        fs::rename(
+            runs.join(format!("eta{eta}")),
+            runs.join(format!("eta={eta}")),
+        )
+        .unwrap();
+    }
+    assert!(runs.join("eta=0.2/eps=0.9/run=0001/run.json").exists());
+    let report = run_all(&c, &res, 2).unwrap();
+    assert_eq!((report.total, report.skipped), (4, 4), "{report:?}");
+    assert!(!runs.join("eta=0.2").exists());
+    assert_eq!(
+        fs::read(runs.join("eta0.2/eps0.9/run0001/summary.parquet")).unwrap(),
+        before
+    );
 }

@@ -333,3 +333,44 @@ fn long_elastic_dense_equation_of_state() {
     assert!((zm - zcs).abs() < 0.005 * zcs + 3.0 * zs);
     assert!(dm.abs() < 3.0 * ds.max(1e-6));
 }
+
+/// The time series of the scalars (`timeseries.parquet`) against the run's own totals and the
+/// elastic identities: in an elastic run T stays 1 to round-off at every point (energy is
+/// conserved), the interval rates add up to the production's collision count exactly (the
+/// intervals tile production when its length is a multiple of sync_dt), and the time average
+/// of the interval Z equals the summary's Z (equal intervals, constant T) to round-off; each
+/// interval's ω agrees with the elastic identity ω = 6(Z − 1)/√π only on average, so that is
+/// not asserted per point.
+#[test]
+fn time_series_add_up_to_the_run_totals() {
+    let mut p = params(1000, 0.2, 1.0, 21);
+    p.drive = false;
+    let out = run_phases(&p, &Phases::new(3.0, 2.0, 20.0), &mut []).unwrap();
+    let s = &out.summary;
+    let by = |name: &str| {
+        out.timeline
+            .iter()
+            .filter(|(ph, _)| ph.name() == name)
+            .map(|(_, x)| *x)
+            .collect::<Vec<_>>()
+    };
+    let (eq, relax, prod) = (by("equilibration"), by("relaxation"), by("production"));
+    assert_eq!((eq.len(), relax.len(), prod.len()), (3, 2, 20));
+    for (k, x) in prod.iter().enumerate() {
+        assert!((x.t - (k + 1) as f64).abs() < 1e-12, "t = {}", x.t);
+        assert!((x.temperature - 1.0).abs() < 1e-12, "T = {}", x.temperature);
+    }
+    let n = p.n as f64;
+    let collisions: f64 = prod.iter().map(|x| x.collision_rate * n / 2.0).sum();
+    assert!(
+        (collisions - s.collisions as f64).abs() < 1e-6,
+        "{collisions} vs {}",
+        s.collisions
+    );
+    let z_mean = prod.iter().map(|x| x.z_pressure).sum::<f64>() / prod.len() as f64;
+    assert!(
+        (z_mean - s.z_pressure).abs() < 1e-9 * s.z_pressure,
+        "{z_mean} vs {}",
+        s.z_pressure
+    );
+}

@@ -98,7 +98,7 @@ fn bad_input_names_option_value_and_range() {
         &granfluid::observe::ShellOptions::with_cap(10),
     )
     .unwrap_err());
-    assert!(e.contains("--q = -0.5") && e.contains("q > 0"), "{e}");
+    assert!(e.contains("--q = -0.5") && e.contains("0 < q ≤ 40"), "{e}");
     let mut c = CollectiveConfig::for_run(10.0);
     c.sample_dt = 0.0;
     let e = msg(c.validate().unwrap_err());

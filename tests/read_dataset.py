@@ -1,26 +1,116 @@
-"""Read a granfluid campaign folder with pyarrow (an independent Parquet reader).
+"""Read a granfluid campaign folder with three independent readers: pyarrow, polars and DuckDB.
 
-Usage: python3 read_dataset.py results/NAME
-Reads all per-run summaries as one dataset (state point and run index are columns of every file;
-the eta=…/eps=…/run=… folder names repeat them), checks the schema and a few values, and that the
-ensemble table agrees with the runs.
+Usage: python3 read_dataset.py results/NAME [README.md]
+
+1. Runs the README's reader block (the ```python block after the line
+   `<!-- readers: tests/read_dataset.py runs this block -->`) on this campaign, as a user would
+   type it, and checks that all three readers return typed columns (eta, eps: double; run:
+   unsigned or signed 64-bit integer; never strings from folder names).
+2. Reads every per-run table (summary and each correlator file) with pyarrow, polars and DuckDB
+   and checks that the three agree on the rows and on the identity columns, that the folder
+   names agree with the columns, and that no float column holds a NaN (missing values are nulls).
+3. Checks that the ensemble table agrees with the runs.
+Needs pyarrow, polars and duckdb (`.ci/run` installs them); a missing one fails.
 """
 import glob
+import json
 import math
 import os
+import re
 import sys
+import tempfile
 
+import duckdb
+import polars as pl
+import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
-root = sys.argv[1]
-files = sorted(glob.glob(os.path.join(root, "runs", "**", "summary.parquet"), recursive=True))
-runs = ds.dataset(files, format="parquet").to_table()
-# The folder names agree with the columns.
-for f, eta, eps, run in zip(files, runs.column("eta").to_pylist(), runs.column("eps").to_pylist(),
-                            runs.column("run").to_pylist()):
-    assert f"eta={eta}{os.sep}eps={eps}{os.sep}run={run:04d}" in f, (f, eta, eps, run)
+root = os.path.abspath(sys.argv[1])
+readme = sys.argv[2] if len(sys.argv) > 2 else os.path.join(os.path.dirname(__file__), "..", "README.md")
+
+# 1. The README's block, in a folder where results/default is this campaign.
+text = open(readme, encoding="utf-8").read()
+m = re.search(r"<!-- readers: tests/read_dataset.py runs this block -->\s*```python\n(.*?)```", text, re.S)
+assert m, "README has no reader block"
+block = m.group(1)
+with tempfile.TemporaryDirectory() as tmp:
+    os.makedirs(os.path.join(tmp, "results"))
+    os.symlink(root, os.path.join(tmp, "results", "default"))
+    cwd = os.getcwd()
+    os.chdir(tmp)
+    try:
+        env = {}
+        exec(compile(block, "README reader block", "exec"), env)
+    finally:
+        os.chdir(cwd)
+INT = ("int64", "uint64")
+runs_pa, runs_pl, runs_db = env["runs"], env["runs_pl"], env["runs_db"]
+for name in ("eta", "eps", "run"):
+    t_pa = str(runs_pa.schema.field(name).type)
+    t_pl = str(runs_pl.schema[name]).lower()
+    t_db = str(runs_db.schema.field(name).type)
+    want = ("double",) if name != "run" else INT
+    want_pl = ("float64",) if name != "run" else INT
+    assert t_pa in want, f"pyarrow {name}: {t_pa}"
+    assert t_db in want, f"duckdb {name}: {t_db}"
+    assert t_pl in want_pl, f"polars {name}: {t_pl}"
+assert runs_pa.num_rows == runs_pl.height == runs_db.num_rows, (runs_pa.num_rows, runs_pl.height, runs_db.num_rows)
+# The folders are no hive partitions: pyarrow's hive partitioning finds none and adds no column.
+hive = ds.dataset(os.path.join(root, "runs"), format="parquet", partitioning="hive")
+assert "eta" in hive.schema.names and str(hive.schema.field("eta").type) == "double", hive.schema
+
+# 2. Every per-run table with all three readers.
+files = sorted(glob.glob(os.path.join(root, "runs", "**", "*.parquet"), recursive=True))
+stems = sorted({os.path.basename(f)[: -len(".parquet")] for f in files})
+assert "summary" in stems, stems
+for stem in stems:
+    sel = [f for f in files if os.path.basename(f) == stem + ".parquet"]
+    t = ds.dataset(sel, format="parquet").to_table()
+    pattern = os.path.join(root, "runs", "**", stem + ".parquet")
+    t_pl = pl.read_parquet(pattern)
+    t_db = duckdb.sql(f"SELECT * FROM '{pattern}'").to_arrow_table()
+    assert t.num_rows == t_pl.height == t_db.num_rows, (stem, t.num_rows, t_pl.height, t_db.num_rows)
+    assert t.column_names == t_pl.columns == t_db.column_names, (stem, t.column_names, t_db.column_names)
+    for name in ("eta", "eps"):
+        assert str(t_db.schema.field(name).type) == "double", (stem, name, t_db.schema)
+    for field in t.schema:
+        if pa.types.is_floating(field.type):
+            col = t.column(field.name)
+            nan = pc.sum(pc.is_nan(col.drop_null())).as_py() or 0
+            assert nan == 0, f"{stem}.{field.name}: {nan} NaN (missing values must be nulls)"
+    # The folder names agree with the columns (one row per file for the summary).
+    if stem == "summary":
+        for f in sel:
+            row = pq.read_table(f).to_pylist()[0]
+            want = f"eta{row['eta']}{os.sep}eps{row['eps']}{os.sep}run{row['run']:04d}"
+            assert want in f, (f, row)
+    # DuckDB's aggregate over the runs equals pyarrow's.
+    if stem != "summary" and "value" in t.column_names:
+        a = duckdb.sql(f"SELECT sum(value) FROM '{pattern}'").fetchall()[0][0]
+        b = pc.sum(t.column("value")).as_py()
+        assert math.isclose(a, b, rel_tol=1e-9), (stem, a, b)
+
+# Every file (per-run, ensemble, tables) documents itself: provenance keys, and a unit and a
+# definition for every column, in order (granfluid.columns), with the unit also on each field.
+everything = sorted(glob.glob(os.path.join(root, "**", "*.parquet"), recursive=True))
+assert any("/ensemble/" in f for f in everything) and any("/tables/" in f for f in everything)
+for f in everything:
+    schema = pq.read_schema(f)
+    md = {k.decode(): v.decode() for k, v in (schema.metadata or {}).items()}
+    for k in ("granfluid.version", "granfluid.commit", "granfluid.table", "granfluid.units"):
+        assert md.get(k), f"{f}: no {k}"
+    if "/runs/" not in f:
+        assert "granfluid.campaign_spec" in md, f"{f}: no campaign"
+    cols = json.loads(md["granfluid.columns"])
+    assert [c["name"] for c in cols] == schema.names, (f, cols)
+    for c, field in zip(cols, schema):
+        assert c["definition"], f"{f}: column {c['name']} undocumented"
+        if not pa.types.is_string(field.type):
+            assert c["unit"] and field.metadata and field.metadata[b"unit"].decode() == c["unit"], (f, field)
+
+runs = ds.dataset([f for f in files if f.endswith("summary.parquet")], format="parquet").to_table()
 need = {"eta", "eps", "run", "seed", "n", "t_run", "collisions", "temperature", "z_pressure", "collision_rate", "a2"}
 missing = need - set(runs.column_names)
 assert not missing, f"missing columns {missing}"
@@ -28,9 +118,11 @@ assert str(runs.schema.field("temperature").type) == "double"
 assert str(runs.schema.field("collisions").type) == "uint64"
 for t in runs.column("temperature").to_pylist():
     assert 0.9 < t < 1.1, t
+
+# 3. The ensemble mean of T at each state point equals the mean over the run files.
 ens = pq.read_table(os.path.join(root, "ensemble", "scalars.parquet"))
-assert ens.column_names == ["eta", "eps", "quantity", "mean", "sem", "n_runs"], ens.column_names
-# The ensemble mean of T at each state point equals the mean over the run files.
+assert ens.column_names == ["eta", "eps", "quantity", "unit", "mean", "sem", "n_runs"], ens.column_names
+assert all(ens.column("unit").to_pylist()), "a scalar without unit"
 for eta in sorted(set(runs.column("eta").to_pylist())):
     sel = runs.filter(pc.equal(runs["eta"], eta))
     mean = sum(sel.column("temperature").to_pylist()) / sel.num_rows
@@ -38,4 +130,4 @@ for eta in sorted(set(runs.column("eta").to_pylist())):
     assert row.num_rows == 1
     assert math.isclose(row.column("mean")[0].as_py(), mean, rel_tol=1e-12), (row, mean)
     assert row.column("n_runs")[0].as_py() == sel.num_rows
-print("rows", runs.num_rows)
+print("rows", runs.num_rows, "tables", len(stems))

@@ -64,6 +64,29 @@ pub const TAIL_START: f64 = 8.0;
 /// Fewest shells for the q → 0 limit c + b q².
 pub const SOUND_MIN_SHELLS: usize = 3;
 
+/// Every quantity `tables/derived` can hold, in the order of the table (each documented with
+/// its unit in [`crate::provenance`]).
+pub const QUANTITIES: [&str; 18] = [
+    "D",
+    "D_secant",
+    "D_GK",
+    "psi_alpha",
+    "psi_A",
+    "tau",
+    "omega_max",
+    "c",
+    "omega_max_fit",
+    "c_q",
+    "c_fit",
+    "c_peak_fit",
+    "D_T",
+    "nu_l",
+    "D_T_time",
+    "nu_l_time",
+    "C_T0",
+    "nu_T",
+];
+
 /// Largest q of the q → 0 limits of the sound speed at η: min(1, `HYDRO_QL`/ℓ).
 pub fn sound_q_max(eta: f64) -> f64 {
     SOUND_Q_MAX.min(HYDRO_QL / crate::theory::mean_free_path(eta, 1.0))
@@ -108,7 +131,7 @@ pub fn q_curves(paths: &[PathBuf], x: &str) -> Result<QCurves, CampaignError> {
             t.f64_column(x).ok_or_else(|| shape(&format!("no {x}")))?,
             t.f64_column("value").ok_or_else(|| shape("no value"))?,
         );
-        let win = t.str_column("window");
+        let win = crate::schema::window_column(&t);
         let mut k = 0;
         for row in 0..t.rows() {
             if win.is_some_and(|w| w[row] != "none") {
@@ -527,14 +550,9 @@ pub fn write_derived(c: &Campaign, results: &Path) -> Result<Vec<PathBuf>, Campa
     let store = Store::new(results, c);
     let dir = store.tables_dir();
     let p1 = dir.join("derived.parquet");
-    granfluid_io::write_parquet(
-        &p1,
-        &DerivedRow::to_table(&rows),
-        &[
-            ("granfluid.campaign".into(), c.name.clone()),
-            ("granfluid.errors".into(), DerivedRow::ERRORS.into()),
-        ],
-    )?;
+    let mut meta = c.provenance();
+    meta.push(("granfluid.errors".into(), DerivedRow::ERRORS.into()));
+    crate::provenance::write_table(&p1, "derived", &DerivedRow::to_table(&rows), &meta)?;
     let md = render::derived_md(&c.name, &c.eta, &c.eps, &rows);
     let p2 = dir.join("derived.md");
     granfluid_io::write_atomic(&p2, md.as_bytes())?;

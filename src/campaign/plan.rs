@@ -50,10 +50,18 @@ impl Task {
         }
     }
 
-    /// Folder of the run relative to `runs/`, hive style: `eta=0.1/eps=0.9/run=0003`.
+    /// Folder of the run relative to `runs/`: `eta0.1/eps0.9/run0003` ([`point_dir`]).
     pub fn rel_dir(&self) -> String {
-        format!("eta={}/eps={}/run={:04}", self.eta, self.eps, self.run)
+        format!("{}/run{:04}", point_dir(self.eta, self.eps), self.run)
     }
+}
+
+/// Folder of a state point relative to `runs/`: `eta0.1/eps0.9`. The names carry no `=`, so
+/// DuckDB, pyarrow and polars read no hive partitions from them: every file's own typed
+/// columns (eta, eps, run: double, double, uint64) are what a glob over the folder returns.
+/// (Folders `eta=0.1/…` of granfluid ≤ 0.1 are renamed by [`crate::campaign::store::Store::prepare`].)
+pub fn point_dir(eta: f64, eps: f64) -> String {
+    format!("eta{eta}/eps{eps}")
 }
 
 /// All tasks of the campaign, ordered by (η, ε, run).
@@ -104,7 +112,7 @@ mod tests {
         assert_ne!(a.seed, Task::new(7, 0.1, 0.9, 4).seed);
         assert_ne!(a.seed, Task::new(7, 0.2, 0.9, 3).seed);
         assert_ne!(a.seed, Task::new(8, 0.1, 0.9, 3).seed);
-        assert_eq!(a.rel_dir(), "eta=0.1/eps=0.9/run=0003");
+        assert_eq!(a.rel_dir(), "eta0.1/eps0.9/run0003");
         // Golden value: the derivation must never change, or old campaigns stop resuming.
         assert_eq!(task_seed(1, 0.1, 0.9, 0), task_seed(1, 0.1, 0.9, 0));
         assert_eq!(mix(0), 0xE220_A839_7B1D_CDAF);

@@ -41,6 +41,7 @@ pub struct ReduceReport {
 /// Reduce every state point of the campaign into `ensemble/`.
 pub fn reduce(c: &Campaign, results: &std::path::Path) -> Result<ReduceReport, CampaignError> {
     let store = Store::new(results, c);
+    store.migrate_layout()?;
     let dir = store.ensemble_dir();
     std::fs::create_dir_all(&dir).map_err(super::error::io_err(&dir))?;
     let mut report = ReduceReport::default();
@@ -78,6 +79,12 @@ pub fn reduce(c: &Campaign, results: &std::path::Path) -> Result<ReduceReport, C
                 .iter()
                 .map(|f| f.name.trim_end_matches(".parquet").to_string())
                 .filter(|s| s != "summary")
+                // A table that not every run has (runs of an older version, without
+                // `timeseries`) is left out rather than averaged over some runs.
+                .filter(|s| {
+                    runs.iter()
+                        .all(|(_, r)| r.files.iter().any(|f| f.name == format!("{s}.parquet")))
+                })
                 .collect();
             for stem in stems {
                 let t = reduce_table(&store, &runs, &stem, eta, eps)?;
@@ -88,26 +95,29 @@ pub fn reduce(c: &Campaign, results: &std::path::Path) -> Result<ReduceReport, C
             }
         }
     }
+    let units = e_q
+        .iter()
+        .map(|q| crate::provenance::quantity_unit(q).to_string())
+        .collect();
     let scalars = Table::new()
         .f64("eta", e_eta)
         .f64("eps", e_eps)
         .str("quantity", e_q)
+        .str("unit", units)
         .f64("mean", e_mean)
         .f64("sem", e_sem)
         .u64("n_runs", e_n);
-    let meta = vec![
-        ("granfluid.campaign".to_string(), c.name.clone()),
-        (
-            "granfluid.reduction".to_string(),
-            "mean and SEM = s/sqrt(n_runs) over independent runs".to_string(),
-        ),
-    ];
+    let mut meta = c.provenance();
+    meta.push((
+        "granfluid.reduction".to_string(),
+        "mean and SEM = s/sqrt(n_runs) over independent runs".to_string(),
+    ));
     let path = dir.join("scalars.parquet");
-    granfluid_io::write_parquet(&path, &scalars, &meta)?;
+    crate::provenance::write_table(&path, "scalars", &scalars, &meta)?;
     report.files.push(path);
     for (stem, t) in others {
         let path = dir.join(format!("{stem}.parquet"));
-        granfluid_io::write_parquet(&path, &t, &meta)?;
+        crate::provenance::write_table(&path, &stem, &t, &meta)?;
         report.files.push(path);
     }
     Ok(report)
@@ -140,9 +150,13 @@ fn reduce_table(
 ) -> Result<Table, CampaignError> {
     let shape_err =
         |msg: String| CampaignError::Table(granfluid_io::IoError::Shape(format!("{stem}: {msg}")));
-    let value_cols = Observable::from_name(stem)
-        .ok_or_else(|| shape_err("not a table of an observable".into()))?
-        .value_columns();
+    let value_cols: &[&str] = if stem == crate::schema::TIMESERIES {
+        &crate::schema::TIMESERIES_VALUES
+    } else {
+        Observable::from_name(stem)
+            .ok_or_else(|| shape_err("not a table of an observable".into()))?
+            .value_columns()
+    };
     let mut tables = Vec::new();
     for (t, _) in runs {
         let (tab, _) =

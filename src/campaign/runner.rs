@@ -11,7 +11,7 @@ use super::plan::{Shard, Task, tasks};
 use super::spec::Campaign;
 use super::store::{RunFile, Store};
 use crate::observe::{Correlators, ObserveConfig, RunMeta, Timed};
-use crate::sim::{Phase, Phases, RunSummary, SimError, SimParams, run_phases_with};
+use crate::sim::{Phase, Phases, RunSummary, SimError, SimParams, run_phases_from};
 use granfluid_io::Table;
 use rayon::prelude::*;
 use std::fs::{File, TryLockError};
@@ -67,6 +67,20 @@ pub struct RunSpec {
     pub observe: Option<ObserveConfig>,
     /// Key–value metadata of every per-run file (see [`provenance`]).
     pub provenance: Vec<(String, String)>,
+    /// Start from this configuration instead of the FCC lattice (`simulate --from`).
+    pub start: Option<crate::sim::StartState>,
+    /// Write configurations during production (`simulate --dump-every`).
+    pub dump: Option<DumpSpec>,
+}
+
+/// Configurations to write during production: a frame every `every` time units into `path`
+/// (extended XYZ, [`crate::extxyz`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DumpSpec {
+    /// Interval between frames [τ].
+    pub every: f64,
+    /// The trajectory file.
+    pub path: std::path::PathBuf,
 }
 
 /// What one run produced.
@@ -96,22 +110,23 @@ pub fn execute_run(
 ) -> Result<RunOutput, CampaignError> {
     let t = &spec.task;
     let ctx = || format!("run {}", t.rel_dir());
+    let identity = RunMeta {
+        eta: t.eta,
+        eps: t.eps,
+        n: spec.params.n,
+        seed: t.seed,
+        run: t.run as u64,
+    };
     let corr = match &spec.observe {
         None => None,
         Some(cfg) => {
-            let meta = RunMeta {
-                eta: t.eta,
-                eps: t.eps,
-                n: spec.params.n,
-                seed: t.seed,
-                run: t.run as u64,
-            };
-            let c = Correlators::new(cfg.clone(), meta, spec.params.box_side()).map_err(|e| {
-                CampaignError::Observe {
-                    context: ctx(),
-                    source: e,
-                }
-            })?;
+            let c =
+                Correlators::new(cfg.clone(), identity, spec.params.box_side()).map_err(|e| {
+                    CampaignError::Observe {
+                        context: ctx(),
+                        source: e,
+                    }
+                })?;
             Some(Timed::new(c))
         }
     };
@@ -120,20 +135,60 @@ pub fn execute_run(
         .and_then(|k| k.inner.collective.as_ref().map(|c| c.plan()));
     let observe_memory_bytes = corr.as_ref().map_or(0, |k| k.inner.memory_bytes());
     let mut corr = corr;
-    let out = match corr.as_mut() {
-        Some(k) => run_phases_with(&spec.params, &spec.phases, &mut [k], hook),
-        None => run_phases_with(&spec.params, &spec.phases, &mut [], hook),
+    let mut dump = match &spec.dump {
+        None => None,
+        Some(d) => {
+            let info = vec![
+                ("eta".to_string(), t.eta.to_string()),
+                ("eps".to_string(), t.eps.to_string()),
+                ("seed".to_string(), t.seed.to_string()),
+                ("phase".to_string(), "production".to_string()),
+                (
+                    "granfluid_version".to_string(),
+                    env!("CARGO_PKG_VERSION").to_string(),
+                ),
+            ];
+            let dump = crate::extxyz::Dump::create(&d.path, d.every, spec.phases.t_run, info)
+                .map_err(io_err(&d.path))?;
+            Some(dump)
+        }
+    };
+    let mut observers: Vec<&mut dyn crate::sim::Observer> = Vec::new();
+    if let Some(k) = corr.as_mut() {
+        observers.push(k);
     }
+    if let Some(d) = dump.as_mut() {
+        observers.push(d);
+    }
+    let out = run_phases_from(
+        &spec.params,
+        &spec.phases,
+        spec.start.as_ref(),
+        &mut observers,
+        hook,
+    )
     .map_err(|e| CampaignError::Sim {
         context: ctx(),
         source: e,
     })?;
+    drop(observers);
+    if let (Some(d), Some(spec)) = (dump, &spec.dump) {
+        d.finish().map_err(io_err(&spec.path))?;
+    }
     let s = out.summary;
-    let mut files = vec![RunFile {
-        stem: "summary".into(),
-        table: summary_table(t, &s),
-        meta: spec.provenance.clone(),
-    }];
+    let rows = out.timeline.len();
+    let mut files = vec![
+        RunFile {
+            stem: "summary".into(),
+            table: summary_table(t, &s),
+            meta: spec.provenance.clone(),
+        },
+        RunFile {
+            stem: crate::schema::TIMESERIES.into(),
+            table: crate::schema::timeseries_table(identity.table(rows), &out.timeline),
+            meta: spec.provenance.clone(),
+        },
+    ];
     let t_fin = Instant::now();
     let (mut observe_s, mut observe_calls) = (0.0, 0);
     if let Some(k) = corr.as_mut() {
@@ -186,6 +241,8 @@ pub fn execute(
         phases,
         observe,
         provenance: provenance(&c.name, t),
+        start: None,
+        dump: None,
     };
     let out = execute_run(&spec, hook)?;
     Ok((out.summary, out.files))
@@ -194,16 +251,12 @@ pub fn execute(
 /// Key–value metadata every per-run file carries.
 /// `campaign` is the campaign's name, or `(granfluid simulate)` for a single run.
 pub fn provenance(campaign: &str, t: &Task) -> Vec<(String, String)> {
+    // The version, commit and units are added to every file by `provenance::write_table`.
     vec![
-        ("granfluid.version".into(), env!("CARGO_PKG_VERSION").into()),
         ("granfluid.campaign".into(), campaign.into()),
         (
             "granfluid.task".into(),
             serde_json::to_string(t).expect("task serialises"),
-        ),
-        (
-            "granfluid.units".into(),
-            "m = a = T = 1; time in a*sqrt(m/T)".into(),
         ),
     ]
 }

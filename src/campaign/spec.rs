@@ -22,6 +22,8 @@ struct RawCampaign {
     eta: Vec<Spanned<f64>>,
     eps: Vec<Spanned<f64>>,
     runs: Spanned<i64>,
+    #[serde(default)]
+    above_freezing: bool,
     phases: RawPhases,
     #[serde(default)]
     driving: RawDriving,
@@ -118,6 +120,9 @@ pub struct Campaign {
     pub eps: Vec<f64>,
     /// Independent runs per (η, ε).
     pub runs: u32,
+    /// η above freezing is intended: no warning for it ([`crate::limits::eta_warning`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub above_freezing: bool,
     /// Phase durations.
     pub phases: Phases,
     /// Driving.
@@ -334,6 +339,7 @@ impl Campaign {
             eta,
             eps,
             runs: runs as u32,
+            above_freezing: raw.above_freezing,
             phases,
             driving: Driving {
                 drive,
@@ -382,6 +388,29 @@ impl Campaign {
             }
         }
         Ok(c)
+    }
+
+    /// Key–value metadata of the campaign's reduced files (ensemble, tables): its name and the
+    /// normalised campaign (`campaign.json`, compact) they were reduced from.
+    pub fn provenance(&self) -> Vec<(String, String)> {
+        vec![
+            ("granfluid.campaign".into(), self.name.clone()),
+            (
+                "granfluid.campaign_spec".into(),
+                serde_json::to_string(self).expect("campaign serialises"),
+            ),
+        ]
+    }
+
+    /// Warnings about the campaign's state points (η above freezing, unless `above_freezing`).
+    pub fn warnings(&self) -> Vec<String> {
+        if self.above_freezing {
+            return Vec::new();
+        }
+        self.eta
+            .iter()
+            .filter_map(|&e| limits::eta_warning(e))
+            .collect()
     }
 
     /// Read and validate a campaign file.

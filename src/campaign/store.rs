@@ -2,8 +2,8 @@
 //!
 //! ```text
 //! results/NAME/campaign.json                       normalised campaign (guards the folder)
-//! results/NAME/runs/eta=E/eps=P/run=RRRR/*.parquet  per-run tables
-//! results/NAME/runs/eta=E/eps=P/run=RRRR/run.json   written last: marks the run complete
+//! results/NAME/runs/etaE/epsP/runRRRR/*.parquet      per-run tables
+//! results/NAME/runs/etaE/epsP/runRRRR/run.json       written last: marks the run complete
 //! results/NAME/locks/ID.lock                       advisory locks of runs in progress
 //! results/NAME/ensemble/*.parquet                  reduced ensemble averages
 //! results/NAME/tables/*.parquet, tables/*.md        scalar tables
@@ -50,6 +50,55 @@ pub struct RunRecord {
     /// they never enter a Parquet file).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timings: Option<RunTimings>,
+    /// Where and when the run was made (differs between reruns: never in a Parquet file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub machine: Option<Machine>,
+}
+
+/// Where and when a run was made: what changes from one rerun of the same seed to the next and
+/// so stays out of the Parquet files (whose bytes must not change), kept in `run.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Machine {
+    /// Host name.
+    pub host: String,
+    /// Processor model (`/proc/cpuinfo`; empty where unknown).
+    pub cpu: String,
+    /// The pair-prediction kernel that ran (`Scalar`, `Avx2`, `Avx512`).
+    pub kernel: String,
+    /// Git commit of the build (`granfluid.commit` of the files).
+    pub commit: String,
+    /// When the run was written, seconds since 1970-01-01 UTC.
+    pub finished_unix_s: u64,
+}
+
+impl Machine {
+    /// This machine, for a run of `n` spheres that asked for kernel `kind`.
+    pub fn here(kind: crate::sim::KernelKind, n: usize) -> Machine {
+        let host = fs::read_to_string("/proc/sys/kernel/hostname")
+            .or_else(|_| fs::read_to_string("/etc/hostname"))
+            .map(|s| s.trim().to_string())
+            .unwrap_or_default();
+        let cpu = fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|s| {
+                s.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .and_then(|l| l.split(':').nth(1))
+                    .map(|m| m.trim().to_string())
+            })
+            .unwrap_or_default();
+        let kernel = crate::sim::kernel::Kernel::select(kind, n)
+            .map_or_else(|e| e.to_string(), |k| format!("{k:?}"));
+        Machine {
+            host,
+            cpu,
+            kernel,
+            commit: crate::provenance::commit(),
+            finished_unix_s: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+        }
+    }
 }
 
 /// The full configuration of one run made outside a campaign.
@@ -179,12 +228,61 @@ impl Store {
         self.root.join("campaign.json")
     }
 
+    /// Rename run folders of the hive-style layout of granfluid ≤ 0.1 (`eta=0.1/eps=0.9/run=0003`)
+    /// to today's (`eta0.1/eps0.9/run0003`, [`crate::campaign::plan::point_dir`]), so that a
+    /// results folder made before the change resumes instead of being redone. Each rename is
+    /// atomic; an interrupted migration continues at the next call, and a folder another process
+    /// has just renamed is skipped. Returns the number of folders renamed.
+    pub fn migrate_layout(&self) -> Result<usize, CampaignError> {
+        fn level(dir: &Path, depth: usize) -> Result<usize, CampaignError> {
+            let Ok(entries) = fs::read_dir(dir) else {
+                return Ok(0);
+            };
+            let mut renamed = 0;
+            let mut names: Vec<String> = entries
+                .filter_map(|e| e.ok())
+                .filter(|e| e.path().is_dir())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect();
+            names.sort();
+            let prefix = ["eta=", "eps=", "run="][depth];
+            for name in names {
+                let mut path = dir.join(&name);
+                if let Some(value) = name.strip_prefix(prefix) {
+                    let new = dir.join(format!("{}{value}", &prefix[..3]));
+                    if new.exists() {
+                        return Err(CampaignError::Mismatch {
+                            path: path.clone(),
+                            why: format!(
+                                "both {} and {} exist (old and new layout); keep one",
+                                path.display(),
+                                new.display()
+                            ),
+                        });
+                    }
+                    match fs::rename(&path, &new) {
+                        Ok(()) => renamed += 1,
+                        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                        Err(e) => return Err(io_err(&path)(e)),
+                    }
+                    path = new;
+                }
+                if depth < 2 {
+                    renamed += level(&path, depth + 1)?;
+                }
+            }
+            Ok(renamed)
+        }
+        level(&self.root.join("runs"), 0)
+    }
+
     /// Create the folder for `c`, or check that the existing folder holds the same campaign or
     /// one that `c` only extends (then record the extension).
     pub fn prepare(&self, c: &Campaign) -> Result<(), CampaignError> {
         for d in [self.root.join("runs"), self.root.join("locks")] {
             fs::create_dir_all(&d).map_err(io_err(&d))?;
         }
+        self.migrate_layout()?;
         let path = self.campaign_json();
         if path.exists() {
             let old = self.stored_campaign()?;
@@ -259,6 +357,7 @@ impl Store {
             files: Vec::new(),
             config: None,
             timings: None,
+            machine: Some(Machine::here(crate::sim::KernelKind::Auto, summary.n)),
         };
         write_run_folder(&dir, rec, tables).map(|_| ())
     }
@@ -278,7 +377,7 @@ pub fn write_run_folder(
     for f in tables {
         let fname = format!("{}.parquet", f.stem);
         let path = dir.join(&fname);
-        granfluid_io::write_parquet(&path, &f.table, &f.meta)?;
+        crate::provenance::write_table(&path, &f.stem, &f.table, &f.meta)?;
         let bytes = fs::read(&path).map_err(io_err(&path))?;
         rec.files.push(FileRecord {
             name: fname,

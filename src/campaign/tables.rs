@@ -76,7 +76,7 @@ pub fn write_tables(c: &Campaign, results: &Path) -> Result<Vec<PathBuf>, Campai
     }
     tab = tab.f64("z_eos", z_eos).f64("omega_e", w_e);
     let p1 = dir.join("scalars.parquet");
-    granfluid_io::write_parquet(&p1, &tab, &[("granfluid.campaign".into(), c.name.clone())])?;
+    crate::provenance::write_table(&p1, "scalars", &tab, &c.provenance())?;
     let p2 = dir.join("scalars.md");
     granfluid_io::write_atomic(&p2, md.as_bytes())?;
     Ok(vec![p1, p2])

@@ -168,6 +168,9 @@ impl Progress for Bars {
 
 fn cmd_run(r: &RunArgs) -> Result<()> {
     let camp = load(&r.common.file)?;
+    for w in camp.warnings() {
+        eprintln!("warning: {w}");
+    }
     let jobs = r.jobs.unwrap_or_else(cores);
     let shard = match &r.shard {
         None => None,
@@ -254,15 +257,17 @@ fn cmd_status(s: &StatusArgs) -> Result<()> {
     );
     println!("|---|---|---|---|---|---|");
     for p in &pts {
+        // CPU left is unknown (–) until a run of the point has finished.
+        use granfluid::render::num;
         println!(
-            "| {} | {} | {}/{} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {} | {}/{} | {:.1} | {} | {} |",
             p.eta,
             p.eps,
             p.done,
             p.total,
             p.cpu_s,
-            p.cpu_left_s,
-            p.cpu_left_s / jobs
+            num(p.cpu_left_s, 1),
+            num(p.cpu_left_s / jobs, 1)
         );
     }
     if s.shards > 1 {

@@ -41,23 +41,7 @@ pub fn run(a: &FitArgs) -> Result<()> {
             c.eps
         );
     }
-    let known = [
-        "D",
-        "D_GK",
-        "tau",
-        "omega_max",
-        "c",
-        "omega_max_fit",
-        "c_q",
-        "c_fit",
-        "c_peak_fit",
-        "D_T",
-        "nu_l",
-        "D_T_time",
-        "nu_l_time",
-        "C_T0",
-        "nu_T",
-    ];
+    let known = granfluid::campaign::derived::QUANTITIES;
     if let Some(q) = &a.quantity
         && !known.contains(&q.as_str())
     {
@@ -93,14 +77,19 @@ pub fn run(a: &FitArgs) -> Result<()> {
                     "n_runs": r.n_runs, "note": r.note})
             );
         } else {
+            use granfluid::render::num;
             println!(
-                "| {} | {} | {:.4} | {:.5} | {:.5} | {:.5} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.quantity,
-                r.q_target,
-                r.q,
-                r.est.value,
-                r.est.sigma_jackknife,
-                r.est.sigma_cov,
+                if r.q_target.is_finite() {
+                    r.q_target.to_string()
+                } else {
+                    "–".into()
+                },
+                num(r.q, 4),
+                num(r.est.value, 5),
+                num(r.est.sigma_jackknife, 5),
+                num(r.est.sigma_cov, 5),
                 r.n_runs,
                 r.note
             );

@@ -1,6 +1,7 @@
 //! Command-line interface (clap); `main.rs` only calls `main_entry`.
 
 mod campaign;
+mod describe;
 mod fit;
 mod observe;
 mod paper;
@@ -8,7 +9,7 @@ mod simulate;
 mod sound;
 mod theory;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 /// granfluid: driven granular hard-sphere fluids by event-driven MD.
 #[derive(Debug, Parser)]
@@ -38,13 +39,43 @@ enum Command {
     Plot(paper::PlotArgs),
     /// Figures and tables of the diffusion study (issue 14) into results/diffusion/.
     Diffusion(paper::DiffusionArgs),
+    /// What a Parquet file of granfluid holds: provenance, and unit and definition of each column.
+    Describe(describe::DescribeArgs),
     /// Print the kinetic-theory and hydrodynamic predictions for a state point (or the paper's tables).
     Theory(theory::TheoryArgs),
 }
 
+/// The command line of every subcommand, with negative numbers read as values: `--eta -0.1`
+/// reaches the range check (`invalid eta = -0.1: allowed range is …`) instead of being taken
+/// for an option `-0`.
+pub fn command() -> clap::Command {
+    fn negative_numbers(cmd: clap::Command) -> clap::Command {
+        cmd.mut_args(|a| {
+            if a.get_action().takes_values() {
+                a.allow_negative_numbers(true)
+            } else {
+                a
+            }
+        })
+        .mut_subcommands(negative_numbers)
+    }
+    negative_numbers(Cli::command())
+}
+
+/// Parse `args` (the program name first) as [`command`] does.
+#[cfg(test)]
+pub fn parse_from<I, T>(args: I) -> Result<Cli, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    Cli::from_arg_matches(&command().try_get_matches_from(args)?)
+}
+
 /// Parse the command line and run the command.
 pub fn main_entry() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+    let matches = command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Bench(a) => simulate::bench(&a),
@@ -52,9 +83,52 @@ pub fn main_entry() -> anyhow::Result<()> {
         Command::Fit(a) => fit::run(&a),
         Command::Sound(a) => sound::run(&a),
         Command::Theory(a) => theory::run(&a),
+        Command::Describe(a) => describe::run(&a),
         Command::BenchObserve(a) => observe::bench(&a),
         Command::Paper(a) => paper::run_paper(&a),
         Command::Plot(a) => paper::run_plot(&a),
         Command::Diffusion(a) => paper::run_diffusion(&a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every option of every subcommand that takes a value accepts a negative number, so that
+    /// the value reaches its range check.
+    #[test]
+    fn every_value_option_accepts_negative_numbers() {
+        fn walk(cmd: &clap::Command, path: &str, missing: &mut Vec<String>) {
+            for a in cmd.get_arguments() {
+                if a.get_action().takes_values() && !a.is_allow_negative_numbers_set() {
+                    missing.push(format!("{path} --{}", a.get_id()));
+                }
+            }
+            for s in cmd.get_subcommands() {
+                walk(s, &format!("{path} {}", s.get_name()), missing);
+            }
+        }
+        let mut missing = Vec::new();
+        walk(&command(), "granfluid", &mut missing);
+        assert!(
+            missing.is_empty(),
+            "options without negative numbers: {missing:?}"
+        );
+        let cli = parse_from([
+            "granfluid",
+            "simulate",
+            "--n",
+            "100",
+            "--eta",
+            "-0.1",
+            "--eps",
+            "-2",
+        ])
+        .unwrap();
+        match cli.command {
+            Command::Simulate(a) => assert_eq!((a.eta, a.eps), (-0.1, -2.0)),
+            other => panic!("parsed as {other:?}"),
+        }
     }
 }

@@ -206,6 +206,8 @@ fn overhead_run(n: usize, eta: f64, seed: u64) -> Result<(f64, f64, f64)> {
         phases: Phases::new(5.0, 10.0, t_run),
         observe: Some(cfg),
         provenance: Vec::new(),
+        start: None,
+        dump: None,
     };
     let out = execute_run(&spec, &mut |_, _, _| true).context("overhead run")?;
     let observe_s = out.observe_s + out.finish_s;

@@ -1,14 +1,15 @@
 //! `granfluid simulate` and `granfluid bench`.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use granfluid::campaign::plan::Task;
-use granfluid::campaign::runner::{RunSpec, execute_run, provenance};
-use granfluid::campaign::store::{RunConfig, RunRecord, RunTimings, write_run_folder};
+use granfluid::campaign::runner::{DumpSpec, RunSpec, execute_run, provenance};
+use granfluid::campaign::store::{Machine, RunConfig, RunRecord, RunTimings, write_run_folder};
 use granfluid::sim::drive::Pairing;
 use granfluid::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
 use granfluid::sim::{
-    Dissipation, KernelKind, Phases, QueueKind, RunSummary, SimParams, run_phases,
+    Dissipation, KernelKind, Phases, QueueKind, RunSummary, SimParams, StartState, run_phases,
+    run_phases_from,
 };
 use granfluid::theory;
 
@@ -69,6 +70,23 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of a readable summary.
     #[arg(long)]
     pub json: bool,
+    /// η above freezing (0.494) is intended: run without the warning about coexistence.
+    #[arg(long = "above-freezing")]
+    pub above_freezing: bool,
+    /// Start from a configuration instead of the FCC lattice: an extended-XYZ file (pos, and
+    /// vel and unwrapped when present; a file of `--dump-every`, or from OVITO or ASE). Its N and
+    /// cubic box must be those of --n and --eta; overlapping spheres are refused. The phases run
+    /// as always: --t-eq 0 skips the equilibration.
+    #[arg(long)]
+    pub from: Option<std::path::PathBuf>,
+    /// The frame of --from to start from (0 = first; default: the last).
+    #[arg(long = "from-frame")]
+    pub from_frame: Option<usize>,
+    /// Write a configuration every DT time units of production (from t = 0) into
+    /// OUT/traj.extxyz (extended XYZ: wrapped and unwrapped positions, velocities, box, time);
+    /// needs --out.
+    #[arg(long = "dump-every")]
+    pub dump_every: Option<f64>,
     #[command(flatten)]
     pub obs: super::observe::ObserveArgs,
 }
@@ -92,6 +110,39 @@ pub struct EngineKinds {
 }
 
 impl SimulateArgs {
+    /// The start configuration of `--from`, checked against N and the box of `params`.
+    fn start_state(&self, params: &SimParams) -> Result<Option<StartState>> {
+        let Some(path) = &self.from else {
+            if self.from_frame.is_some() {
+                bail!("--from-frame needs --from FILE");
+            }
+            return Ok(None);
+        };
+        let frames = granfluid::extxyz::read_frames(path)?;
+        let k = self.from_frame.unwrap_or(frames.len() - 1);
+        let Some(f) = frames.get(k) else {
+            bail!(
+                "invalid --from-frame = {k}: {} has frames 0 to {}",
+                path.display(),
+                frames.len() - 1
+            );
+        };
+        let l = params.box_side();
+        if f.pos.len() != params.n || (f.box_l - l).abs() > 1e-9 * l {
+            let eta_file = f.pos.len() as f64 * std::f64::consts::PI / (6.0 * f.box_l.powi(3));
+            bail!(
+                "--from {} frame {k}: N = {} spheres in a box of side L = {} (eta = {eta_file}), \
+                 but --n {} --eta {} give L = {l}: they must agree (N exactly, L to 1e-9)",
+                path.display(),
+                f.pos.len(),
+                f.box_l,
+                params.n,
+                params.eta
+            );
+        }
+        Ok(Some(f.start_state()))
+    }
+
     fn params(&self) -> SimParams {
         let mut p = SimParams::new(self.n, self.eta, self.eps, self.seed);
         p.delta = self.delta;
@@ -122,8 +173,28 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     };
     params.validate().context("invalid simulation parameters")?;
     phases.validate().context("invalid phases")?;
-    let Some(cfg) = a.obs.config(a.t_run)? else {
-        let out = run_phases(&params, &phases, &mut []).context("simulation failed")?;
+    if let Some(w) = granfluid::limits::eta_warning(a.eta).filter(|_| !a.above_freezing) {
+        eprintln!("warning: {w}");
+    }
+    let start = a.start_state(&params)?;
+    if let Some(dt) = a.dump_every {
+        if !(dt > 0.0 && dt.is_finite()) {
+            bail!("invalid --dump-every = {dt}: allowed range is dump-every > 0");
+        }
+        if a.obs.out.is_none() {
+            bail!("--dump-every needs --out DIR, the folder traj.extxyz is written to");
+        }
+    }
+    let cfg = if a.obs.observe.is_none() && a.dump_every.is_some() {
+        None
+    } else {
+        a.obs.config(a.t_run)?
+    };
+    if cfg.is_none() && a.dump_every.is_none() {
+        let out = run_phases_from(&params, &phases, start.as_ref(), &mut [], &mut |_, _, _| {
+            true
+        })
+        .context("simulation failed")?;
         if a.json {
             println!("{}", serde_json::to_string_pretty(&out.summary)?);
         } else {
@@ -131,8 +202,12 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         }
         return Ok(());
     };
-    let dir = a.obs.out.clone().expect("config() checks --out");
-    if !cfg.q.is_empty() {
+    let dir = a
+        .obs
+        .out
+        .clone()
+        .expect("config() and --dump-every check --out");
+    if let Some(cfg) = cfg.as_ref().filter(|c| !c.q.is_empty()) {
         let grid = granfluid::observe::QGrid::new(
             params.box_side(),
             &cfg.q,
@@ -154,11 +229,25 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         task,
         params: params.clone(),
         phases,
-        observe: Some(cfg.clone()),
-        provenance: provenance(SIMULATE, &task),
+        observe: cfg.clone(),
+        start,
+        dump: a.dump_every.map(|every| DumpSpec {
+            every,
+            path: dir.join("traj.extxyz"),
+        }),
+        provenance: {
+            // What the run was made from: the resolved parameters and phases (the command line
+            // less its output folder, and with every default filled in).
+            let mut p = provenance(SIMULATE, &task);
+            p.push((
+                "granfluid.config".into(),
+                serde_json::to_string(&serde_json::json!({"params": &params, "phases": &phases}))?,
+            ));
+            p
+        },
     };
-    let out = execute_run(&spec, &mut |_, _, _| true).context("simulation failed")?;
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let out = execute_run(&spec, &mut |_, _, _| true).context("simulation failed")?;
     let s = &out.summary;
     let observe_s = out.observe_s + out.finish_s;
     let sim_s = (s.wall_s - out.observe_s).max(0.0);
@@ -179,11 +268,12 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         config: Some(RunConfig {
             params: params.clone(),
             phases,
-            observe: Some(cfg.clone()),
+            observe: cfg.clone(),
             collective_plan: out.collective_plan.clone(),
             observe_memory_bytes: out.observe_memory_bytes,
         }),
         timings: Some(timings),
+        machine: Some(Machine::here(params.kernel, params.n)),
     };
     // write_run_folder fills in write_s.
     let rec = write_run_folder(&dir, record, &out.files)?;
@@ -195,12 +285,19 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             "observe: {} samples, {:.3} s ({:.1} % of the {:.3} s simulation), memory {:.1} MiB; wrote {} files and run.json to {}",
             out.observe_calls,
             observe_s,
-            100.0 * rec.timings.map_or(f64::NAN, |t| t.overhead_fraction),
+            100.0 * rec.timings.map_or(0.0, |t| t.overhead_fraction),
             sim_s,
             out.observe_memory_bytes as f64 / 1048576.0,
             out.files.len(),
             dir.display()
         );
+        if let Some(dt) = a.dump_every {
+            println!(
+                "configurations: {} frames at t = 0, {dt}, … of production in {}",
+                (a.t_run / dt * (1.0 + 1e-12)).floor() as u64 + 1,
+                dir.join("traj.extxyz").display()
+            );
+        }
     }
     Ok(())
 }

@@ -396,8 +396,6 @@ impl Correlators {
                 o.value_columns().join(","),
             ),
             ("definition".into(), def.into()),
-            ("units".into(), "m = a = T = 1 (time a*sqrt(m/T))".into()),
-            ("granfluid_version".into(), env!("CARGO_PKG_VERSION").into()),
             (
                 "observe_config".into(),
                 serde_json::to_string(&self.cfg).unwrap_or_default(),

@@ -131,17 +131,32 @@ fn canonical(n: [i32; 3]) -> bool {
     n[0] > 0 || (n[0] == 0 && (n[1] > 0 || (n[1] == 0 && n[2] > 0)))
 }
 
-/// Canonical lattice vectors with lo2 ≤ |n|² < hi2, sorted by (|n|², n_x, n_y, n_z).
+/// Canonical lattice vectors with lo2 ≤ |n|² < hi2, sorted by (|n|², n_x, n_y, n_z). Only the
+/// shell is visited: for each (n_x, n_y) the range of n_z follows from the two radii, so the
+/// cost grows like the shell's area, not the cube's volume.
 fn lattice_vectors(lo2: f64, hi2: f64) -> Vec<[i32; 3]> {
     let nmax = hi2.sqrt().ceil() as i32;
     let mut v: Vec<[i32; 3]> = Vec::new();
+    let inside = |r2: i64| (r2 as f64) >= lo2 && (r2 as f64) < hi2;
     for nx in 0..=nmax {
         for ny in -nmax..=nmax {
-            for nz in -nmax..=nmax {
-                let n = [nx, ny, nz];
-                let r2 = (nx * nx + ny * ny + nz * nz) as f64;
-                if canonical(n) && r2 >= lo2 && r2 < hi2 {
-                    v.push(n);
+            let rxy = i64::from(nx * nx + ny * ny);
+            if rxy as f64 >= hi2 {
+                continue;
+            }
+            // |n_z| from ⌈√(lo2 − rxy)⌉ − 1 (a margin for rounding) to ⌊√(hi2 − rxy)⌋ + 1.
+            let zlo = ((lo2 - rxy as f64).max(0.0).sqrt().ceil() as i32 - 1).max(0);
+            let zhi = (hi2 - rxy as f64).sqrt().floor() as i32 + 1;
+            for az in zlo..=zhi {
+                let r2 = rxy + i64::from(az * az);
+                if !inside(r2) {
+                    continue;
+                }
+                for nz in if az == 0 { vec![0] } else { vec![-az, az] } {
+                    let n = [nx, ny, nz];
+                    if canonical(n) {
+                        v.push(n);
+                    }
                 }
             }
         }
@@ -207,8 +222,8 @@ impl QGrid {
         let mut shells: Vec<Shell> = Vec::with_capacity(q_targets.len());
         let mut merged = Vec::new();
         for &q in q_targets {
-            if !(q > 0.0 && q.is_finite()) {
-                return Err(ObserveError::range("q", q, "finite q > 0"));
+            if !crate::limits::Q.contains(q) {
+                return Err(ObserveError::range("q", q, crate::limits::Q.range()));
             }
             let lo = (q - 0.5 * dq).max(0.0);
             let hi = q + 0.5 * dq;
@@ -291,6 +306,51 @@ impl QGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The shell-only enumeration gives the same vectors, in the same order, as a scan of the
+    /// whole cube, for bins with integer (exact) and fractional edges.
+    #[test]
+    fn shell_enumeration_equals_the_cube_scan() {
+        let cube = |lo2: f64, hi2: f64| {
+            let nmax = hi2.sqrt().ceil() as i32;
+            let mut v = Vec::new();
+            for nx in 0..=nmax {
+                for ny in -nmax..=nmax {
+                    for nz in -nmax..=nmax {
+                        let r2 = f64::from(nx * nx + ny * ny + nz * nz);
+                        if canonical([nx, ny, nz]) && r2 >= lo2 && r2 < hi2 {
+                            v.push([nx, ny, nz]);
+                        }
+                    }
+                }
+            }
+            v.sort_by_key(|n| (n[0] * n[0] + n[1] * n[1] + n[2] * n[2], n[0], n[1], n[2]));
+            v
+        };
+        for (lo2, hi2) in [
+            (0.0, 1.0),
+            (1.0, 1.5),
+            (1.0, 4.0),
+            (2.0, 2.5),
+            (24.9, 36.0),
+            (25.0, 36.0001),
+            (99.5, 121.0),
+            (0.3, 300.7),
+        ] {
+            assert_eq!(lattice_vectors(lo2, hi2), cube(lo2, hi2), "[{lo2}, {hi2})");
+        }
+    }
+
+    /// q beyond the documented maximum is refused with the range, before any enumeration.
+    #[test]
+    fn q_above_the_maximum_is_refused() {
+        let e = QGrid::new(30.0, &[1000.0], &ShellOptions::with_cap(100)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid --q = 1000: allowed range is 0 < q ≤ 40"
+        );
+        assert!(QGrid::new(30.0, &[40.0], &ShellOptions::with_cap(100)).is_ok());
+    }
 
     #[test]
     fn shells_count_and_symmetry() {

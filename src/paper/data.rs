@@ -57,7 +57,8 @@ impl Tab {
         }))
     }
 
-    fn f64s(&self, name: &str) -> Result<&[f64], PaperError> {
+    /// The float column `name`, or an error naming the table and the column.
+    pub fn f64s(&self, name: &str) -> Result<&[f64], PaperError> {
         self.table
             .f64_column(name)
             .ok_or_else(|| PaperError::Column {
@@ -114,7 +115,7 @@ impl Tab {
             Some(_) => Some(self.f64s("q_target")?),
             None => None,
         };
-        let win = window.and_then(|_| self.strs("window"));
+        let win = window.and_then(|_| crate::schema::window_column(&self.table));
         let mut rows: Vec<usize> = (0..e.len())
             .filter(|&i| e[i] == eta && p[i] == eps)
             .filter(|&i| match (q_target, qt) {

@@ -188,8 +188,7 @@ const KICK_FILE: &str = "kick_d2_mean.txt";
 fn kick_d2(root: &Path, eta: f64, eps: f64) -> f64 {
     let dir = root
         .join("runs")
-        .join(format!("eta={eta}"))
-        .join(format!("eps={eps}"));
+        .join(crate::campaign::plan::point_dir(eta, eps));
     let Ok(entries) = std::fs::read_dir(&dir) else {
         let text = std::fs::read_to_string(root.join("tables").join(KICK_FILE)).unwrap_or_default();
         return text

@@ -98,6 +98,13 @@ pub fn load_part(c: &Campaign, results: &Path) -> Result<Part, PaperError> {
         cl: t("cl")?,
         sqw: t("sqw")?,
         clw: t("clw")?,
+        timeseries: t(crate::schema::TIMESERIES)?,
+        phases: c
+            .eta
+            .iter()
+            .flat_map(|&eta| c.eps.iter().map(move |&eps| (eta, eps)))
+            .map(|(eta, eps)| ((eta, eps), c.phases_at(eta, eps)))
+            .collect(),
         derived: Derived::read(&derived_path)?,
     })
 }
@@ -124,9 +131,15 @@ pub fn sources(campaigns: &[Campaign], results: &Path) -> Result<Sources, PaperE
         let p = load_part(c, results)?;
         let (runs, cpu) = cost(c, results);
         s.costs.push((c.name.clone(), c.n, runs, cpu));
-        if p.fs.is_some() || p.msd.is_some() {
+        // A campaign that measures both parts (the default one does) serves both.
+        let is_self = p.fs.is_some() || p.msd.is_some();
+        let is_collective = p.sqw.is_some() || p.clw.is_some() || p.fqt.is_some();
+        if is_self && is_collective {
+            s.collective = Some(load_part(c, results)?);
+        }
+        if is_self {
             s.self_part = Some(p);
-        } else if p.sqw.is_some() || p.clw.is_some() || p.fqt.is_some() {
+        } else if is_collective {
             s.collective = Some(p);
         }
     }

@@ -8,7 +8,7 @@ use super::{PaperError, Sources};
 use crate::render::MdTable;
 use crate::schema::DerivedRow;
 use crate::theory::{TransportTheory, c1, c2, d_enskog_driven, d_enskog_elastic, d_garzo, q_c};
-use granfluid_io::{Table, write_atomic, write_parquet};
+use granfluid_io::{Table, write_atomic};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -74,7 +74,7 @@ impl Twin {
             .into_iter()
             .fold(Table::new(), |t, (name, v)| t.f64(name, v));
         let path = dir.join(format!("{stem}.parquet"));
-        write_parquet(&path, &table, &meta())?;
+        crate::provenance::write_table(&path, stem, &table, &meta())?;
         Ok(path)
     }
 }

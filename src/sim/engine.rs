@@ -92,6 +92,54 @@ pub struct Engine {
     pub(super) stats: PhaseStats,
     /// The pair-prediction kernel.
     pub(super) kernel: Kernel,
+    /// The scalars at every synchronisation point, when recorded ([`Engine::record_timeline`]).
+    pub(super) timeline: Option<Vec<SyncSample>>,
+    /// The cumulative phase statistics at the last synchronisation point (for the intervals).
+    pub(super) last_sync: SyncMark,
+}
+
+/// The scalars of one synchronisation point: the instantaneous T and a2 of the velocities, and
+/// Z and the collision rate over the interval since the previous point (or the phase start).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SyncSample {
+    /// Phase time of the point [τ].
+    pub t: f64,
+    /// T = m⟨v²⟩/3 now [k_B T].
+    pub temperature: f64,
+    /// a2 = (3/5)⟨v⁴⟩/⟨v²⟩² − 1 now.
+    pub a2: f64,
+    /// Z = 1 + Σ r·Δp/(3 N T Δt) over the interval, T its mean temperature.
+    pub z_pressure: f64,
+    /// ω = 2 N_coll/(N Δt) over the interval [1/τ].
+    pub collision_rate: f64,
+}
+
+/// Cumulative phase statistics at a synchronisation point.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SyncMark {
+    /// Phase time.
+    pub t: f64,
+    /// Core collisions.
+    pub collisions: u64,
+    /// Collisional virial Σ r·Δp.
+    pub virial: f64,
+    /// ∫ E_kin dt.
+    pub e_integral: f64,
+}
+
+/// Largest core overlap of a given start configuration that is taken for round-off [a].
+pub const OVERLAP_TOLERANCE: f64 = 1e-9;
+
+/// A configuration to start a run from ([`Engine::from_configuration`]): positions [a], and
+/// optionally velocities and image counters (r_unwrapped = r + L·image).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartState {
+    /// Positions (folded into the box on start).
+    pub pos: Vec<[f64; 3]>,
+    /// Velocities; `None`: Maxwell at T = 1 from the run's seed.
+    pub vel: Option<Vec<[f64; 3]>>,
+    /// Image counters; `None`: zero.
+    pub images: Option<Vec<[i32; 3]>>,
 }
 
 impl Engine {
@@ -100,6 +148,19 @@ impl Engine {
     /// predictions. The engine starts elastic (ε = 1) without driving; call
     /// [`Engine::set_dynamics`] to switch on restitution and driving.
     pub fn new(params: &SimParams) -> Result<Engine, SimError> {
+        Engine::start(params, None)
+    }
+
+    /// Set up the engine from a given configuration instead of the lattice (`simulate --from`):
+    /// its positions (folded into the box), velocities (Maxwell at T = 1 from the seed where
+    /// `None`) and image counters (zero where `None`), with the pairing, cells and predictions
+    /// of [`Engine::new`]. Refused: a count other than N, and two cores that overlap (more than
+    /// round-off, 10⁻⁹ a), named by their indices.
+    pub fn from_configuration(params: &SimParams, start: &StartState) -> Result<Engine, SimError> {
+        Engine::start(params, Some(start))
+    }
+
+    fn start(params: &SimParams, from: Option<&StartState>) -> Result<Engine, SimError> {
         params.validate()?;
         let n = params.n;
         let l = params.box_side();
@@ -109,8 +170,37 @@ impl Engine {
             r.set_stream(s);
             r
         };
-        let positions = init::fcc_positions(n, l, &mut seeded(stream::PLACEMENT))?;
-        let velocities = init::maxwell_velocities(n, 1.0, &mut seeded(stream::VELOCITIES));
+        let (positions, velocities, images) = match from {
+            None => (
+                init::fcc_positions(n, l, &mut seeded(stream::PLACEMENT))?,
+                init::maxwell_velocities(n, 1.0, &mut seeded(stream::VELOCITIES)),
+                vec![[0; 3]; n],
+            ),
+            Some(s) => {
+                if s.pos.len() != n
+                    || s.vel.as_ref().is_some_and(|v| v.len() != n)
+                    || s.images.as_ref().is_some_and(|v| v.len() != n)
+                {
+                    return Err(SimError::Infeasible(format!(
+                        "the configuration has {} positions, the run n = {n}",
+                        s.pos.len()
+                    )));
+                }
+                let fold = |x: f64| {
+                    let y = x.rem_euclid(l);
+                    if y >= l { 0.0 } else { y }
+                };
+                let pos = s.pos.iter().map(|r| r.map(fold)).collect();
+                let vel = s.vel.clone().unwrap_or_else(|| {
+                    init::maxwell_velocities(n, 1.0, &mut seeded(stream::VELOCITIES))
+                });
+                (
+                    pos,
+                    vel,
+                    s.images.clone().unwrap_or_else(|| vec![[0; 3]; n]),
+                )
+            }
+        };
         let pairs = init::random_pairs(n, &mut seeded(stream::PAIRING));
         let queue = match params.queue {
             QueueKind::Tree => Queue::Tree(TreeQueue::new(n + 1)),
@@ -123,7 +213,7 @@ impl Engine {
             sync_dt: params.sync_dt,
             particles: super::memory::filled(n, Particle::default()),
             scheduled: super::memory::filled(n, Scheduled::default()),
-            images: vec![[0; 3]; n],
+            images,
             candidates: vec![0; cells.buffer_len()],
             cells,
             queue,
@@ -139,6 +229,8 @@ impl Engine {
             snapshot: SnapshotBuffers::default(),
             stats: PhaseStats::default(),
             kernel: Kernel::select(params.kernel, n)?,
+            timeline: None,
+            last_sync: SyncMark::default(),
         };
         for i in 0..n {
             let c = e.cells.cell_of(&positions[i]);
@@ -151,6 +243,15 @@ impl Engine {
             };
             e.cells.insert(c, i as u32);
         }
+        if from.is_some()
+            && let Some((i, j, d)) = e.closest_pair()
+            && d < 1.0 - OVERLAP_TOLERANCE
+        {
+            return Err(SimError::Infeasible(format!(
+                "spheres {i} and {j} of the configuration overlap: their distance is {d} a < a = 1 \
+                 (by more than the tolerance {OVERLAP_TOLERANCE:e} a)"
+            )));
+        }
         e.books.ekin = e.kinetic_energy();
         for i in 0..n {
             e.predict_pair(i);
@@ -158,6 +259,20 @@ impl Engine {
         }
         e.rebuild_queue();
         Ok(e)
+    }
+
+    /// Record the scalars at every synchronisation point from now on ([`SyncSample`]); off by
+    /// default (the run pipeline switches it on for `timeseries.parquet`).
+    pub fn record_timeline(&mut self) {
+        self.timeline.get_or_insert_with(Vec::new);
+    }
+
+    /// The synchronisation points recorded since the last call (phase times of their phase).
+    pub fn take_timeline(&mut self) -> Vec<SyncSample> {
+        self.timeline
+            .as_mut()
+            .map(std::mem::take)
+            .unwrap_or_default()
     }
 
     /// Check that the parameters can be realised (valid ranges, a box that holds the cell list,
@@ -270,6 +385,7 @@ impl Engine {
     pub fn begin_phase(&mut self) {
         self.t_origin = self.t_now;
         self.stats = PhaseStats::default();
+        self.last_sync = SyncMark::default();
         let ekin = self.kinetic_energy();
         self.books = EnergyBooks {
             ekin,
@@ -282,6 +398,10 @@ impl Engine {
     /// Run the current phase for `duration` more time units, feeding the observers at their
     /// requested phase times. Returns at phase time (elapsed so far) + `duration`.
     pub fn run(&mut self, duration: f64, observers: &mut [&mut dyn Observer]) {
+        // Room for every synchronisation point of this stretch: the loop itself never allocates.
+        if let Some(tl) = self.timeline.as_mut() {
+            tl.reserve((duration / self.sync_dt).ceil() as usize + 2);
+        }
         self.t_end = self.t_now + duration;
         self.refresh_sample_time(observers);
         self.update_global();

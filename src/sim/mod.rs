@@ -33,9 +33,9 @@ pub mod run;
 pub mod stats;
 pub mod systems;
 
-pub use engine::Engine;
+pub use engine::{Engine, StartState, SyncSample};
 pub use error::SimError;
 pub use observer::{Observer, Snapshot};
 pub use params::{Dissipation, KernelKind, Phases, QueueKind, SimParams};
-pub use run::{Phase, RunOutcome, RunSummary, run_phases, run_phases_with};
+pub use run::{Phase, RunOutcome, RunSummary, run_phases, run_phases_from, run_phases_with};
 pub use stats::PhaseStats;

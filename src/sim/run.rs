@@ -173,6 +173,9 @@ pub struct RunOutcome {
     pub production: PhaseStats,
     /// The engine after production.
     pub engine: Engine,
+    /// The scalars at every synchronisation point of the three phases, in order, with phase
+    /// times counted from each phase's start (`timeseries.parquet`).
+    pub timeline: Vec<(Phase, super::engine::SyncSample)>,
 }
 
 /// The phases of a run, for progress reports.
@@ -248,12 +251,34 @@ pub fn run_phases_with(
     observers: &mut [&mut dyn Observer],
     hook: &mut ProgressHook<'_>,
 ) -> Result<RunOutcome, SimError> {
+    run_phases_from(params, phases, None, observers, hook)
+}
+
+/// [`run_phases_with`] from a given configuration (`None`: the FCC lattice of
+/// [`Engine::new`]); the three phases run as always (`t_eq = 0` skips the equilibration).
+pub fn run_phases_from(
+    params: &SimParams,
+    phases: &Phases,
+    from: Option<&super::StartState>,
+    observers: &mut [&mut dyn Observer],
+    hook: &mut ProgressHook<'_>,
+) -> Result<RunOutcome, SimError> {
     phases.validate()?;
     let start = Instant::now();
-    let mut e = Engine::new(params)?;
+    let mut e = match from {
+        None => Engine::new(params)?,
+        Some(s) => Engine::from_configuration(params, s)?,
+    };
+    e.record_timeline();
+    let mut timeline = Vec::new();
     // 1. Elastic equilibration (ε = 1, no driving).
     e.begin_phase();
     run_chunked(&mut e, Phase::Equilibration, phases.t_eq, &mut [], hook)?;
+    timeline.extend(
+        e.take_timeline()
+            .into_iter()
+            .map(|s| (Phase::Equilibration, s)),
+    );
     let temperature_eq = e.temperature_now();
     // 2. Relaxation at ε with driving.
     let xi0_sq_enskog = theory::xi0_sq(params.eta, params.eps, 1.0);
@@ -263,16 +288,26 @@ pub fn run_phases_with(
     let calibrated = phases.calibrate && params.drive && params.eps < 1.0 && phases.t_relax > 0.0;
     e.begin_phase();
     let temperature_relax = if calibrated {
-        calibrate(&mut e, phases.t_relax, hook)?;
+        calibrate(&mut e, phases.t_relax, hook, &mut timeline)?;
         f64::NAN
     } else {
         run_chunked(&mut e, Phase::Relaxation, phases.t_relax, &mut [], hook)?;
+        timeline.extend(
+            e.take_timeline()
+                .into_iter()
+                .map(|s| (Phase::Relaxation, s)),
+        );
         e.stats().temperature(params.n)
     };
     // 3. Production.
     e.begin_phase();
     let t0 = Instant::now();
     run_chunked(&mut e, Phase::Production, phases.t_run, observers, hook)?;
+    timeline.extend(
+        e.take_timeline()
+            .into_iter()
+            .map(|s| (Phase::Production, s)),
+    );
     let wall_s = t0.elapsed().as_secs_f64();
     let s = e.stats().clone();
     let n = params.n;
@@ -333,6 +368,7 @@ pub fn run_phases_with(
         summary,
         production: s,
         engine: e,
+        timeline,
     })
 }
 
@@ -344,7 +380,12 @@ pub fn run_phases_with(
 /// kicks put in (3/2) m ξ0² per particle, so ξ0² = (2/3) P / T^{3/2}. Each window's estimate is
 /// applied to the next window; the final value is the mean of the estimates of the second half
 /// of the windows, and it stays frozen during production.
-fn calibrate(e: &mut Engine, t_relax: f64, hook: &mut ProgressHook<'_>) -> Result<(), SimError> {
+fn calibrate(
+    e: &mut Engine,
+    t_relax: f64,
+    hook: &mut ProgressHook<'_>,
+    timeline: &mut Vec<(Phase, super::engine::SyncSample)>,
+) -> Result<(), SimError> {
     let n = e.n() as f64;
     let w = t_relax / CALIBRATION_WINDOWS as f64;
     let mut late = Vec::new();
@@ -354,6 +395,12 @@ fn calibrate(e: &mut Engine, t_relax: f64, hook: &mut ProgressHook<'_>) -> Resul
         }
         e.begin_phase();
         e.run(w, &mut []);
+        // Each window is a phase of its own for the engine: its times count from the window's
+        // start, so the relaxation's times are shifted by the windows before.
+        timeline.extend(e.take_timeline().into_iter().map(|mut s| {
+            s.t += k as f64 * w;
+            (Phase::Relaxation, s)
+        }));
         let s = e.stats();
         let t = s.temperature(e.n());
         let p = s.e_lost / (n * s.duration);

@@ -86,9 +86,30 @@ impl Engine {
         self.stats.books_max_rel = self.stats.books_max_rel.max(books);
         self.books.ekin = exact;
         let temp = v2 / (3.0 * nf);
+        let a2 = 0.6 * (v4 / nf) / (v2 / nf).powi(2) - 1.0;
         self.stats.t_sum += temp;
         self.stats.t2_sum += temp * temp;
-        self.stats.a2_sum += 0.6 * (v4 / nf) / (v2 / nf).powi(2) - 1.0;
+        self.stats.a2_sum += a2;
+        if let Some(tl) = self.timeline.as_mut() {
+            let s = &self.stats;
+            let mark = super::engine::SyncMark {
+                t: t - self.t_origin,
+                collisions: s.collisions,
+                virial: s.virial,
+                e_integral: s.e_integral,
+            };
+            let last = self.last_sync;
+            let dt = mark.t - last.t;
+            let t_mean = 2.0 * (mark.e_integral - last.e_integral) / (3.0 * nf * dt);
+            tl.push(super::engine::SyncSample {
+                t: mark.t,
+                temperature: temp,
+                a2,
+                z_pressure: 1.0 + (mark.virial - last.virial) / (3.0 * nf * t_mean * dt),
+                collision_rate: 2.0 * (mark.collisions - last.collisions) as f64 / (nf * dt),
+            });
+            self.last_sync = mark;
+        }
         self.stats.scalar_samples += 1;
         self.note_momentum(mom);
         // Rebase.
@@ -156,8 +177,14 @@ impl Engine {
 
     /// Smallest pair distance over all neighbouring pairs now, O(N) (diagnostic).
     pub fn min_pair_distance(&mut self) -> f64 {
+        self.closest_pair().map_or(f64::INFINITY, |p| p.2)
+    }
+
+    /// The closest pair (i < j) and its distance at the current time, O(N) with the cells;
+    /// `None` for fewer than two spheres.
+    pub fn closest_pair(&mut self) -> Option<(usize, usize, f64)> {
         let t = self.t_now;
-        let mut dmin = f64::INFINITY;
+        let mut best: Option<(usize, usize, f64)> = None;
         let mut buf = vec![0u32; self.cells.buffer_len()];
         for i in 0..self.n {
             let ri = self.particles[i].position_at(t);
@@ -169,10 +196,13 @@ impl Engine {
                 let d = self
                     .geom
                     .separation(ri, self.particles[j as usize].position_at(t));
-                dmin = dmin.min(dot(d, d).sqrt());
+                let d = dot(d, d).sqrt();
+                if best.is_none_or(|b| d < b.2) {
+                    best = Some((i, j as usize, d));
+                }
             }
         }
-        dmin
+        best
     }
 
     /// Check that every particle sits in its logical cell (up to round-off), O(N) (diagnostic).

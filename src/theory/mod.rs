@@ -66,7 +66,7 @@ pub fn validate_state(eta: f64, eps: f64, t0: f64) -> Result<(), TheoryError> {
         value: format!("{value}"),
         range,
     };
-    limits::ETA.check(eta, err)?;
+    limits::ETA_THEORY.check(eta, err)?;
     limits::EPS.check(eps, err)?;
     limits::T0.check(t0, err)?;
     Ok(())

@@ -6,6 +6,11 @@
 //! a file under its final name is always complete. Key–value metadata (provenance, conventions)
 //! goes into the Parquet footer.
 //!
+//! **Missing values are nulls.** Every float column is written nullable, and a NaN (the physics
+//! code's "no value": a failed fit, the SEM of one run, α₂ at lag 0) is written as null, so that
+//! no NaN ever reaches a file and SQL, pandas, polars and pyarrow see a missing value as
+//! missing. Reading turns nulls back into NaN. ±∞ are written as they are.
+//!
 //! This crate knows nothing of the physics and exposes no Arrow generics: edits to the physics
 //! crate never re-instantiate the Arrow writers.
 
@@ -180,21 +185,41 @@ impl Table {
         Ok(())
     }
 
-    fn to_batch(&self) -> Result<RecordBatch, IoError> {
+    fn to_batch(
+        &self,
+        units: &[(String, String)],
+        metadata: &[(String, String)],
+    ) -> Result<RecordBatch, IoError> {
         self.check()?;
         let mut fields = Vec::new();
         let mut arrays: Vec<ArrayRef> = Vec::new();
         for c in &self.columns {
             let (dt, arr): (DataType, ArrayRef) = match &c.data {
-                ColumnData::F64(v) => (DataType::Float64, Arc::new(Float64Array::from(v.clone()))),
+                ColumnData::F64(v) => (
+                    DataType::Float64,
+                    Arc::new(
+                        v.iter()
+                            .map(|x| (!x.is_nan()).then_some(*x))
+                            .collect::<Float64Array>(),
+                    ),
+                ),
                 ColumnData::I64(v) => (DataType::Int64, Arc::new(Int64Array::from(v.clone()))),
                 ColumnData::U64(v) => (DataType::UInt64, Arc::new(UInt64Array::from(v.clone()))),
                 ColumnData::Str(v) => (DataType::Utf8, Arc::new(StringArray::from(v.clone()))),
             };
-            fields.push(Field::new(&c.name, dt, false));
+            let nullable = matches!(c.data, ColumnData::F64(_));
+            let mut field = Field::new(&c.name, dt, nullable);
+            if let Some((_, u)) = units.iter().find(|(n, _)| *n == c.name) {
+                field = field.with_metadata([("unit".to_string(), u.clone())]);
+            }
+            fields.push(field);
             arrays.push(arr);
         }
-        RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
+        // The key–value metadata goes into the Arrow schema too: pyarrow's `schema.metadata`
+        // reads it from there (the stored Arrow schema), DuckDB's `parquet_kv_metadata` and
+        // other Parquet readers from the footer.
+        let meta: std::collections::BTreeMap<String, String> = metadata.iter().cloned().collect();
+        RecordBatch::try_new(Arc::new(Schema::new_with_metadata(fields, meta)), arrays)
             .map_err(|e| IoError::Shape(e.to_string()))
     }
 }
@@ -227,7 +252,19 @@ pub fn write_parquet(
     table: &Table,
     metadata: &[(String, String)],
 ) -> Result<(), IoError> {
-    let batch = table.to_batch()?;
+    write_parquet_with_units(path, table, metadata, &[])
+}
+
+/// [`write_parquet`] with a unit per column: `units` holds (column, unit) pairs, stored as the
+/// Arrow field metadata `unit` of each named column (`pyarrow.parquet.read_schema(path)
+/// .field(name).metadata`).
+pub fn write_parquet_with_units(
+    path: &Path,
+    table: &Table,
+    metadata: &[(String, String)],
+    units: &[(String, String)],
+) -> Result<(), IoError> {
+    let batch = table.to_batch(units, metadata)?;
     let tmp = tmp_path(path);
     let perr = |e: parquet::errors::ParquetError| IoError::Parquet {
         path: path.to_path_buf(),
@@ -326,7 +363,8 @@ pub fn read_parquet(path: &Path) -> Result<(Table, Vec<(String, String)>), IoErr
         for (c, arr) in cols.iter_mut().zip(batch.columns()) {
             match &mut c.data {
                 ColumnData::F64(v) => {
-                    v.extend(downcast::<Float64Array>(arr, &c.name)?.values().iter())
+                    let a = downcast::<Float64Array>(arr, &c.name)?;
+                    v.extend(a.iter().map(|x| x.unwrap_or(f64::NAN)))
                 }
                 ColumnData::I64(v) => {
                     v.extend(downcast::<Int64Array>(arr, &c.name)?.values().iter())
@@ -389,6 +427,17 @@ mod tests {
         fs::write(&p2, &bytes[..bytes.len() / 2]).unwrap();
         assert!(read_parquet(&p2).is_err());
         // Unequal columns are refused and nothing is left behind.
+        // NaN is written as null (and read back as NaN); ±∞ stay.
+        let t = Table::new().f64("x", vec![f64::NAN, 1.0, f64::INFINITY, f64::NEG_INFINITY]);
+        write_parquet(&p1, &t, &[]).unwrap();
+        let file = File::open(&p1).unwrap();
+        let b = ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
+        assert!(b.schema().field(0).is_nullable());
+        let batch = b.build().unwrap().next().unwrap().unwrap();
+        assert_eq!(batch.column(0).null_count(), 1);
+        let (back, _) = read_parquet(&p1).unwrap();
+        let x = back.f64_column("x").unwrap();
+        assert!(x[0].is_nan() && x[1..] == [1.0, f64::INFINITY, f64::NEG_INFINITY]);
         let bad = Table::new().f64("a", vec![1.0]).f64("b", vec![]);
         let p3 = dir.join("c.parquet");
         assert!(write_parquet(&p3, &bad, &[]).is_err());

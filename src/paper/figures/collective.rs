@@ -98,8 +98,19 @@ fn clt(c: &Part) -> Result<Option<Fig>, PaperError> {
         LegendPos::UpperRight,
         sv,
     );
+    let styles: Vec<String> = c
+        .eps
+        .iter()
+        .map(|&e| match e {
+            0.8 => "0.8 (solid)".to_string(),
+            0.9 => "0.9 (dashed)".to_string(),
+            1.0 => "1 (dash-dotted)".to_string(),
+            e => format!("{e} (line with points)"),
+        })
+        .collect();
     let caption = format!(
-        "C_l(q,t) at q ≈ {qn:.2} for all η and ε = 0.8 (solid), 0.9 (dashed); inset: several q at η = {eta}, ε = {eps}. N = {}.",
+        "C_l(q,t) at q ≈ {qn:.2} for all η and ε = {}; inset: several q at η = {eta}, ε = {eps}. N = {}.",
+        styles.join(", "),
         c.n
     );
     Ok(Some(
@@ -144,7 +155,11 @@ fn omegamax(c: &Part) -> Result<Option<Fig>, PaperError> {
         let w = over_q(c, eta, eps_main, "omega_max");
         qmax = w.x.iter().copied().fold(qmax, f64::max);
         sv.push(with_err(format!("η = {eta}"), &w, Style::LinePoints, ci));
-        if let Some(r) = c.derived.one(eta, eps_main, "c", None) {
+        if let Some(r) = c
+            .derived
+            .one(eta, eps_main, "c", None)
+            .filter(|r| r.est.value.is_finite())
+        {
             let (label, q) = (format!("c = {:.3}", r.est.value), vec![0.0, qmax.max(1.0)]);
             sv.push(line(label, q, |q| r.est.value * q, Style::Dashed, ci));
         }
@@ -161,13 +176,19 @@ fn omegamax(c: &Part) -> Result<Option<Fig>, PaperError> {
         };
         sv.push(series("", &over_q(c, eta, eps, "omega_max"), style, ci));
     }
-    let inset = panel("ε = 0.9 solid, 0.8 dash-dot", x, y, LegendPos::None, sv);
     let caption = format!(
-        "Position ω_max(q) of the maximum of C_l(q,ω) at ε = {eps_main} (symbols, jackknife errors) with the linear fits ω_max = c q (dashed); inset: ε = 0.9 (solid) against ε = 0.8 (dash-dotted)."
+        "Position ω_max(q) of the maximum of C_l(q,ω) at ε = {eps_main} (symbols, jackknife errors) with the linear fits ω_max = c q (dashed)"
     );
-    Ok(Some(
-        Fig::single("omegamax", caption, main).inset((0.6, 0.64, 0.38, 0.32), inset),
-    ))
+    // The inset compares ε = 0.9 with 0.8: only when the campaign has both.
+    let fig = Fig::single("omegamax", caption.clone() + ".", main);
+    if !(c.eps.contains(&0.8) && c.eps.contains(&0.9)) {
+        return Ok(Some(fig));
+    }
+    let inset = panel("ε = 0.9 solid, 0.8 dash-dot", x, y, LegendPos::None, sv);
+    Ok(Some(Fig {
+        caption: caption + "; inset: ε = 0.9 (solid) against ε = 0.8 (dash-dotted).",
+        ..fig.inset((0.6, 0.64, 0.38, 0.32), inset)
+    }))
 }
 
 /// The sound-speed crossover (issue 13; not a figure of the paper): c(q) = ω_s/q from the

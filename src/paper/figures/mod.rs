@@ -19,6 +19,7 @@ pub mod diffusion;
 mod hydro;
 mod selfpart;
 mod speed;
+mod steady;
 
 pub use speed::speed_accuracy;
 
@@ -42,10 +43,14 @@ pub fn all(src: &Sources) -> Result<Vec<Fig>, PaperError> {
     let mut v = Vec::new();
     if let Some(s) = &src.self_part {
         v.extend(selfpart::all(s)?);
+        v.extend(steady::timeseries(s)?);
     }
     if let Some(c) = &src.collective {
         v.extend(collective::all(c)?);
         v.extend(hydro::all(c)?);
+        if src.self_part.as_ref().is_none_or(|s| s.name != c.name) {
+            v.extend(steady::timeseries(c)?);
+        }
     }
     Ok(v)
 }
@@ -72,6 +77,10 @@ pub struct Part {
     pub sqw: Option<Tab>,
     /// `ensemble/clw.parquet`.
     pub clw: Option<Tab>,
+    /// `ensemble/timeseries.parquet` (the scalars at every synchronisation point).
+    pub timeseries: Option<Tab>,
+    /// The phase durations at each (η, ε).
+    pub phases: Vec<((f64, f64), crate::sim::Phases)>,
     /// `tables/derived.parquet`.
     pub derived: Derived,
 }

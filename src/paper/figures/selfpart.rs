@@ -143,7 +143,10 @@ fn msd_eps08(s: &Part) -> Result<Option<Fig>, PaperError> {
         "Mean-square displacement ⟨Δr²(t)⟩ for ε = {eps} and all η, with the ballistic limit 3Tt²; N = {}.",
         s.n
     );
-    Ok(Some(Fig::single("msdeps08", caption, with_n(p, s))))
+    // The paper's label at its ε = 0.8; another ε drawn gets its own name (msdeps09 for 0.9),
+    // so that a file never claims data it does not show.
+    let stem = format!("msdeps{}", format!("{eps}").replace('.', ""));
+    Ok(Some(Fig::single(&stem, caption, with_n(p, s))))
 }
 
 /// Fig. Gaussian: F_incoh(q,t) at every q against its Gaussian approximation
@@ -204,7 +207,14 @@ fn d_of_eta(s: &Part) -> Result<Option<Fig>, PaperError> {
     if !has(s, "D") {
         return Ok(None);
     }
-    let fine = lin_grid(s.eta[0], s.eta[s.eta.len() - 1], 40);
+    // The theory curves span the campaign's η; with a single η they are short segments
+    // (±5 %) around it, so that every line the legend lists is drawn.
+    let (lo, hi) = (s.eta[0], s.eta[s.eta.len() - 1]);
+    let fine = if hi > lo {
+        lin_grid(lo, hi, 40)
+    } else {
+        lin_grid(0.95 * lo, 1.05 * lo, 4)
+    };
     let data = |eps: f64| rows_xy(&over_eta(s, eps, "D", None), |r| r.eta);
     let mut sv = Vec::new();
     for (ci, &eps) in s.eps.iter().filter(|&&e| e < 1.0).enumerate() {
@@ -235,7 +245,12 @@ fn d_of_eta(s: &Part) -> Result<Option<Fig>, PaperError> {
         sv,
     );
     let caption = format!(
-        "Self-diffusion D from linear fits to the long-time MSD (symbols, jackknife errors) against η, with the driven Enskog D = 3T/[(1+ε)ω_E] (dashed) and Garzó's D (dash-dotted); inset: ε = 1 with the elastic Enskog D. N = {}.",
+        "Self-diffusion D from linear fits to the long-time MSD (symbols, jackknife errors) against η, with the driven Enskog D = 3T/[(1+ε)ω_E] (dashed) and Garzó's D (dash-dotted){}. N = {}.",
+        if s.eps.contains(&1.0) {
+            "; inset: ε = 1 with the elastic Enskog D"
+        } else {
+            ""
+        },
         s.n
     );
     let fig = Fig::single("Dofeta", caption, main);
