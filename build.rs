@@ -14,11 +14,20 @@ fn git(args: &[&str]) -> Option<String> {
 fn main() {
     // Rerun when HEAD moves (a commit, a checkout), not on every edit or `git status` (which
     // would rebuild the crate): the dirty mark is the work tree's state when HEAD last moved.
-    for p in [".git/HEAD", ".git/packed-refs"] {
-        println!("cargo:rerun-if-changed={p}");
-    }
-    if let Some(head) = git(&["symbolic-ref", "-q", "HEAD"]) {
-        println!("cargo:rerun-if-changed=.git/{head}");
+    // Only files that exist: Cargo reruns a build script every time for a missing one.
+    println!("cargo:rerun-if-changed=build.rs");
+    let head = git(&["symbolic-ref", "-q", "HEAD"]).map(|h| format!(".git/{h}"));
+    for p in [
+        Some(".git/HEAD".to_string()),
+        Some(".git/packed-refs".to_string()),
+        head,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        if std::path::Path::new(&p).exists() {
+            println!("cargo:rerun-if-changed={p}");
+        }
     }
     let commit = match git(&["rev-parse", "--short=12", "HEAD"]) {
         Some(c) if !c.is_empty() => {

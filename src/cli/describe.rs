@@ -1,7 +1,7 @@
 //! `granfluid describe FILE`: what a Parquet table of granfluid holds (its provenance and the
 //! unit and definition of every column, [`granfluid::provenance`]).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use granfluid_io::ColumnData;
 use std::path::PathBuf;
@@ -30,8 +30,8 @@ fn type_name(c: &ColumnData) -> &'static str {
 
 /// Print the description of `a.file`.
 pub fn run(a: &DescribeArgs) -> Result<()> {
-    let (table, meta) = granfluid_io::read_parquet(&a.file)
-        .with_context(|| format!("reading {}", a.file.display()))?;
+    // The reader's errors name the file.
+    let (table, meta) = granfluid_io::read_parquet(&a.file)?;
     let get = |k: &str| {
         meta.iter()
             .find(|(key, _)| key == k)
