@@ -114,6 +114,25 @@ pub fn num(x: f64, decimals: usize) -> String {
     }
 }
 
+/// `value ± error` rounded to the error's two significant digits (`1.2346 ± 0.0052`,
+/// `12.3 ± 1.4`), `value` alone (4 decimals) without a finite error, `–` without a value: no
+/// error prints as `± 0.00`.
+pub fn pm_sig(v: f64, e: f64) -> String {
+    if !v.is_finite() {
+        return "–".into();
+    }
+    if !e.is_finite() {
+        return format!("{v:.4}");
+    }
+    // Two significant digits of the error.
+    let digits = if e > 0.0 {
+        (1 - e.log10().floor() as i32).clamp(0, 6) as usize
+    } else {
+        4
+    };
+    format!("{v:.digits$} ± {e:.digits$}")
+}
+
 /// `value ± error` with a fixed number of decimals (the error left out when it is not finite).
 pub fn pm_fixed(value: f64, err: f64, decimals: usize) -> String {
     if err.is_finite() {
@@ -385,4 +404,20 @@ pub fn theory_tables(points: &[StatePoint]) -> String {
         let _ = writeln!(s, "- {note}");
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_keep_two_significant_digits_and_missing_values_print_a_dash() {
+        assert_eq!(pm_sig(1.234_567, 0.005_21), "1.2346 ± 0.0052");
+        assert_eq!(pm_sig(12.34, 1.4), "12.3 ± 1.4");
+        assert_eq!(pm_sig(2.0, 0.0004), "2.00000 ± 0.00040");
+        assert_eq!(pm_sig(f64::NAN, 0.1), "–");
+        assert_eq!(pm_sig(1.5, f64::NAN), "1.5000");
+        assert_eq!(num(f64::NAN, 2), "–");
+        assert_eq!(num(1.0 / 3.0, 2), "0.33");
+    }
 }

@@ -56,9 +56,24 @@ fn paper_draws_figures_and_tables_from_reduced_campaigns() {
     let files =
         granfluid::paper::make_paper(&cs, &res, "p", std::path::Path::new("campaigns")).unwrap();
     let root = res.join("p");
+    // The self campaign has ε = 0.9 and 1 (no 0.8): its MSD figure is named for the ε it
+    // shows, msdeps09, and no msdeps08 claims data it lacks. Each campaign's time series too.
+    assert!(!root.join("figures/msdeps08.png").exists());
     for stem in [
-        "fsqt", "tau", "msdeps08", "Gaussian", "Dofeta", "superpos", "Fqt", "Clt", "Clomega",
-        "omegamax", "DTofq", "nulofq",
+        "fsqt",
+        "tau",
+        "msdeps09",
+        "Gaussian",
+        "Dofeta",
+        "superpos",
+        "Fqt",
+        "Clt",
+        "Clomega",
+        "omegamax",
+        "DTofq",
+        "nulofq",
+        "timeseries_tiny-self",
+        "timeseries_tiny-coll",
     ] {
         let f = root.join("figures").join(format!("{stem}.png"));
         let bytes = std::fs::read(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));

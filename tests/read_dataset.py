@@ -110,6 +110,15 @@ for f in everything:
         if not pa.types.is_string(field.type):
             assert c["unit"] and field.metadata and field.metadata[b"unit"].decode() == c["unit"], (f, field)
 
+# Column names fit SQL: none is a reserved word of DuckDB, and all can be selected unquoted.
+reserved = {r[0].lower() for r in duckdb.sql(
+    "SELECT keyword_name FROM duckdb_keywords() WHERE keyword_category = 'reserved'").fetchall()}
+for f in everything:
+    names = pq.read_schema(f).names
+    bad = sorted(set(n.lower() for n in names) & reserved)
+    assert not bad, f"{f}: reserved column names {bad}"
+    duckdb.sql(f"SELECT {', '.join(names)} FROM '{f}' LIMIT 1").fetchall()
+
 runs = ds.dataset([f for f in files if f.endswith("summary.parquet")], format="parquet").to_table()
 need = {"eta", "eps", "run", "seed", "n", "t_run", "collisions", "temperature", "z_pressure", "collision_rate", "a2"}
 missing = need - set(runs.column_names)

@@ -15,21 +15,7 @@ use std::path::{Path, PathBuf};
 /// q_c a of the paper's Table qcvalues (as printed), for the comparison column.
 pub use crate::theory::crossover::TABLE_QCVALUES as PAPER_QC;
 
-fn pm(v: f64, e: f64) -> String {
-    if !v.is_finite() {
-        return "–".into();
-    }
-    if !e.is_finite() {
-        return format!("{v:.4}");
-    }
-    // Two significant digits of the error.
-    let digits = if e > 0.0 {
-        (1 - e.log10().floor() as i32).clamp(0, 6) as usize
-    } else {
-        4
-    };
-    format!("{v:.digits$} ± {e:.digits$}")
-}
+use crate::render::pm_sig as pm;
 
 fn row_pm(r: Option<&DerivedRow>) -> String {
     r.map_or("–".into(), |r| pm(r.est.value, r.est.sigma_jackknife))

@@ -116,8 +116,9 @@ fn sqw_panel(
         let s = |w: f64| model.s_closed(qm, w, a.est.value, b.est.value);
         sv.push(line("fit", lin_grid(0.0, w_hi, 200), s, Style::Line, 1));
         note = Some(format!(
-            "D_T = {:.2} ± {:.2}\nν_l = {:.2} ± {:.2}",
-            a.est.value, a.est.sigma_jackknife, b.est.value, b.est.sigma_jackknife
+            "D_T = {}\nν_l = {}",
+            crate::render::pm_sig(a.est.value, a.est.sigma_jackknife),
+            crate::render::pm_sig(b.est.value, b.est.sigma_jackknife)
         ));
     }
     let title = format!("q = {qm:.2}");

@@ -159,12 +159,21 @@ fn gaussian(s: &Part) -> Result<Option<Fig>, PaperError> {
     let (eta, eps) = point(s, 0.2, 0.8);
     let m = of_lag(msd, "msd", eta, eps)?;
     let mut sv = Vec::new();
-    for (ci, q, qm) in shells(fs, eta, eps, &fs.q_targets(eta, eps)?)? {
+    for (k, (ci, q, qm)) in shells(fs, eta, eps, &fs.q_targets(eta, eps)?)?
+        .into_iter()
+        .enumerate()
+    {
         let f = positive_x(of_t(fs, eta, eps, q)?);
         sv.push(series(format!("q = {qm:.2}"), &f, Style::Line, ci));
-        // Gaussian approximation on the MSD's lags (the self part samples both on one grid).
+        // Gaussian approximation on the MSD's lags (the self part samples both on one grid);
+        // the legend names the dashed style once.
         let g = m.y.iter().map(|r2| (-qm * qm * r2 / 6.0).exp()).collect();
-        sv.push(Series::new("", m.x.clone(), g, Style::Dashed, ci));
+        let label = if k == 0 {
+            "dashed: exp(−q²⟨Δr²⟩/6)"
+        } else {
+            ""
+        };
+        sv.push(Series::new(label, m.x.clone(), g, Style::Dashed, ci));
     }
     let title = format!("Gaussian approximation, η = {eta}, ε = {eps}");
     let main = panel(
@@ -196,7 +205,7 @@ fn gaussian(s: &Part) -> Result<Option<Fig>, PaperError> {
         s.n
     );
     Ok(Some(
-        Fig::single("Gaussian", caption, main).inset((0.05, 0.3, 0.3, 0.36), inset),
+        Fig::single("Gaussian", caption, main).inset((0.7, 0.03, 0.28, 0.28), inset),
     ))
 }
 
