@@ -56,13 +56,13 @@ def read_design(out):
 
 def run_dirs(out, name, eta):
     """Complete runs (with run.json) of one state point, by run index."""
-    d = out / name / "runs" / f"eta={eta}" / f"eps={EPS}"
+    d = out / name / "runs" / f"eta{eta}" / f"eps{EPS}"
     if not d.is_dir():
         return {}
     res = {}
     for r in sorted(d.iterdir()):
-        if r.name.startswith("run=") and (r / "run.json").is_file():
-            res[int(r.name[4:])] = r
+        if r.name.startswith("run") and (r / "run.json").is_file():
+            res[int(r.name[3:])] = r
     return res
 
 
@@ -105,7 +105,7 @@ class Reducer:
         for eta, ks in keep.items():
             rd = run_dirs(self.out, name, eta)
             for k in ks:
-                dst = root / name / "runs" / f"eta={eta}" / f"eps={EPS}" / rd[k].name
+                dst = root / name / "runs" / f"eta{eta}" / f"eps{EPS}" / rd[k].name
                 dst.parent.mkdir(parents=True, exist_ok=True)
                 os.symlink(rd[k].resolve(), dst)
         subprocess.run(
@@ -125,8 +125,13 @@ def hash_str(s):
     return h
 
 
+def nan_for_null(rows):
+    """Rows with missing values (nulls in the files) as NaN, as the arithmetic below expects."""
+    return [{k: (math.nan if v is None else v) for k, v in r.items()} for r in rows]
+
+
 def derived(root):
-    return pq.read_table(root / "tables" / "derived.parquet").to_pylist()
+    return nan_for_null(pq.read_table(root / "tables" / "derived.parquet").to_pylist())
 
 
 def pick(rows, quantity, eta, q_target=None):
@@ -139,7 +144,7 @@ def pick(rows, quantity, eta, q_target=None):
 
 
 def temperature(root, eta):
-    for r in pq.read_table(root / "ensemble" / "scalars.parquet").to_pylist():
+    for r in nan_for_null(pq.read_table(root / "ensemble" / "scalars.parquet").to_pylist()):
         if r["quantity"] == "temperature" and r["eta"] == eta:
             return r["mean"], r["sem"]
     return math.nan, math.nan

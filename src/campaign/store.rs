@@ -33,6 +33,19 @@ pub struct FileRecord {
     pub fnv64: String,
 }
 
+impl FileRecord {
+    /// The record of the file `name` in `dir`, as it is on disk.
+    pub fn of(dir: &Path, name: &str) -> Result<FileRecord, CampaignError> {
+        let path = dir.join(name);
+        let bytes = fs::read(&path).map_err(io_err(&path))?;
+        Ok(FileRecord {
+            name: name.to_string(),
+            bytes: bytes.len() as u64,
+            fnv64: format!("{:016x}", fnv64(&bytes)),
+        })
+    }
+}
+
 /// The `run.json` of a finished run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
@@ -364,8 +377,9 @@ impl Store {
 }
 
 /// Write the tables of a finished run into `dir`, then its `run.json` (last, atomically), with
-/// the files' sizes and checksums added to `rec`: the one format of a run folder, for campaign
-/// runs and `granfluid simulate --out` alike. A record that carries timings gets the time spent
+/// the files' sizes and checksums added to `rec` (after any the caller has already written and
+/// listed, such as the configurations of `--dump-every`, [`FileRecord::of`]): the one format of
+/// a run folder, for campaign runs and `granfluid simulate --out` alike. A record that carries timings gets the time spent
 /// writing the tables as `write_s`. Returns the record as written.
 pub fn write_run_folder(
     dir: &Path,
@@ -373,7 +387,6 @@ pub fn write_run_folder(
     tables: &[RunFile],
 ) -> Result<RunRecord, CampaignError> {
     let t0 = std::time::Instant::now();
-    rec.files.clear();
     for f in tables {
         let fname = format!("{}.parquet", f.stem);
         let path = dir.join(&fname);

@@ -4,7 +4,9 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use granfluid::campaign::plan::Task;
 use granfluid::campaign::runner::{DumpSpec, RunSpec, execute_run, provenance};
-use granfluid::campaign::store::{Machine, RunConfig, RunRecord, RunTimings, write_run_folder};
+use granfluid::campaign::store::{
+    FileRecord, Machine, RunConfig, RunRecord, RunTimings, write_run_folder,
+};
 use granfluid::sim::drive::Pairing;
 use granfluid::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
 use granfluid::sim::{
@@ -264,7 +266,11 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let record = RunRecord {
         task,
         summary: s.clone(),
-        files: Vec::new(),
+        // The trajectory is complete and renamed by now: run.json checks it like the tables.
+        files: match a.dump_every {
+            Some(_) => vec![FileRecord::of(&dir, "traj.extxyz")?],
+            None => Vec::new(),
+        },
         config: Some(RunConfig {
             params: params.clone(),
             phases,
