@@ -260,7 +260,11 @@ fn configurations_dump_read_back_and_restart() {
     // run.json checks the trajectory like the tables.
     let rec: granfluid::campaign::store::RunRecord =
         serde_json::from_str(&std::fs::read_to_string(a.join("run.json")).unwrap()).unwrap();
-    let listed = rec.files.iter().find(|f| f.name == "traj.extxyz").expect("listed");
+    let listed = rec
+        .files
+        .iter()
+        .find(|f| f.name == "traj.extxyz")
+        .expect("listed");
     assert_eq!(listed.bytes, std::fs::metadata(&traj).unwrap().len());
     let frames = granfluid::extxyz::read_frames(&traj).unwrap();
     assert_eq!(frames.len(), 5, "frames at t = 0, 0.5, …, 2");
