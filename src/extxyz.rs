@@ -302,6 +302,11 @@ impl Dump {
         })
     }
 
+    /// The final name of the trajectory.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
     /// Frames written so far.
     pub fn frames(&self) -> u64 {
         self.frames

@@ -417,6 +417,12 @@ mod tests {
         assert_eq!(pm_sig(2.0, 0.0004), "2.00000 ± 0.00040");
         assert_eq!(pm_sig(f64::NAN, 0.1), "–");
         assert_eq!(pm_sig(1.5, f64::NAN), "1.5000");
+        // The report's cases (src/paper/report.rs used its own copy before).
+        assert_eq!(pm_sig(1.23456, 0.0123), "1.235 ± 0.012");
+        assert_eq!(pm_sig(2.5, 0.31), "2.50 ± 0.31");
+        assert_eq!(pm_sig(12.0, 1.5), "12.0 ± 1.5");
+        assert_eq!(pm_sig(f64::NAN, 0.1), "–");
+        assert_eq!(pm_sig(0.5, f64::NAN), "0.5000");
         assert_eq!(num(f64::NAN, 2), "–");
         assert_eq!(num(1.0 / 3.0, 2), "0.33");
     }

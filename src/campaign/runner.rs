@@ -172,8 +172,9 @@ pub fn execute_run(
         source: e,
     })?;
     drop(observers);
-    if let (Some(d), Some(spec)) = (dump, &spec.dump) {
-        d.finish().map_err(io_err(&spec.path))?;
+    if let Some(d) = dump {
+        let path = d.path().to_path_buf();
+        d.finish().map_err(io_err(&path))?;
     }
     let s = out.summary;
     let rows = out.timeline.len();

@@ -391,12 +391,7 @@ pub fn write_run_folder(
         let fname = format!("{}.parquet", f.stem);
         let path = dir.join(&fname);
         crate::provenance::write_table(&path, &f.stem, &f.table, &f.meta)?;
-        let bytes = fs::read(&path).map_err(io_err(&path))?;
-        rec.files.push(FileRecord {
-            name: fname,
-            bytes: bytes.len() as u64,
-            fnv64: format!("{:016x}", fnv64(&bytes)),
-        });
+        rec.files.push(FileRecord::of(dir, &fname)?);
     }
     if let Some(t) = rec.timings.as_mut() {
         t.write_s = t0.elapsed().as_secs_f64();

@@ -15,10 +15,10 @@ use std::path::{Path, PathBuf};
 /// q_c a of the paper's Table qcvalues (as printed), for the comparison column.
 pub use crate::theory::crossover::TABLE_QCVALUES as PAPER_QC;
 
-use crate::render::pm_sig as pm;
+use crate::render::pm_sig;
 
 fn row_pm(r: Option<&DerivedRow>) -> String {
-    r.map_or("–".into(), |r| pm(r.est.value, r.est.sigma_jackknife))
+    r.map_or("–".into(), |r| pm_sig(r.est.value, r.est.sigma_jackknife))
 }
 
 /// (value, jackknife error) of a derived row, NaN when absent.
@@ -397,7 +397,7 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
                             * ((a.est.sigma_jackknife / a.est.value).powi(2)
                                 + (b.est.sigma_jackknife / b.est.value).powi(2))
                             .sqrt();
-                        pm(r, e)
+                        pm_sig(r, e)
                     }
                     _ => "–".into(),
                 });
@@ -408,18 +408,4 @@ fn self_table(s: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperErr
         let _ = writeln!(md, "{}", growth.finish());
     }
     Ok(path)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn values_carry_two_significant_digits_of_their_error() {
-        assert_eq!(pm(1.23456, 0.0123), "1.235 ± 0.012");
-        assert_eq!(pm(2.5, 0.31), "2.50 ± 0.31");
-        assert_eq!(pm(12.0, 1.5), "12.0 ± 1.5");
-        assert_eq!(pm(f64::NAN, 0.1), "–");
-        assert_eq!(pm(0.5, f64::NAN), "0.5000");
-    }
 }

@@ -99,14 +99,20 @@ impl Engine {
                 e_integral: s.e_integral,
             };
             let last = self.last_sync;
-            let dt = mark.t - last.t;
-            let t_mean = 2.0 * (mark.e_integral - last.e_integral) / (3.0 * nf * dt);
+            // The interval as a phase of its own: Z and ω by the phase's formulas.
+            let interval = PhaseStats {
+                duration: mark.t - last.t,
+                collisions: mark.collisions - last.collisions,
+                virial: mark.virial - last.virial,
+                e_integral: mark.e_integral - last.e_integral,
+                ..PhaseStats::default()
+            };
             tl.push(super::engine::SyncSample {
                 t: mark.t,
                 temperature: temp,
                 a2,
-                z_pressure: 1.0 + (mark.virial - last.virial) / (3.0 * nf * t_mean * dt),
-                collision_rate: 2.0 * (mark.collisions - last.collisions) as f64 / (nf * dt),
+                z_pressure: interval.z_pressure(self.n),
+                collision_rate: interval.collision_rate(self.n),
             });
             self.last_sync = mark;
         }
