@@ -9,17 +9,47 @@ use plotters::style::{FontTransform, RGBAColor};
 
 use crate::axis::{self, Scale, Tick};
 use crate::geom::{self, P, Rect};
+use crate::layout::{BoxKind, DataPoint, Layout, PanelLayout, PlacedBox, PxRect};
+use crate::markup::{self, Level};
 use crate::{Figure, LegendPos, PALETTE, Panel, PlotError, Series, Style};
 
-type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+type Area<DB> = DrawingArea<DB, Shift>;
+
+/// What differs between the backends when drawing text: plotters' SVG backend writes
+/// `font-size` as the given size / 1.24 and puts the baseline 0.76 em below the anchor, while the
+/// embedded-font renderer scales the font so that ascent − descent equals the size and puts the
+/// baseline half a size below the anchor.
+pub(crate) trait Backend: DrawingBackend {
+    /// Factor applied to the font size handed to plotters.
+    const SIZE_SCALE: f64;
+    /// Distance from the anchor plotters is given to the baseline, in units of the size.
+    const BASELINE: f64;
+}
+
+impl Backend for BitMapBackend<'_> {
+    const SIZE_SCALE: f64 = 1.0;
+    const BASELINE: f64 = 0.5;
+}
+
+/// Em of the embedded renderer as a fraction of the size: DejaVu Sans has 2048 units per em
+/// and ascent − descent = 1901 + 483 units.
+const EM: f64 = 2048.0 / 2384.0;
+
+impl Backend for SVGBackend<'_> {
+    const SIZE_SCALE: f64 = 1.24 * EM;
+    const BASELINE: f64 = 0.76 * EM;
+}
 
 static FONT_BYTES: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
-/// Registers the embedded font as plotters' "sans-serif" family (once per process).
+/// Family name the embedded font is registered under; SVG files ask for it by this name.
+const FAMILY: &str = "DejaVu Sans";
+
+/// Registers the embedded font as plotters' [`FAMILY`] family (once per process).
 fn register_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = REGISTERED.get_or_init(|| {
-        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_BYTES).is_ok()
+        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT_BYTES).is_ok()
     });
     if *ok { Ok(()) } else { Err(PlotError::Font) }
 }
@@ -67,42 +97,81 @@ fn color(index: usize) -> RGBColor {
 }
 
 /// Draws the whole figure and returns its RGB pixels.
-pub(crate) fn figure(fig: &Figure) -> Result<Vec<u8>, PlotError> {
+pub(crate) fn figure_png(fig: &Figure) -> Result<Vec<u8>, PlotError> {
     register_font()?;
     let (w, h) = (fig.width, fig.height);
     let mut pixels = vec![255u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
-        let rows = fig.panels.len().div_ceil(fig.columns).max(1);
-        let cell_w = w as f64 / fig.columns as f64;
-        let cell_h = h as f64 / rows as f64;
-        for (i, panel) in fig.panels.iter().enumerate() {
-            let (col, row) = ((i % fig.columns) as f64, (i / fig.columns) as f64);
-            let cell = Rect {
-                left: col * cell_w,
-                top: row * cell_h,
-                right: (col + 1.0) * cell_w,
-                bottom: (row + 1.0) * cell_h,
-            };
-            let plot = draw_panel(&root, panel, cell, &PANEL)?;
-            if let Some(inset) = fig.inset.as_ref().filter(|inset| inset.panel == i) {
-                let (x0, y0, fw, fh) = inset.rect;
-                let outer = Rect {
-                    left: plot.left + x0 * plot.width(),
-                    top: plot.top + y0 * plot.height(),
-                    right: plot.left + (x0 + fw) * plot.width(),
-                    bottom: plot.top + (y0 + fh) * plot.height(),
-                };
-                root.draw(&Rectangle::new(
-                    [px(outer.left, outer.top), px(outer.right, outer.bottom)],
-                    WHITE.filled(),
-                ))?;
-                draw_panel(&root, &inset.content, outer, &INSET)?;
-            }
-        }
-        root.present()?;
+        draw_figure(&root, fig)?;
     }
     Ok(pixels)
+}
+
+/// Draws the whole figure and returns it as an SVG document.
+pub(crate) fn figure_svg(fig: &Figure) -> Result<String, PlotError> {
+    register_font()?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (fig.width, fig.height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        draw_figure(&root, fig)?;
+    }
+    Ok(svg)
+}
+
+fn draw_figure<DB: Backend>(root: &Area<DB>, fig: &Figure) -> Result<(), PlotError> {
+    for (host, inset) in plan_figure(fig)? {
+        draw_panel(root, &host)?;
+        if let Some(inset) = inset {
+            let outer = inset.cell;
+            root.draw(&Rectangle::new(
+                [px(outer.left, outer.top), px(outer.right, outer.bottom)],
+                WHITE.filled(),
+            ))?;
+            draw_panel(root, &inset)?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Plans every panel of `fig` (after the font is registered), each with the inset it hosts.
+fn plan_figure(fig: &Figure) -> Result<Vec<(Plan<'_>, Option<Plan<'_>>)>, PlotError> {
+    register_font()?;
+    let rows = fig.panels.len().div_ceil(fig.columns).max(1);
+    let cell_w = fig.width as f64 / fig.columns as f64;
+    let cell_h = fig.height as f64 / rows as f64;
+    let mut plans = Vec::new();
+    for (i, panel) in fig.panels.iter().enumerate() {
+        let (col, row) = ((i % fig.columns) as f64, (i / fig.columns) as f64);
+        let cell = Rect {
+            left: col * cell_w,
+            top: row * cell_h,
+            right: (col + 1.0) * cell_w,
+            bottom: (row + 1.0) * cell_h,
+        };
+        let inset = fig.inset.as_ref().filter(|inset| inset.panel == i);
+        let host = plan_panel(panel, cell, &PANEL, inset.map(|inset| inset.rect))?;
+        let inset_plan = match (inset, host.inset) {
+            (Some(inset), Some(outer)) => Some(plan_panel(&inset.content, outer, &INSET, None)?),
+            _ => None,
+        };
+        plans.push((host, inset_plan));
+    }
+    Ok(plans)
+}
+
+/// The layout of `fig`, from the plans its drawing uses.
+pub(crate) fn layout(fig: &Figure) -> Result<Layout, PlotError> {
+    let mut panels = Vec::new();
+    for (i, (host, inset)) in plan_figure(fig)?.into_iter().enumerate() {
+        panels.push(host.layout(i, false));
+        if let Some(inset) = inset {
+            panels.push(inset.layout(i, true));
+        }
+    }
+    Ok(Layout { panels })
 }
 
 fn px(x: f64, y: f64) -> (i32, i32) {
@@ -121,17 +190,30 @@ enum VAlign {
 }
 
 fn font(size: f64) -> FontDesc<'static> {
-    FontDesc::new(FontFamily::SansSerif, size, FontStyle::Normal)
+    FontDesc::new(FontFamily::Name(FAMILY), size, FontStyle::Normal)
 }
 
-fn text_width(root: &Area, s: &str, size: f64) -> Result<f64, PlotError> {
-    Ok(root.estimate_text_size(s, &TextStyle::from(font(size)))?.0 as f64)
+/// Width in pixels of plain text `s` (independent of the backend).
+fn measure(s: &str, size: f64) -> Result<f64, PlotError> {
+    let ((x0, _), (x1, _)) = font(size)
+        .layout_box(s)
+        .map_err(|e| PlotError::Draw(e.to_string()))?;
+    Ok((x1 - x0) as f64)
+}
+
+/// Width in pixels of the marked-up text `s` (see [`crate::markup`]).
+fn rich_width(s: &str, size: f64) -> Result<f64, PlotError> {
+    let mut w = 0.0;
+    for span in markup::parse(s) {
+        w += measure(&span.text, size * span.level.scale())?;
+    }
+    Ok(w)
 }
 
 /// Draws `s` at `at`, horizontally aligned by `h` and vertically by `v`; `rotated` text runs
 /// upwards, and then `v` applies to the horizontal direction (its "top" is on the left).
-fn text(
-    root: &Area,
+fn text<DB: Backend>(
+    root: &Area<DB>,
     s: &str,
     at: P,
     size: f64,
@@ -139,14 +221,15 @@ fn text(
     c: RGBColor,
     rotated: bool,
 ) -> Result<(), PlotError> {
-    // The embedded-font renderer puts the baseline half a font size below the anchor; capitals
-    // of DejaVu Sans are 0.626 of the font size tall.
+    // The embedded-font renderer puts the baseline half a font size below the anchor (other
+    // backends are corrected by the second term); capitals of DejaVu Sans are 0.626 of the
+    // font size tall.
     let shift = match v {
         VAlign::Top => 0.126 * size,
         VAlign::Middle => -0.187 * size,
         VAlign::Baseline => -0.5 * size,
-    };
-    let mut f = font(size);
+    } + (0.5 - DB::BASELINE) * size;
+    let mut f = font(size * DB::SIZE_SCALE);
     let at = if rotated {
         f = f.transform(FontTransform::Rotate270);
         (at.0 + shift, at.1)
@@ -158,7 +241,57 @@ fn text(
     Ok(())
 }
 
-fn path(root: &Area, pts: &[P], style: ShapeStyle) -> Result<(), PlotError> {
+/// Draws the marked-up text `s` like [`text`]: sub- and superscripts are smaller and shifted
+/// off the baseline of the normal text, and the whole is aligned by its measured width.
+fn rich<DB: Backend>(
+    root: &Area<DB>,
+    s: &str,
+    at: P,
+    size: f64,
+    (h, v): (HPos, VAlign),
+    c: RGBColor,
+    rotated: bool,
+) -> Result<(), PlotError> {
+    let spans = markup::parse(s);
+    if let [span] = spans.as_slice()
+        && span.level == Level::Normal
+    {
+        return text(root, &span.text, at, size, (h, v), c, rotated);
+    }
+    let total = rich_width(s, size)?;
+    let mut along = match h {
+        HPos::Left => 0.0,
+        HPos::Center => -total / 2.0,
+        HPos::Right => -total,
+    };
+    let baseline = match v {
+        VAlign::Top => 0.626 * size,
+        VAlign::Middle => 0.313 * size,
+        VAlign::Baseline => 0.0,
+    };
+    for span in &spans {
+        let sz = size * span.level.scale();
+        let down = baseline + span.level.drop() * size;
+        let p = if rotated {
+            (at.0 + down, at.1 - along)
+        } else {
+            (at.0 + along, at.1 + down)
+        };
+        text(
+            root,
+            &span.text,
+            p,
+            sz,
+            (HPos::Left, VAlign::Baseline),
+            c,
+            rotated,
+        )?;
+        along += measure(&span.text, sz)?;
+    }
+    Ok(())
+}
+
+fn path<DB: Backend>(root: &Area<DB>, pts: &[P], style: ShapeStyle) -> Result<(), PlotError> {
     let pts: Vec<(i32, i32)> = pts.iter().map(|p| px(p.0, p.1)).collect();
     root.draw(&PathElement::new(pts, style))?;
     Ok(())
@@ -250,8 +383,62 @@ impl Mapper {
     }
 }
 
-/// Draws one panel into the cell `cell` and returns its plotting rectangle.
-fn draw_panel(root: &Area, panel: &Panel, cell: Rect, m: &Metrics) -> Result<Rect, PlotError> {
+/// How many times the y range may be extended to make room for boxes placed automatically.
+const HEADROOM_STEPS: u32 = 3;
+
+/// Everything needed to draw one panel, computed before anything is drawn.
+struct Plan<'p> {
+    panel: &'p Panel,
+    m: &'static Metrics,
+    /// The cell the panel fills (for an inset, its box in the host).
+    cell: Rect,
+    prepared: Vec<Prepared<'p>>,
+    has_data: bool,
+    map: Mapper,
+    xticks: Vec<Tick>,
+    yticks: Vec<Tick>,
+    ylabel_w: f64,
+    legend: Option<Rect>,
+    note: Option<Rect>,
+    /// Box of the inset this panel hosts.
+    inset: Option<Rect>,
+    points: Vec<DataPoint>,
+}
+
+impl Plan<'_> {
+    fn layout(&self, panel: usize, inset: bool) -> PanelLayout {
+        let mut boxes = Vec::new();
+        for (kind, r) in [
+            (BoxKind::Legend, self.legend),
+            (BoxKind::Note, self.note),
+            (BoxKind::Inset, self.inset),
+        ] {
+            if let Some(r) = r {
+                boxes.push(PlacedBox {
+                    kind,
+                    rect: r.into(),
+                });
+            }
+        }
+        PanelLayout {
+            panel,
+            inset,
+            plot: self.map.rect.into(),
+            boxes,
+            points: self.points.clone(),
+        }
+    }
+}
+
+/// Lays out one panel in `cell`: axes, ticks, and the legend, note and (with `inset`, the
+/// host-relative rectangle of [`crate::Inset::rect`]) inset boxes. Boxes placed automatically
+/// avoid the data; when none fits and the y range is automatic, the range is extended upwards.
+fn plan_panel<'p>(
+    panel: &'p Panel,
+    cell: Rect,
+    m: &'static Metrics,
+    inset: Option<(f64, f64, f64, f64)>,
+) -> Result<Plan<'p>, PlotError> {
     let prepared = panel
         .series
         .iter()
@@ -264,8 +451,102 @@ fn draw_panel(root: &Area, panel: &Panel, cell: Rect, m: &Metrics) -> Result<Rec
         [y, y - e, y + e]
     });
     let xscale = axis::scale(&panel.x, xs)?;
-    let yscale = axis::scale(&panel.y, ys)?;
+    let auto_y = panel.y.range.is_none() && ys.is_some();
+    let legend_size = legend_size(panel, m)?;
+    let note_size = note_size(panel, m)?;
+    let mut step = 0;
+    loop {
+        let mut yscale = axis::scale(&panel.y, ys)?;
+        if step > 0 {
+            yscale = headroom(yscale, step);
+        }
+        let (map, yticks, ylabel_w) = frame(panel, cell, m, xscale, yscale)?;
+        let xticks = axis::ticks(&map.x, map.rect.width());
+        let points = data_points(panel, &prepared, &map, m)?;
+        let rect = map.rect;
+        let mut plan = Plan {
+            panel,
+            m,
+            cell,
+            prepared: Vec::new(),
+            has_data,
+            map,
+            xticks,
+            yticks,
+            ylabel_w,
+            legend: None,
+            note: None,
+            inset: None,
+            points,
+        };
 
+        // Boxes in order: a fixed inset, the legend, the note, an automatic inset; each one
+        // placed automatically avoids the data and the boxes before it.
+        let mut placed: Vec<Rect> = Vec::new();
+        let mut covered = 0;
+        let fixed_inset = inset.filter(|r| r.0.is_finite() && r.1.is_finite());
+        if let Some((x0, y0, fw, fh)) = fixed_inset {
+            let b = Rect {
+                left: rect.left + x0 * rect.width(),
+                top: rect.top + y0 * rect.height(),
+                right: rect.left + (x0 + fw) * rect.width(),
+                bottom: rect.top + (y0 + fh) * rect.height(),
+            };
+            plan.inset = Some(b);
+            placed.push(b);
+        }
+        if let Some((w, h)) = legend_size {
+            let b = match corner(panel.legend) {
+                Some(spot) => spot.place(&rect, w, h, m.pad),
+                None => {
+                    let (b, n) = choose(&LEGEND_SPOTS, &rect, (w, h), m.pad, &plan.points, &placed);
+                    covered += n;
+                    b
+                }
+            };
+            plan.legend = Some(b);
+            placed.push(b);
+        }
+        if let Some((w, h)) = note_size {
+            let (b, n) = choose(&NOTE_SPOTS, &rect, (w, h), m.pad, &plan.points, &placed);
+            covered += n;
+            plan.note = Some(b);
+            placed.push(b);
+        }
+        if let Some((_, _, fw, fh)) = inset.filter(|_| fixed_inset.is_none()) {
+            let size = (fw * rect.width(), fh * rect.height());
+            let (b, n) = choose(&INSET_SPOTS, &rect, size, m.pad, &plan.points, &placed);
+            covered += n;
+            plan.inset = Some(b);
+        }
+        if covered == 0 || !auto_y || step == HEADROOM_STEPS {
+            plan.prepared = prepared;
+            return Ok(plan);
+        }
+        step += 1;
+    }
+}
+
+/// `scale` with its upper end raised by `step` steps: 15 % of the span each on a linear axis,
+/// half a decade each on a log axis.
+fn headroom(scale: Scale, step: u32) -> Scale {
+    let k = step as f64;
+    let hi = if scale.log {
+        scale.hi * 10f64.powf(0.5 * k)
+    } else {
+        scale.hi + 0.15 * k * (scale.hi - scale.lo)
+    };
+    Scale { hi, ..scale }
+}
+
+/// The plotting rectangle of a panel in `cell` with its y ticks and the width of their labels.
+fn frame(
+    panel: &Panel,
+    cell: Rect,
+    m: &Metrics,
+    xscale: Scale,
+    yscale: Scale,
+) -> Result<(Mapper, Vec<Tick>, f64), PlotError> {
     // Vertical layout first: it fixes the plot height and so the y ticks, whose labels then
     // fix the left margin.
     let top = cell.top
@@ -287,7 +568,7 @@ fn draw_panel(root: &Area, panel: &Panel, cell: Rect, m: &Metrics) -> Result<Rec
     let yticks = axis::ticks(&yscale, bottom - top);
     let mut ylabel_w: f64 = 0.0;
     for t in yticks.iter().filter(|t| t.major) {
-        ylabel_w = ylabel_w.max(text_width(root, &t.label, m.tick)?);
+        ylabel_w = ylabel_w.max(measure(&t.label, m.tick)?);
     }
     let left = cell.left
         + m.pad
@@ -311,19 +592,126 @@ fn draw_panel(root: &Area, panel: &Panel, cell: Rect, m: &Metrics) -> Result<Rec
             panel.title
         )));
     }
-    let xticks = axis::ticks(&xscale, rect.width());
     let map = Mapper {
         x: xscale,
         y: yscale,
         rect,
     };
+    Ok((map, yticks, ylabel_w))
+}
 
-    draw_axes(root, panel, &map, &xticks, &yticks, m, ylabel_w)?;
-    for p in &prepared {
-        draw_series(root, p, &map, m)?;
+/// Points at most 3 pixels apart along the polyline `pts`, its vertices included.
+fn sample(pts: &[P], radius: f64, label: &str, out: &mut Vec<DataPoint>) {
+    let mut push = |p: P| {
+        out.push(DataPoint {
+            x: p.0,
+            y: p.1,
+            radius,
+            label: label.to_string(),
+        })
+    };
+    if let Some(&first) = pts.first() {
+        push(first);
     }
-    draw_arrows(root, panel, &map, m)?;
-    if !has_data {
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+        let n = (len / 3.0).ceil().max(1.0) as usize;
+        for k in 1..=n {
+            let t = k as f64 / n as f64;
+            push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+        }
+    }
+}
+
+/// Everything [`draw_series`] and [`draw_arrows`] draw, as points clipped to the plot.
+fn data_points(
+    panel: &Panel,
+    prepared: &[Prepared],
+    map: &Mapper,
+    m: &Metrics,
+) -> Result<Vec<DataPoint>, PlotError> {
+    let r = &map.rect;
+    let half_line = LINE_WIDTH as f64 / 2.0;
+    let mut out = Vec::new();
+    for (i, p) in prepared.iter().enumerate() {
+        let s = p.series;
+        let label = if s.label.is_empty() {
+            format!("series {i}")
+        } else {
+            s.label.clone()
+        };
+        if s.style != Style::Points && s.style != Style::OpenPoints {
+            for run in &p.runs {
+                let pts: Vec<P> = run.iter().map(|&(x, y, _)| map.to_px(x, y)).collect();
+                for piece in geom::clip_polyline(&pts, r) {
+                    sample(&piece, half_line, &label, &mut out);
+                }
+            }
+        }
+        for (x, lo, hi) in error_bars(p, map) {
+            for piece in geom::clip_polyline(&[(x, lo), (x, hi)], r) {
+                sample(&piece, half_line, &label, &mut out);
+            }
+            for y in [lo, hi] {
+                if r.contains((x, y), 0.0) {
+                    sample(&[(x - CAP, y), (x + CAP, y)], half_line, &label, &mut out);
+                }
+            }
+        }
+        if has_markers(s.style) {
+            for &(x, y, _) in p.runs.iter().flatten() {
+                let at = map.to_px(x, y);
+                if r.contains(at, 0.5) {
+                    sample(&[at], m.marker.round() + 1.0, &label, &mut out);
+                }
+            }
+        }
+    }
+    for a in arrows(panel, map, m)? {
+        let label = format!("arrow {}", a.label);
+        sample(&[(a.x, a.tail), (a.x, a.tip)], 3.0, &label, &mut out);
+        sample(
+            &[(a.x - 5.5, a.head), (a.x + 5.5, a.head)],
+            half_line,
+            &label,
+            &mut out,
+        );
+        if let Some(t) = a.text {
+            let mut y = t.top;
+            while y < t.bottom + 3.0 {
+                sample(
+                    &[(t.left, y.min(t.bottom)), (t.right, y.min(t.bottom))],
+                    0.0,
+                    &label,
+                    &mut out,
+                );
+                y += 3.0;
+            }
+        }
+    }
+    out.retain(|d| r.contains((d.x, d.y), 0.0));
+    Ok(out)
+}
+
+/// Draws a planned panel.
+fn draw_panel<DB: Backend>(root: &Area<DB>, plan: &Plan) -> Result<(), PlotError> {
+    let (panel, m, map) = (plan.panel, plan.m, &plan.map);
+    let rect = map.rect;
+    draw_axes(
+        root,
+        panel,
+        map,
+        &plan.xticks,
+        &plan.yticks,
+        m,
+        plan.ylabel_w,
+    )?;
+    for p in &plan.prepared {
+        draw_series(root, p, map, m)?;
+    }
+    draw_arrows(root, panel, map, m)?;
+    if !plan.has_data {
         let centre = (
             rect.left + rect.width() / 2.0,
             rect.top + rect.height() / 2.0,
@@ -339,13 +727,17 @@ fn draw_panel(root: &Area, panel: &Panel, cell: Rect, m: &Metrics) -> Result<Rec
             false,
         )?;
     }
-    let legend_corner = draw_legend(root, panel, &rect, m)?;
-    draw_note(root, panel, &rect, m, legend_corner)?;
-    Ok(rect)
+    if let Some(b) = plan.legend {
+        draw_legend(root, panel, &b, m)?;
+    }
+    if let Some(b) = plan.note {
+        draw_note(root, panel, &b, m)?;
+    }
+    Ok(())
 }
 
-fn draw_axes(
-    root: &Area,
+fn draw_axes<DB: Backend>(
+    root: &Area<DB>,
     panel: &Panel,
     map: &Mapper,
     xticks: &[Tick],
@@ -408,7 +800,7 @@ fn draw_axes(
             mid_x,
             r.bottom + MAJOR_TICK * 0.5 + m.tick * 1.1 + m.label * 0.25,
         );
-        text(
+        rich(
             root,
             &panel.x.label,
             at,
@@ -420,7 +812,7 @@ fn draw_axes(
     }
     if !panel.y.label.is_empty() {
         let at = (r.left - m.tick * 0.5 - ylabel_w - m.label * 1.05, mid_y);
-        text(
+        rich(
             root,
             &panel.y.label,
             at,
@@ -432,7 +824,7 @@ fn draw_axes(
     }
     if !panel.title.is_empty() {
         let at = (mid_x, r.top - m.title * 0.45);
-        text(
+        rich(
             root,
             &panel.title,
             at,
@@ -450,8 +842,8 @@ fn line_style(c: RGBColor) -> ShapeStyle {
 }
 
 /// Draws a polyline (already in pixels) in `style`'s line pattern, clipped to `clip`.
-fn draw_line(
-    root: &Area,
+fn draw_line<DB: Backend>(
+    root: &Area<DB>,
     pts: &[P],
     style: Style,
     c: RGBColor,
@@ -473,8 +865,8 @@ fn draw_line(
     Ok(())
 }
 
-fn draw_marker(
-    root: &Area,
+fn draw_marker<DB: Backend>(
+    root: &Area<DB>,
     at: P,
     style: Style,
     c: RGBColor,
@@ -503,8 +895,8 @@ fn draw_marker(
 }
 
 /// A vertical error bar from `lo` to `hi` (pixels, `lo` below) with caps, clipped to `clip`.
-fn draw_error_bar(
-    root: &Area,
+fn draw_error_bar<DB: Backend>(
+    root: &Area<DB>,
     x: f64,
     lo: f64,
     hi: f64,
@@ -515,10 +907,9 @@ fn draw_error_bar(
     for piece in geom::clip_polyline(&[(x, lo), (x, hi)], clip) {
         path(root, &piece, style)?;
     }
-    let cap = 4.0;
     for y in [lo, hi] {
         if clip.contains((x, y), 0.0) {
-            path(root, &[(x - cap, y), (x + cap, y)], style)?;
+            path(root, &[(x - CAP, y), (x + CAP, y)], style)?;
         }
     }
     Ok(())
@@ -528,15 +919,13 @@ fn has_markers(style: Style) -> bool {
     matches!(style, Style::Points | Style::OpenPoints | Style::LinePoints)
 }
 
-fn draw_series(root: &Area, p: &Prepared, map: &Mapper, m: &Metrics) -> Result<(), PlotError> {
-    let s = p.series;
-    let c = color(s.color);
-    if s.style != Style::Points && s.style != Style::OpenPoints {
-        for run in &p.runs {
-            let pts: Vec<P> = run.iter().map(|&(x, y, _)| map.to_px(x, y)).collect();
-            draw_line(root, &pts, s.style, c, &map.rect)?;
-        }
-    }
+/// Half the width of an error-bar cap in pixels.
+const CAP: f64 = 4.0;
+
+/// The error bars of a series as `(x, lo, hi)` in pixels (`lo` below), for bars whose x is
+/// inside the plot.
+fn error_bars(p: &Prepared, map: &Mapper) -> Vec<(f64, f64, f64)> {
+    let mut out = Vec::new();
     for &(x, y, e) in p.runs.iter().flatten() {
         let Some(e) = e else { continue };
         let px_x = map.px_x(x);
@@ -549,7 +938,27 @@ fn draw_series(root: &Area, p: &Prepared, map: &Mapper, m: &Metrics) -> Result<(
         } else {
             map.rect.bottom + 1.0
         };
-        draw_error_bar(root, px_x, lo, map.px_y(y + e), c, &map.rect)?;
+        out.push((px_x, lo, map.px_y(y + e)));
+    }
+    out
+}
+
+fn draw_series<DB: Backend>(
+    root: &Area<DB>,
+    p: &Prepared,
+    map: &Mapper,
+    m: &Metrics,
+) -> Result<(), PlotError> {
+    let s = p.series;
+    let c = color(s.color);
+    if s.style != Style::Points && s.style != Style::OpenPoints {
+        for run in &p.runs {
+            let pts: Vec<P> = run.iter().map(|&(x, y, _)| map.to_px(x, y)).collect();
+            draw_line(root, &pts, s.style, c, &map.rect)?;
+        }
+    }
+    for (x, lo, hi) in error_bars(p, map) {
+        draw_error_bar(root, x, lo, hi, c, &map.rect)?;
     }
     if has_markers(s.style) {
         for &(x, y, _) in p.runs.iter().flatten() {
@@ -562,9 +971,27 @@ fn draw_series(root: &Area, p: &Prepared, map: &Mapper, m: &Metrics) -> Result<(
     Ok(())
 }
 
-fn draw_arrows(root: &Area, panel: &Panel, map: &Mapper, m: &Metrics) -> Result<(), PlotError> {
+/// Where an arrow of a panel is drawn, in pixels.
+struct ArrowPx<'a> {
+    label: &'a str,
+    color: usize,
+    x: f64,
+    tip: f64,
+    tail: f64,
+    /// Ordinate of the back of the head.
+    head: f64,
+    /// Box around the label, if any.
+    text: Option<Rect>,
+}
+
+/// Size of the arrow head in pixels.
+const HEAD: f64 = 11.0;
+
+/// The arrows of `panel` that fall inside the x range.
+fn arrows<'a>(panel: &'a Panel, map: &Mapper, m: &Metrics) -> Result<Vec<ArrowPx<'a>>, PlotError> {
     let r = map.rect;
     let length = (0.22 * r.height()).clamp(25.0, 60.0);
+    let mut out = Vec::new();
     for a in &panel.arrows {
         if !map.x.accepts(a.x) {
             continue;
@@ -573,20 +1000,52 @@ fn draw_arrows(root: &Area, panel: &Panel, map: &Mapper, m: &Metrics) -> Result<
         if x < r.left || x > r.right {
             continue;
         }
-        let c = color(a.color);
         let tip = r.bottom - 2.0;
         let tail = tip - length;
-        let head = 11.0;
-        path(root, &[(x, tail), (x, tip - head + 1.0)], line_style(c))?;
+        let text = if a.label.is_empty() {
+            None
+        } else {
+            let w = rich_width(&a.label, m.tick)?;
+            let baseline = tail - 4.0;
+            Some(Rect {
+                left: x - w / 2.0,
+                top: baseline - 0.76 * m.tick,
+                right: x + w / 2.0,
+                bottom: baseline + 0.24 * m.tick,
+            })
+        };
+        out.push(ArrowPx {
+            label: &a.label,
+            color: a.color,
+            x,
+            tip,
+            tail,
+            head: tip - HEAD,
+            text,
+        });
+    }
+    Ok(out)
+}
+
+fn draw_arrows<DB: Backend>(
+    root: &Area<DB>,
+    panel: &Panel,
+    map: &Mapper,
+    m: &Metrics,
+) -> Result<(), PlotError> {
+    for a in arrows(panel, map, m)? {
+        let (x, tip, tail) = (a.x, a.tip, a.tail);
+        let c = color(a.color);
+        path(root, &[(x, tail), (x, tip - HEAD + 1.0)], line_style(c))?;
         root.draw(&Polygon::new(
-            vec![px(x, tip), px(x - 5.5, tip - head), px(x + 5.5, tip - head)],
+            vec![px(x, tip), px(x - 5.5, a.head), px(x + 5.5, a.head)],
             c.filled(),
         ))?;
         if !a.label.is_empty() {
             let at = (x, tail - 4.0);
-            text(
+            rich(
                 root,
-                &a.label,
+                a.label,
                 at,
                 m.tick,
                 (HPos::Center, VAlign::Baseline),
@@ -599,7 +1058,7 @@ fn draw_arrows(root: &Area, panel: &Panel, map: &Mapper, m: &Metrics) -> Result<
 }
 
 /// A semi-transparent white box behind legends and notes.
-fn backdrop(root: &Area, r: &Rect, border: bool) -> Result<(), PlotError> {
+fn backdrop<DB: Backend>(root: &Area<DB>, r: &Rect, border: bool) -> Result<(), PlotError> {
     let fill = RGBAColor(255, 255, 255, 0.85);
     root.draw(&Rectangle::new(
         [px(r.left, r.top), px(r.right, r.bottom)],
@@ -614,70 +1073,178 @@ fn backdrop(root: &Area, r: &Rect, border: bool) -> Result<(), PlotError> {
     Ok(())
 }
 
-/// A box of size `w`×`h` in the corner `pos` of `plot`, `inset` pixels from its edges.
-fn corner_box(plot: &Rect, pos: LegendPos, w: f64, h: f64, inset: f64) -> Rect {
-    let left_side = matches!(pos, LegendPos::UpperLeft | LegendPos::LowerLeft);
-    let upper = matches!(pos, LegendPos::UpperLeft | LegendPos::UpperRight);
-    let left = if left_side {
-        plot.left + inset
-    } else {
-        plot.right - inset - w
-    };
-    let top = if upper {
-        plot.top + inset
-    } else {
-        plot.bottom - inset - h
-    };
-    Rect {
-        left,
-        top,
-        right: left + w,
-        bottom: top + h,
+/// A place for a box inside the plotting area.
+#[derive(Debug, Clone, Copy)]
+enum Spot {
+    UpperRight,
+    UpperLeft,
+    LowerRight,
+    LowerLeft,
+    UpperCentre,
+    LowerCentre,
+    CentreLeft,
+    CentreRight,
+}
+
+/// Candidates for an automatic legend, in order of preference.
+const LEGEND_SPOTS: [Spot; 8] = [
+    Spot::UpperRight,
+    Spot::UpperLeft,
+    Spot::LowerRight,
+    Spot::LowerLeft,
+    Spot::UpperCentre,
+    Spot::LowerCentre,
+    Spot::CentreLeft,
+    Spot::CentreRight,
+];
+
+/// Candidates for a note: an upper left corner first, as before automatic placement.
+const NOTE_SPOTS: [Spot; 8] = [
+    Spot::UpperLeft,
+    Spot::UpperRight,
+    Spot::LowerLeft,
+    Spot::LowerRight,
+    Spot::UpperCentre,
+    Spot::LowerCentre,
+    Spot::CentreLeft,
+    Spot::CentreRight,
+];
+
+/// Candidates for an automatic inset.
+const INSET_SPOTS: [Spot; 8] = LEGEND_SPOTS;
+
+impl Spot {
+    /// A box of size `w`×`h` at this spot of `plot`, `pad` pixels from its edges.
+    fn place(self, plot: &Rect, w: f64, h: f64, pad: f64) -> Rect {
+        use Spot::*;
+        let left = match self {
+            UpperLeft | LowerLeft | CentreLeft => plot.left + pad,
+            UpperRight | LowerRight | CentreRight => plot.right - pad - w,
+            UpperCentre | LowerCentre => plot.left + (plot.width() - w) / 2.0,
+        };
+        let top = match self {
+            UpperLeft | UpperRight | UpperCentre => plot.top + pad,
+            LowerLeft | LowerRight | LowerCentre => plot.bottom - pad - h,
+            CentreLeft | CentreRight => plot.top + (plot.height() - h) / 2.0,
+        };
+        Rect {
+            left,
+            top,
+            right: left + w,
+            bottom: top + h,
+        }
     }
 }
 
-/// Draws the legend and returns the corner it took (`LegendPos::None` when there is none).
-fn draw_legend(
-    root: &Area,
-    panel: &Panel,
+/// The spot of an explicit legend corner (`None` for [`LegendPos::Auto`] and no legend).
+fn corner(pos: LegendPos) -> Option<Spot> {
+    match pos {
+        LegendPos::UpperRight => Some(Spot::UpperRight),
+        LegendPos::UpperLeft => Some(Spot::UpperLeft),
+        LegendPos::LowerRight => Some(Spot::LowerRight),
+        LegendPos::LowerLeft => Some(Spot::LowerLeft),
+        LegendPos::Auto | LegendPos::None => None,
+    }
+}
+
+/// The first of `spots` where a box of `size` covers none of `points` and none of `placed`,
+/// with 0; otherwise the one covering the fewest points (a box over another box counts as
+/// covering very many), with that count.
+fn choose(
+    spots: &[Spot],
     plot: &Rect,
-    m: &Metrics,
-) -> Result<LegendPos, PlotError> {
-    let entries: Vec<&Series> = panel
+    (w, h): (f64, f64),
+    pad: f64,
+    points: &[DataPoint],
+    placed: &[Rect],
+) -> (Rect, usize) {
+    let mut best: Option<(Rect, usize)> = None;
+    for spot in spots {
+        let b = spot.place(plot, w, h, pad);
+        let pb = PxRect::from(b);
+        let mut score = points
+            .iter()
+            .filter(|d| pb.covers(d.x, d.y, d.radius))
+            .count();
+        if placed.iter().any(|o| pb.intersects(&PxRect::from(*o))) {
+            score += 1_000_000;
+        }
+        if score == 0 {
+            return (b, 0);
+        }
+        if best.is_none_or(|(_, s)| score < s) {
+            best = Some((b, score));
+        }
+    }
+    best.expect("at least one spot")
+}
+
+impl From<Rect> for PxRect {
+    fn from(r: Rect) -> PxRect {
+        PxRect {
+            left: r.left,
+            top: r.top,
+            right: r.right,
+            bottom: r.bottom,
+        }
+    }
+}
+
+/// Series shown in the legend.
+fn legend_entries(panel: &Panel) -> Vec<&Series> {
+    panel
         .series
         .iter()
         .filter(|s| !s.label.is_empty())
-        .collect();
+        .collect()
+}
+
+/// Spacing of legend rows: row height, sample length, gap.
+fn legend_metrics(m: &Metrics) -> (f64, f64, f64) {
+    (m.legend * 1.35, 2.4 * m.legend, 0.5 * m.legend)
+}
+
+/// Size of the legend box, or `None` when there is no legend.
+fn legend_size(panel: &Panel, m: &Metrics) -> Result<Option<(f64, f64)>, PlotError> {
+    let entries = legend_entries(panel);
     if panel.legend == LegendPos::None || entries.is_empty() {
-        return Ok(LegendPos::None);
+        return Ok(None);
     }
-    let row = m.legend * 1.35;
-    let sample = 2.4 * m.legend;
-    let gap = 0.5 * m.legend;
+    let (row, sample, gap) = legend_metrics(m);
     let mut text_w: f64 = 0.0;
     for s in &entries {
-        text_w = text_w.max(text_width(root, &s.label, m.legend)?);
+        text_w = text_w.max(rich_width(&s.label, m.legend)?);
     }
     let w = gap + sample + gap + text_w + gap;
     let h = row * entries.len() as f64 + gap;
-    let b = corner_box(plot, panel.legend, w, h, m.pad);
-    backdrop(root, &b, true)?;
-    for (i, s) in entries.iter().enumerate() {
+    Ok(Some((w, h)))
+}
+
+/// Draws the legend in the box `b`.
+fn draw_legend<DB: Backend>(
+    root: &Area<DB>,
+    panel: &Panel,
+    b: &Rect,
+    m: &Metrics,
+) -> Result<(), PlotError> {
+    let (row, sample, gap) = legend_metrics(m);
+    backdrop(root, b, true)?;
+    for (i, s) in legend_entries(panel).iter().enumerate() {
         let y = b.top + gap * 0.5 + row * (i as f64 + 0.5);
         let (x0, x1) = (b.left + gap, b.left + gap + sample);
         let c = color(s.color);
         if !matches!(s.style, Style::Points | Style::OpenPoints) {
-            draw_line(root, &[(x0, y), (x1, y)], s.style, c, &b)?;
+            draw_line(root, &[(x0, y), (x1, y)], s.style, c, b)?;
         }
         if has_markers(s.style) {
             let mid = (x0 + x1) / 2.0;
             if s.yerr.is_some() {
-                draw_error_bar(root, mid, y + 0.4 * row, y - 0.4 * row, c, &b)?;
+                draw_error_bar(root, mid, y + 0.4 * row, y - 0.4 * row, c, b)?;
             }
             draw_marker(root, (mid, y), s.style, c, m)?;
         }
         let at = (x1 + gap, y);
-        text(
+        rich(
             root,
             &s.label,
             at,
@@ -687,43 +1254,49 @@ fn draw_legend(
             false,
         )?;
     }
-    Ok(panel.legend)
+    Ok(())
 }
 
-/// Draws the note in an upper corner, on the side away from the legend.
-fn draw_note(
-    root: &Area,
-    panel: &Panel,
-    plot: &Rect,
-    m: &Metrics,
-    legend: LegendPos,
-) -> Result<(), PlotError> {
-    let Some(note) = panel.note.as_deref().filter(|n| !n.trim().is_empty()) else {
-        return Ok(());
+/// The lines of the note, or `None` when there is none.
+fn note_lines(panel: &Panel) -> Option<Vec<&str>> {
+    let note = panel.note.as_deref().filter(|n| !n.trim().is_empty())?;
+    Some(note.lines().collect())
+}
+
+/// Spacing of note lines: row height, gap.
+fn note_metrics(m: &Metrics) -> (f64, f64) {
+    (m.note * 1.3, 0.4 * m.note)
+}
+
+/// Size of the note box, or `None` when there is no note.
+fn note_size(panel: &Panel, m: &Metrics) -> Result<Option<(f64, f64)>, PlotError> {
+    let Some(lines) = note_lines(panel) else {
+        return Ok(None);
     };
-    let lines: Vec<&str> = note.lines().collect();
-    let corner = match legend {
-        LegendPos::UpperLeft | LegendPos::LowerLeft => LegendPos::UpperRight,
-        _ => LegendPos::UpperLeft,
-    };
-    let row = m.note * 1.3;
-    let gap = 0.4 * m.note;
+    let (row, gap) = note_metrics(m);
     let mut w: f64 = 0.0;
     for l in &lines {
-        w = w.max(text_width(root, l, m.note)?);
+        w = w.max(rich_width(l, m.note)?);
     }
-    let b = corner_box(
-        plot,
-        corner,
-        w + 2.0 * gap,
-        row * lines.len() as f64 + gap,
-        m.pad,
-    );
-    backdrop(root, &b, false)?;
+    Ok(Some((w + 2.0 * gap, row * lines.len() as f64 + gap)))
+}
+
+/// Draws the note in the box `b`.
+fn draw_note<DB: Backend>(
+    root: &Area<DB>,
+    panel: &Panel,
+    b: &Rect,
+    m: &Metrics,
+) -> Result<(), PlotError> {
+    let Some(lines) = note_lines(panel) else {
+        return Ok(());
+    };
+    let (row, gap) = note_metrics(m);
+    backdrop(root, b, false)?;
     let grey = RGBColor(60, 60, 60);
     for (i, l) in lines.iter().enumerate() {
         let at = (b.left + gap, b.top + gap * 0.5 + row * (i as f64 + 0.5));
-        text(
+        rich(
             root,
             l,
             at,

@@ -1,9 +1,11 @@
-//! Small PNG figures for granfluid: line and point series with error bars on linear or
-//! logarithmic axes, legends, notes, arrows, grids of panels and insets.
+//! Small PNG (and SVG) figures for granfluid: line and point series with error bars on linear
+//! or logarithmic axes, legends, notes, arrows, grids of panels and insets.
 //!
-//! Everything is drawn from plain paths with `plotters`' bitmap rasteriser; the text uses
-//! DejaVu Sans embedded in the crate, so no system font is needed and the output does not
-//! depend on the machine.
+//! Everything is drawn from plain paths with `plotters`' bitmap rasteriser or SVG backend; the
+//! PNG text uses DejaVu Sans embedded in the crate, so no system font is needed and the output
+//! does not depend on the machine (SVG files name the font "DejaVu Sans"). Text accepts
+//! `_{sub}`, `^{sup}`, `_x`, `^x` and the escapes `\_`, `\^`. Legends, notes and insets can be
+//! placed automatically where they cover no data; [`layout`] tells where everything went.
 //!
 //! ```no_run
 //! use granfluid_plot::{Axis, Figure, Panel, Series, Style, render};
@@ -24,6 +26,10 @@
 mod axis;
 mod draw;
 mod geom;
+mod layout;
+mod markup;
+
+pub use layout::{BoxKind, DataPoint, Layout, Overlap, PanelLayout, PlacedBox, PxRect};
 
 use std::fs;
 use std::io::{self, Write};
@@ -144,11 +150,16 @@ pub struct Arrow {
     pub color: usize,
 }
 
-/// Which corner of the plotting area holds the legend.
+/// Where the legend goes in the plotting area.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum LegendPos {
-    /// Upper right corner.
+    /// The first place that covers no drawn data among the four corners (upper right, upper
+    /// left, lower right, lower left), the upper and lower centre and the centre left and
+    /// right; when none is free and the y range is automatic, the range is extended upwards a
+    /// few times, and at last the place covering the fewest data points is taken.
     #[default]
+    Auto,
+    /// Upper right corner.
     UpperRight,
     /// Upper left corner.
     UpperLeft,
@@ -173,10 +184,11 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Arrows pointing down at the x axis.
     pub arrows: Vec<Arrow>,
-    /// Legend corner (series with an empty label are left out).
+    /// Legend position (series with an empty label are left out).
     pub legend: LegendPos,
-    /// Small text, one or more lines separated by '\n', in an upper corner not used by the
-    /// legend (e.g. "q = 6.8, N = 200000").
+    /// Small text, one or more lines separated by '\n' (e.g. "q = 6.8, N = 200000"), placed
+    /// like [`LegendPos::Auto`] but trying the upper left corner first, and never over the
+    /// legend.
     pub note: Option<String>,
 }
 
@@ -201,9 +213,28 @@ pub struct Inset {
     /// Index of the host panel in [`Figure::panels`].
     pub panel: usize,
     /// `(x0, y0, w, h)` as fractions of the host panel's plotting area, origin top-left.
+    /// With `x0` and `y0` both NaN (see [`Inset::auto`]) the box of size `w`×`h` is placed
+    /// automatically where it covers none of the host's data, legend and note.
     pub rect: (f64, f64, f64, f64),
     /// What the inset shows.
     pub content: Panel,
+}
+
+impl Inset {
+    /// An inset of `w`×`h` (fractions of the host panel's plotting area) in panel `panel`,
+    /// placed automatically like [`LegendPos::Auto`] away from the host's data, legend and note.
+    pub fn auto(panel: usize, w: f64, h: f64, content: Panel) -> Inset {
+        Inset {
+            panel,
+            rect: (f64::NAN, f64::NAN, w, h),
+            content,
+        }
+    }
+
+    /// Whether the inset is placed automatically (see [`Inset::auto`]).
+    pub fn is_auto(&self) -> bool {
+        self.rect.0.is_nan() && self.rect.1.is_nan()
+    }
 }
 
 /// Pixel size of one grid cell made by [`Figure::grid`].
@@ -303,14 +334,47 @@ impl<E: std::error::Error + Send + Sync> From<plotters::drawing::DrawingAreaErro
     }
 }
 
-/// Renders `fig` as a PNG at `path`, creating the parent folder if needed.
+/// Renders `fig` at `path`, creating the parent folder if needed: as SVG when the extension
+/// of `path` is `svg` (any case), otherwise as PNG.
 ///
-/// The image is written to a temporary file in the same folder and renamed onto `path`, so a
-/// reader never sees a half-written file; on error the temporary file is removed.
+/// The file is written to a temporary file in the same folder and renamed onto `path`, so a
+/// reader never sees a half-written file; on error the temporary file is removed. Both formats
+/// are deterministic: the same figure gives the same bytes.
 pub fn render(fig: &Figure, path: &Path) -> Result<(), PlotError> {
     check_figure(fig)?;
-    let pixels = draw::figure(fig)?;
-    write_png_atomically(path, &pixels, fig.width, fig.height)
+    let svg = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    if svg {
+        let doc = draw::figure_svg(fig)?;
+        write_atomically(path, |out| {
+            out.write_all(doc.as_bytes())
+                .map_err(|source| PlotError::Io {
+                    path: path.to_path_buf(),
+                    source,
+                })
+        })
+    } else {
+        let pixels = draw::figure_png(fig)?;
+        write_atomically(path, |out| encode_png(out, &pixels, fig.width, fig.height))
+    }
+}
+
+/// Renders `fig` twice, as `X.png` and `X.svg` where `X` is `png_path` without its extension,
+/// and returns the two paths (PNG first).
+pub fn render_twins(fig: &Figure, png_path: &Path) -> Result<[PathBuf; 2], PlotError> {
+    let png = png_path.with_extension("png");
+    let svg = png_path.with_extension("svg");
+    render(fig, &png)?;
+    render(fig, &svg)?;
+    Ok([png, svg])
+}
+
+/// Where the panels, their legends, notes and inset and their drawn data go when `fig` is
+/// rendered (computed by the same pass that [`render`] draws from).
+pub fn layout(fig: &Figure) -> Result<Layout, PlotError> {
+    check_figure(fig)?;
+    draw::layout(fig)
 }
 
 fn check_figure(fig: &Figure) -> Result<(), PlotError> {
@@ -332,7 +396,8 @@ fn check_figure(fig: &Figure) -> Result<(), PlotError> {
             )));
         }
         let (x0, y0, w, h) = inset.rect;
-        let ok = [x0, y0, w, h].iter().all(|v| v.is_finite()) && w > 0.0 && h > 0.0;
+        let origin_ok = inset.is_auto() || (x0.is_finite() && y0.is_finite());
+        let ok = origin_ok && w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0;
         if !ok {
             return Err(PlotError::Figure(format!(
                 "inset rectangle {:?}",
@@ -343,12 +408,11 @@ fn check_figure(fig: &Figure) -> Result<(), PlotError> {
     Ok(())
 }
 
-/// Encodes RGB `pixels` as PNG into a fresh temporary file beside `path` and renames it.
-fn write_png_atomically(
+/// Writes a fresh temporary file beside `path` with `fill`, syncs it and renames it onto
+/// `path`; the temporary file is removed on error.
+fn write_atomically(
     path: &Path,
-    pixels: &[u8],
-    width: u32,
-    height: u32,
+    fill: impl FnOnce(&mut io::BufWriter<fs::File>) -> Result<(), PlotError>,
 ) -> Result<(), PlotError> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let io_err = |p: &Path| {
@@ -371,7 +435,17 @@ fn write_png_atomically(
         COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
     let file = fs::File::create_new(&tmp).map_err(io_err(&tmp))?;
-    let result = encode_png(file, pixels, width, height, &tmp)
+    let mut out = io::BufWriter::new(file);
+    let result = fill(&mut out)
+        .and_then(|()| {
+            let mut file = out.into_inner().map_err(|e| PlotError::Io {
+                path: tmp.clone(),
+                source: e.into_error(),
+            })?;
+            file.flush()
+                .and_then(|()| file.sync_all())
+                .map_err(io_err(&tmp))
+        })
         .and_then(|()| fs::rename(&tmp, path).map_err(io_err(path)));
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
@@ -379,31 +453,18 @@ fn write_png_atomically(
     result
 }
 
+/// Encodes RGB `pixels` as PNG into `out`.
 fn encode_png(
-    file: fs::File,
+    out: &mut impl Write,
     pixels: &[u8],
     width: u32,
     height: u32,
-    tmp: &Path,
 ) -> Result<(), PlotError> {
-    let mut out = io::BufWriter::new(file);
-    {
-        let mut encoder = png::Encoder::new(&mut out, width, height);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header()?;
-        writer.write_image_data(pixels)?;
-        writer.finish()?;
-    }
-    let file = out.into_inner().map_err(|e| PlotError::Io {
-        path: tmp.to_path_buf(),
-        source: e.into_error(),
-    })?;
-    let mut file = file;
-    file.flush()
-        .and_then(|()| file.sync_all())
-        .map_err(|source| PlotError::Io {
-            path: tmp.to_path_buf(),
-            source,
-        })
+    let mut encoder = png::Encoder::new(out, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(pixels)?;
+    writer.finish()?;
+    Ok(())
 }

@@ -3,7 +3,10 @@
 use std::fs;
 use std::path::Path;
 
-use granfluid_plot::{Arrow, Axis, Figure, Inset, LegendPos, Panel, Series, Style, render};
+use granfluid_plot::{
+    Arrow, Axis, BoxKind, Figure, Inset, LegendPos, Panel, Series, Style, layout, render,
+    render_twins,
+};
 
 /// Width and height of a PNG file, after checking its signature and that it decodes.
 fn png_size(path: &Path) -> (u32, u32) {
@@ -161,6 +164,8 @@ fn grid_with_every_feature() {
             &Path::new(&out).join("styles.png"),
         )
         .unwrap();
+        render_twins(&fig, &Path::new(&out).join("grid.png")).unwrap();
+        render_twins(&crowded_figure(), &Path::new(&out).join("crowded.png")).unwrap();
     }
 }
 
@@ -204,4 +209,117 @@ fn bad_input_is_an_error_and_leaves_nothing() {
     no_columns.columns = 0;
     assert!(render(&no_columns, &path).is_err());
     assert_only(dir.path(), &[]);
+}
+
+/// A panel whose corners are all full of data, so that the legend cannot take the upper right
+/// corner of old.
+fn crowded_panel() -> Panel {
+    let x: Vec<f64> = (0..80).map(|i| i as f64 * 0.05).collect();
+    let rising = x.iter().map(|t| t * t).collect();
+    let falling = x.iter().map(|t| (4.0 - t).powi(2)).collect();
+    let scatter: Vec<f64> = x.iter().map(|t| 4.0 * t).collect();
+    Panel {
+        title: "crowded: F_{incoh}(q, t)".into(),
+        x: Axis::lin("t (a (m/T)^{1/2})"),
+        y: Axis::lin("⟨Δr^2⟩ (a^2)"),
+        series: vec![
+            Series::new("C_l(q, t)", x.clone(), rising, Style::Line, 0),
+            Series::new("D_T(q)", x.clone(), falling, Style::Dashed, 1),
+            Series::new("ω_{max}", x, scatter, Style::Points, 2),
+        ],
+        arrows: vec![Arrow {
+            x: 2.0,
+            label: "q_c".into(),
+            color: 3,
+        }],
+        note: Some("N = 200000\nε = 0.9".into()),
+        ..Panel::default()
+    }
+}
+
+fn crowded_figure() -> Figure {
+    let mut fig = Figure::single(crowded_panel());
+    fig.inset = Some(Inset::auto(0, 0.3, 0.3, inset_panel()));
+    fig
+}
+
+#[test]
+fn automatic_boxes_avoid_the_data() {
+    let fig = crowded_figure();
+    assert_eq!(fig.panels[0].legend, LegendPos::Auto);
+    let lay = layout(&fig).unwrap();
+    assert_eq!(lay.panels.len(), 2, "host and inset");
+    let host = &lay.panels[0];
+    assert!(!host.points.is_empty());
+    let kinds: Vec<BoxKind> = host.boxes.iter().map(|b| b.kind).collect();
+    assert_eq!(kinds, [BoxKind::Legend, BoxKind::Note, BoxKind::Inset]);
+    // No box covers any data.
+    assert_eq!(lay.overlaps(), []);
+    // The boxes do not overlap each other.
+    for (i, a) in host.boxes.iter().enumerate() {
+        for b in &host.boxes[i + 1..] {
+            assert!(!a.rect.intersects(&b.rect), "{a:?} {b:?}");
+        }
+    }
+    // The layout is deterministic and what gets drawn.
+    assert_eq!(layout(&fig).unwrap(), lay);
+    let dir = tempfile::tempdir().unwrap();
+    render(&fig, &dir.path().join("crowded.png")).unwrap();
+}
+
+#[test]
+fn legend_leaves_a_full_upper_right_corner() {
+    let panel = Panel {
+        note: None,
+        ..crowded_panel()
+    };
+    let lay = layout(&Figure::single(panel)).unwrap();
+    let host = &lay.panels[0];
+    assert_eq!(host.boxes.len(), 1);
+    let legend = host.boxes[0].rect;
+    // The upper right corner, 10 pixels in from the frame, was the default of old.
+    let corner = host.plot.right - 10.0 - (legend.right - legend.left);
+    assert!(
+        legend.left < corner - 1.0 || legend.top > host.plot.top + 11.0,
+        "{legend:?} in {:?}",
+        host.plot
+    );
+    assert_eq!(lay.overlaps(), []);
+}
+
+#[test]
+fn explicit_corner_over_data_is_reported() {
+    let panel = Panel {
+        legend: LegendPos::UpperRight,
+        note: None,
+        ..crowded_panel()
+    };
+    let lay = layout(&Figure::single(panel)).unwrap();
+    let overlaps = lay.overlaps();
+    assert!(!overlaps.is_empty());
+    assert!(
+        overlaps
+            .iter()
+            .all(|o| o.kind == BoxKind::Legend && o.panel == 0)
+    );
+    assert!(overlaps.iter().any(|o| o.label == "C_l(q, t)"));
+}
+
+#[test]
+fn svg_and_png_twins() {
+    let dir = tempfile::tempdir().unwrap();
+    let fig = crowded_figure();
+    let [png, svg] = render_twins(&fig, &dir.path().join("twins.png")).unwrap();
+    assert_eq!(png, dir.path().join("twins.png"));
+    assert_eq!(svg, dir.path().join("twins.svg"));
+    assert_eq!(png_size(&png), (900, 650));
+    let first = fs::read_to_string(&svg).unwrap();
+    assert!(first.starts_with("<svg"), "{}", &first[..50]);
+    assert!(first.trim_end().ends_with("</svg>"));
+    assert!(first.contains("\nmax\n</text>"), "legend subscript");
+    assert!(first.contains("\nD\n</text>"), "legend text");
+    assert_only(dir.path(), &["twins.png", "twins.svg"]);
+    render(&fig, &svg).unwrap();
+    assert_eq!(fs::read_to_string(&svg).unwrap(), first, "deterministic");
+    assert_only(dir.path(), &["twins.png", "twins.svg"]);
 }
