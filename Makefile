@@ -1,11 +1,14 @@
 # granfluid — build, test, benchmark.
 #
+#   make build       the portable release binary (runs on any node; kernels chosen at run time)
+#   make build-native the same tuned for this processor (target-cpu=native) into target/native/
 #   make test        unit + physics tests in an optimised test profile (a few minutes on 2 cores)
 #   make test-long   the long physics checks (marked #[ignore]), tens of minutes
 #   make bless-golden re-record the golden run summaries (tests/golden.rs) after an intended change
 #   make golden-hashes every output byte of campaign, paper-quick, simulate against the recorded hashes
 #   make bench       engine throughput table (median of 3 runs per point, one thread), phase sums, observation overhead
 #   make test-slurm  the job-array path on a real single-node Slurm (installs Debian's slurm, as root)
+#   make readme-examples   regenerate the example outputs quoted in README.md (after make campaign)
 #   make campaign    the default campaign end to end: run → reduce → tables (results/default/)
 #   make paper       the paper at its N and runs (campaigns/paper-*.toml): ≈ 80 min on 2 cores,
 #                    resumable; figures, tables and report.md into results/paper/
@@ -17,10 +20,15 @@ PROFILE_TEST := --profile test-opt
 BIN := $(or $(CARGO_TARGET_DIR),target)/release/granfluid
 export GRANFLUID_BIN := $(abspath $(BIN))
 
-.PHONY: build test test-long test-slurm bench lint campaign paper paper-quick bless-golden golden-hashes
+.PHONY: build build-native readme-examples readme-examples-check test test-long test-slurm bench lint campaign paper paper-quick bless-golden golden-hashes
 
 build:
 	$(CARGO) build --release
+
+# Tuned for this machine's instruction set (not portable to older nodes): target/native/.
+build-native:
+	RUSTFLAGS="-C target-cpu=native" $(CARGO) build --release --target-dir target/native
+	@echo "native binary: target/native/release/granfluid"
 
 test:
 	$(CARGO) test --workspace --all-targets $(PROFILE_TEST)
@@ -49,6 +57,13 @@ bench: build
 	$(BIN) bench --repeats 3 --large
 	$(BIN) bench-observe --repeats 7 --overhead
 
+# The example outputs quoted in README.md (blocks after `<!-- example: … -->`), regenerated
+# with this build; -check fails if they are stale (CI runs it after `make campaign`).
+readme-examples: build
+	python3 scripts/readme-examples.py
+readme-examples-check: build
+	python3 scripts/readme-examples.py --check
+
 campaign: build
 	$(BIN) campaign run campaigns/default.toml
 	$(BIN) campaign tables campaigns/default.toml
@@ -74,6 +89,6 @@ paper-quick: build
 	$(BIN) campaign run campaigns/paper-collective-quick.toml
 	$(BIN) campaign tables campaigns/paper-collective-quick.toml
 	$(BIN) paper campaigns/paper-self-quick.toml campaigns/paper-collective-quick.toml --name paper-quick
-	@for f in $(PAPER_FIGURES); do test -s results/paper-quick/figures/$$f.png || { echo "missing figure $$f"; exit 1; }; done
+	@for f in $(PAPER_FIGURES); do for x in png svg; do test -s results/paper-quick/figures/$$f.$$x || { echo "missing figure $$f.$$x"; exit 1; }; done; done
 	@for t in qc sound transport self; do test -s results/paper-quick/tables/$$t.parquet || { echo "missing table $$t"; exit 1; }; done
 	@echo "paper-quick: $(words $(PAPER_FIGURES)) figures and 4 tables in results/paper-quick/"

@@ -8,7 +8,7 @@
 #   1. the default campaign (`make campaign`: run, tables),
 #   2. the quick paper pipeline (`make paper-quick`: both campaigns, tables, figures, report),
 #   3. one fixed-seed `granfluid simulate --json` with every observable written (--out),
-# and hashes (SHA-256) every Parquet file, every PNG, Markdown and extended-XYZ file (the
+# and hashes (SHA-256) every Parquet file, every PNG and SVG, Markdown and extended-XYZ file (the
 # configurations of --dump-every), and every JSON file
 # (including simulate's stdout) after removing the fields that measure time on this machine
 # (Markdown tables with a CPU-time column are left out too)
@@ -85,7 +85,7 @@ for d, _, files in os.walk(root):
                     if not skip:
                         keep.append(line)
             b = "".join(keep).encode()
-        elif f.endswith((".parquet", ".png", ".extxyz")):
+        elif f.endswith((".parquet", ".png", ".svg", ".extxyz")):
             with open(p, "rb") as fh:
                 b = fh.read()
         else:

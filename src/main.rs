@@ -7,6 +7,6 @@ fn main() {
         // The whole chain of causes, one line, without a backtrace: errors here are the user's
         // input or environment, and their messages name what to fix.
         eprintln!("error: {e:#}");
-        std::process::exit(1);
+        std::process::exit(cli::exit_code(&e));
     }
 }

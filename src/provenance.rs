@@ -70,11 +70,11 @@ fn value_doc(table: &str, imaginary: bool) -> Option<ColumnDoc> {
     let (unit, what) = match table {
         "fs" => (
             "1",
-            "F_incoh(q,t) = <(1/N) sum_i exp(i q.(r_i(t0+t) - r_i(t0)))> (paper Sec. Fs)",
+            "F_incoh(q,t) = <(1/N) sum_i exp(i q.(r_i(t0+t) - r_i(t0)))> (paper Eq. (7))",
         ),
         "fqt" => (
             "1",
-            "F(q,t) = <rho_q(t0+t) rho_q(t0)*>/N, rho_q = sum_j exp(i q.r_j) (paper Eq. fqtdef)",
+            "F(q,t) = <rho_q(t0+t) rho_q(t0)*>/N, rho_q = sum_j exp(i q.r_j) (paper Eq. (11))",
         ),
         "cl" => (
             "a^2/tau^2",
@@ -178,13 +178,16 @@ fn quantity_doc(name: &str) -> Option<ColumnDoc> {
         ),
         "c1" | "c2" => doc(
             "a/tau",
-            "speed of sound of the theory, paper Eqs. c1 and c2",
+            "speed of sound of the theory, paper Eqs. (27) and (29)",
         ),
-        "q_c" => doc("1/a", "crossover wave number q_c (paper Eq. qc), computed"),
+        "q_c" => doc(
+            "1/a",
+            "crossover wave number q_c (paper Eq. (32)), computed",
+        ),
         "q_c_paper" => doc("1/a", "crossover wave number q_c as printed in the paper"),
         "D_T" => doc(
             "a^2/tau",
-            "thermal diffusivity from the fluctuating-hydrodynamics fit of S(q,omega) (paper Eqs. S8fitnumerator/denominator)",
+            "thermal diffusivity from the fluctuating-hydrodynamics fit of S(q,omega) (paper Eqs. (33)-(34))",
         ),
         "nu_l" => doc(
             "a^2/tau",
@@ -314,12 +317,12 @@ pub fn column_doc(table: &str, name: &str) -> Option<ColumnDoc> {
         ),
         "msd" => doc(
             "a^2",
-            "mean-square displacement <|r_i(t0+t) - r_i(t0)|^2> (paper Eq. msd), unwrapped positions",
+            "mean-square displacement <|r_i(t0+t) - r_i(t0)|^2> (paper Eq. (9)), unwrapped positions",
         ),
         "r4" => doc("a^4", "<|r_i(t0+t) - r_i(t0)|^4>"),
         "alpha2" => doc(
             "1",
-            "non-Gaussian parameter alpha_2 = 3 r4/(5 msd^2) - 1 (paper Sec. Fs, Eq. Gaussian); null at t = 0",
+            "non-Gaussian parameter alpha_2 = 3 r4/(5 msd^2) - 1 (the deviation from the Gaussian approximation, paper Eq. (8)); null at t = 0",
         ),
         "quantity" => doc(
             "",

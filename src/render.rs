@@ -28,9 +28,12 @@ pub fn state_point_text(p: &StatePoint) -> String {
     line("xi0^2", p.xi0_sq);
     line("gamma0", p.gamma0);
     line("a2 (HCS)", p.a2_hcs);
-    line("q_c a (Eq. eq:qc)", p.q_c);
-    line("c1 (Eq. c1)", p.c1);
-    line("c2 (Eq. c2)", p.c2);
+    line("q_c a (crossover wave number, paper Eq. (32))", p.q_c);
+    line(
+        "c1 (sound speed for D_T q² ≪ 3Γ0/2T0, paper Eq. (27))",
+        p.c1,
+    );
+    line("c2 (adiabatic sound speed, paper Eq. (29))", p.c2);
     let mut out = format!(
         "granfluid theory: eta = {}, eps = {}, T0 = {} (m = a = 1)\n\nbasics\n{s}",
         p.eta, p.eps, p.t0
@@ -177,7 +180,7 @@ pub fn scalars_md(campaign: &str, n: usize, t_run: f64, rows: &[ScalarsRow]) -> 
         "runs",
         "T",
         "Z",
-        "Z (EOS, Eq. 17.29)",
+        "Z (equation of state, Brilliantov–Pöschel Eq. 17.29)",
         "ω",
         "ω_E(T)",
         "a2",
@@ -274,7 +277,7 @@ pub fn derived_md(campaign: &str, etas: &[f64], epss: &[f64], rows: &[DerivedRow
             {
                 let _ = writeln!(
                     md,
-                    "- {} = {} ({}); Eq. c1: {:.4}, Eq. c2: {:.4}",
+                    "- {} = {} ({}); c1 of paper Eq. (27): {:.4}, c2 of paper Eq. (29): {:.4}",
                     r.quantity,
                     pm_estimate(&r.est),
                     r.note,
@@ -363,13 +366,15 @@ pub fn derived_md(campaign: &str, etas: &[f64], epss: &[f64], rows: &[DerivedRow
 /// The q_c, sound-speed, transport and self-diffusion tables of the paper's grid as Markdown.
 pub fn theory_tables(points: &[StatePoint]) -> String {
     let mut s = String::new();
-    s.push_str("### Crossover wave number (Eq. eq:qc; paper Table qcvalues)\n\n");
+    s.push_str(
+        "### Crossover wave number q_c (paper Eq. (32); the paper's table of q_c values)\n\n",
+    );
     s.push_str("| η | ε | q_c a |\n|---|---|---|\n");
     for p in points {
         let _ = writeln!(s, "| {} | {} | {:.2} |", p.eta, p.eps, p.q_c);
     }
-    s.push_str("\n### Speed of sound (Eqs. c1, c2; paper Table cvalues, theory columns)\n\n");
-    s.push_str("| ε | η | c (Eq. c1) | c (Eq. c2) |\n|---|---|---|---|\n");
+    s.push_str("\n### Speed of sound (paper Eqs. (27) and (29); theory columns of the paper's sound-speed table)\n\n");
+    s.push_str("| ε | η | c1 (Eq. (27)) | c2 (Eq. (29)) |\n|---|---|---|---|\n");
     for eps in PAPER_EPSS {
         for p in points.iter().filter(|p| p.eps == eps) {
             let _ = writeln!(s, "| {} | {} | {:.4} | {:.4} |", p.eps, p.eta, p.c1, p.c2);
@@ -388,7 +393,9 @@ pub fn theory_tables(points: &[StatePoint]) -> String {
         }
         s.push('\n');
     }
-    s.push_str("\nB = Brilliantov et al., D = Dufty et al., G = Garzó et al. (theory.md §3).\n");
+    s.push_str(
+        "\nB = Brilliantov et al., D = Dufty et al., G = Garzó et al. (docs/theory.md §3).\n",
+    );
     s.push_str("\n### Self-diffusion (paper Fig. Dofeta; the paper prints no numbers)\n\n");
     s.push_str("| η | ε | D_E elastic | D Enskog driven | D Garzó |\n|---|---|---|---|---|\n");
     for p in points {

@@ -46,9 +46,17 @@ fn every_bad_campaign_is_refused_with_its_message() {
         match Campaign::from_toml(doc, "bad.toml") {
             Ok(_) => failures.push(format!("{file} #{k}: accepted, expected `{expected}`")),
             Err(e) => {
-                let msg = e.to_string();
+                // The message as the binary prints it: the error and its causes, joined by ": ".
+                let mut msg = e.to_string();
+                let mut cause = std::error::Error::source(&e);
+                while let Some(c) = cause {
+                    msg = format!("{msg}: {c}");
+                    cause = c.source();
+                }
                 if !msg.contains(expected.as_str()) {
                     failures.push(format!("{file} #{k}: got `{msg}`, expected `{expected}`"));
+                } else if msg.matches(expected.as_str()).count() > 1 {
+                    failures.push(format!("{file} #{k}: `{expected}` repeated in `{msg}`"));
                 }
             }
         }

@@ -376,7 +376,7 @@ fn configurations_dump_read_back_and_restart() {
     lines[2 + 7] = w7.join(" ");
     let bad = a.join("overlap.extxyz");
     std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
-    let o = simulate(&b, 9, &[("--from", bad.to_str().unwrap())]);
+    let o = simulate(&a.join("refused"), 9, &[("--from", bad.to_str().unwrap())]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(

@@ -79,6 +79,15 @@ fn paper_draws_figures_and_tables_from_reduced_campaigns() {
         let bytes = std::fs::read(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         assert_eq!(&bytes[1..4], b"PNG", "{stem}");
         assert!(files.contains(&f));
+        // Its vector twin, for publication.
+        let svg = f.with_extension("svg");
+        let text =
+            std::fs::read_to_string(&svg).unwrap_or_else(|e| panic!("{}: {e}", svg.display()));
+        assert!(
+            text.starts_with("<svg") && text.contains("</svg>"),
+            "{stem}.svg"
+        );
+        assert!(files.contains(&svg));
     }
     let report = std::fs::read_to_string(root.join("report.md")).unwrap();
     for heading in [
@@ -107,5 +116,36 @@ fn paper_draws_figures_and_tables_from_reduced_campaigns() {
     assert!(
         e.contains("never-run") && e.contains("campaign reduce"),
         "{e}"
+    );
+}
+
+/// The committed paper figures, drawn again from the committed ensembles: no legend, note or
+/// inset box covers a drawn data point (markers, line vertices and points along the lines, error
+/// bars, arrows), checked from the layout the drawing code uses.
+#[test]
+fn committed_paper_figures_hide_no_data() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let camps: Vec<Campaign> = ["paper-self", "paper-collective"]
+        .iter()
+        .map(|n| Campaign::load(&root.join(format!("campaigns/{n}.toml"))).unwrap())
+        .collect();
+    let results = root.join("results");
+    let mut src = granfluid::paper::sources(&camps, &results).unwrap();
+    let study = granfluid::paper::diffusion::load(&results, &root.join("campaigns")).unwrap();
+    src.diffusion = Some(study).filter(|d| !d.cases.is_empty());
+    let figs = granfluid::paper::figure_list(&src).unwrap();
+    assert!(figs.len() >= 17, "only {} figures", figs.len());
+    let mut hidden = Vec::new();
+    for f in &figs {
+        let layout = granfluid_plot::layout(&f.figure).unwrap();
+        for o in layout.overlaps() {
+            hidden.push(format!("{}: {o:?}", f.stem));
+        }
+    }
+    assert!(
+        hidden.is_empty(),
+        "{} data points hidden:\n  {}",
+        hidden.len(),
+        hidden.join("\n  ")
     );
 }

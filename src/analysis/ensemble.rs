@@ -182,7 +182,7 @@ where
         let loo: Vec<Curve> = ensembles.iter().map(|e| e.leave_one_out(i)).collect();
         let theta = estimator(&loo).map_err(|e| AnalysisError::Resample {
             resample: i,
-            source: Box::new(e),
+            cause: Box::new(e),
         })?;
         if theta.len() != estimate.len() {
             return Err(bad(

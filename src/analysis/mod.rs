@@ -136,12 +136,14 @@ pub enum AnalysisError {
         reason: String,
     },
     /// An estimator failed on one leave-one-out resample.
-    #[error("jackknife resample {resample} (run {resample} left out): {source}")]
+    // The cause is part of the message (not a `source`), because failure notes in the derived
+    // tables are written with `to_string()`.
+    #[error("jackknife resample {resample} (run {resample} left out): {cause}")]
     Resample {
         /// Index of the run left out.
         resample: usize,
         /// The estimator's error on that resample.
-        source: Box<AnalysisError>,
+        cause: Box<AnalysisError>,
     },
 }
 

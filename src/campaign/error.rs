@@ -40,7 +40,7 @@ pub enum CampaignError {
         why: String,
     },
     /// A simulation parameter problem.
-    #[error("{context}: {source}")]
+    #[error("{context}")]
     Sim {
         /// Which task or state point.
         context: String,
@@ -48,7 +48,7 @@ pub enum CampaignError {
         source: SimError,
     },
     /// An observation-settings problem.
-    #[error("{context}: {source}")]
+    #[error("{context}")]
     Observe {
         /// Which file / state point.
         context: String,
@@ -56,7 +56,7 @@ pub enum CampaignError {
         source: crate::observe::ObserveError,
     },
     /// File-system error.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// Path involved.
         path: PathBuf,
@@ -81,6 +81,14 @@ pub enum CampaignError {
     Interrupted {
         /// Runs finished before the stop.
         done: usize,
+    },
+    /// `reduce` or `tables` found no complete run to average.
+    #[error(
+        "{path} holds no complete run of this campaign: nothing to reduce (run `granfluid campaign run` first; `campaign status` shows what is done)"
+    )]
+    NoCompleteRuns {
+        /// The campaign's results folder.
+        path: PathBuf,
     },
     /// Bad command-line value.
     #[error("invalid {name} = {value}: allowed range is {range}")]

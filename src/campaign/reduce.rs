@@ -43,7 +43,6 @@ pub fn reduce(c: &Campaign, results: &std::path::Path) -> Result<ReduceReport, C
     let store = Store::new(results, c);
     store.migrate_layout()?;
     let dir = store.ensemble_dir();
-    std::fs::create_dir_all(&dir).map_err(super::error::io_err(&dir))?;
     let mut report = ReduceReport::default();
     // Scalars.
     let (mut e_eta, mut e_eps, mut e_q, mut e_mean, mut e_sem, mut e_n) = (
@@ -95,6 +94,13 @@ pub fn reduce(c: &Campaign, results: &std::path::Path) -> Result<ReduceReport, C
             }
         }
     }
+    if e_n.is_empty() {
+        // Nothing finished: refuse rather than write empty ensemble files.
+        return Err(CampaignError::NoCompleteRuns {
+            path: store.root.clone(),
+        });
+    }
+    std::fs::create_dir_all(&dir).map_err(super::error::io_err(&dir))?;
     let units = e_q
         .iter()
         .map(|q| crate::provenance::quantity_unit(q).to_string())

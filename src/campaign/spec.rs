@@ -162,6 +162,38 @@ impl PointOverride {
     }
 }
 
+/// The line of the `[observe]` entry an observation error is about: the line that names the
+/// unknown observable, or the line of the key of an out-of-range option (`sample-dt` is the
+/// key `sample_dt`). `None` when the file does not set it (an error of a default).
+fn observe_line(src: &str, e: &crate::observe::ObserveError) -> Option<usize> {
+    use crate::observe::ObserveError as E;
+    let lines: Vec<&str> = src.lines().collect();
+    let start = lines.iter().position(|l| l.trim() == "[observe]")?;
+    let end = lines[start + 1..]
+        .iter()
+        .position(|l| l.trim_start().starts_with('['))
+        .map_or(lines.len(), |k| start + 1 + k);
+    let section = (start + 1..end).map(|i| (i + 1, lines[i]));
+    let hit = |(_, l): &(usize, &str)| match e {
+        E::UnknownObservable(name) => {
+            l.contains(&format!("\"{name}\"")) || l.contains(&format!("'{name}'"))
+        }
+        E::OutOfRange { name, .. } => {
+            let key = name.replace('-', "_");
+            let l = l.trim_start();
+            l.strip_prefix(key.as_str())
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        }
+        E::EmptyShell { .. } => {
+            let l = l.trim_start();
+            l.strip_prefix('q')
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        }
+        E::Memory { .. } => false,
+    };
+    section.filter(hit).map(|(n, _)| n).next()
+}
+
 fn line_of(src: &str, span: std::ops::Range<usize>) -> usize {
     src[..span.start.min(src.len())].matches('\n').count() + 1
 }
@@ -270,14 +302,13 @@ impl Campaign {
                 });
             }
             list.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-            if let Some(w) = list.windows(2).find(|w| w[0] == w[1]) {
-                return Err(CampaignError::Invalid {
-                    file: file.into(),
-                    line: None,
-                    key: key.into(),
-                    value: w[0].to_string(),
-                    range: "each value at most once".into(),
-                });
+        }
+        for (key, raw_list) in [("eta", &raw.eta), ("eps", &raw.eps)] {
+            // The second occurrence of a repeated value, with its line.
+            for (k, v) in raw_list.iter().enumerate() {
+                if raw_list[..k].iter().any(|u| u.get_ref() == v.get_ref()) {
+                    return Err(ck.err(&format!("{key}[{k}]"), v, "each value at most once"));
+                }
             }
         }
         let phases = Phases {
@@ -371,7 +402,10 @@ impl Campaign {
             // The observation settings resolve and every requested q has lattice vectors.
             if let Some(o) = &c.observe {
                 let obs_err = |e| CampaignError::Observe {
-                    context: format!("{file}: [observe] at eta = {eta}"),
+                    context: match observe_line(src, &e) {
+                        Some(line) => format!("{file}:{line}: [observe] at eta = {eta}"),
+                        None => format!("{file}: [observe] at eta = {eta}"),
+                    },
                     source: e,
                 };
                 let t_run = c.eps.iter().map(|&e| c.phases_at(eta, e).t_run);
@@ -469,31 +503,23 @@ impl Campaign {
     }
 
     /// Whether `self` only adds work to `old` (same settings; η, ε supersets; at least as many
-    /// runs). Returns the first difference otherwise.
+    /// runs). Otherwise returns the keys that differ, each as "key: OLD in the results folder,
+    /// NEW in the file", or the η, ε or runs that were taken away.
     pub fn extends(&self, old: &Campaign) -> Result<(), String> {
-        let same = |what: &str, a: String, b: String| {
-            if a == b {
-                Ok(())
-            } else {
-                Err(format!(
-                    "{what}: {b} in the results folder, {a} in the file"
-                ))
-            }
-        };
+        // Every setting but the lists that may grow, compared key by key.
         let settings = |c: &Campaign| {
-            [
-                ("name", c.name.clone()),
-                ("seed", c.seed.to_string()),
-                ("n", c.n.to_string()),
-                ("phases", format!("{:?}", c.phases)),
-                ("point", format!("{:?}", c.points)),
-                ("driving", format!("{:?}", c.driving)),
-                ("engine", format!("{:?}", c.engine)),
-                ("observe", format!("{:?}", c.observe)),
-            ]
+            let mut v = serde_json::to_value(c).expect("campaign serialises");
+            if let serde_json::Value::Object(m) = &mut v {
+                for grows in ["eta", "eps", "runs", "above_freezing"] {
+                    m.remove(grows);
+                }
+            }
+            v
         };
-        for ((what, a), (_, b)) in settings(self).into_iter().zip(settings(old)) {
-            same(what, a, b)?;
+        let mut diffs = Vec::new();
+        json_diff("", &settings(old), &settings(self), &mut diffs);
+        if !diffs.is_empty() {
+            return Err(diffs.join("; "));
         }
         if let Some(x) = old.eta.iter().find(|x| !self.eta.contains(x)) {
             return Err(format!(
@@ -512,5 +538,49 @@ impl Campaign {
             ));
         }
         Ok(())
+    }
+}
+
+/// The leaves in which `old` and `new` differ, as "key: OLD in the results folder, NEW in the
+/// file" (keys dotted, list entries by index).
+fn json_diff(key: &str, old: &serde_json::Value, new: &serde_json::Value, out: &mut Vec<String>) {
+    use serde_json::Value;
+    let sub = |k: &str| {
+        if key.is_empty() {
+            k.to_string()
+        } else {
+            format!("{key}.{k}")
+        }
+    };
+    match (old, new) {
+        (Value::Object(a), Value::Object(b)) => {
+            let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            for k in keys {
+                let (x, y) = (
+                    a.get(k).unwrap_or(&Value::Null),
+                    b.get(k).unwrap_or(&Value::Null),
+                );
+                json_diff(&sub(k), x, y, out);
+            }
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => {
+            for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                json_diff(&format!("{key}[{i}]"), x, y, out);
+            }
+        }
+        _ if old == new => {}
+        _ => {
+            let show = |v: &Value| match v {
+                Value::Null => "(not set)".to_string(),
+                v => v.to_string(),
+            };
+            out.push(format!(
+                "{key}: {} in the results folder, {} in the file",
+                show(old),
+                show(new)
+            ));
+        }
     }
 }

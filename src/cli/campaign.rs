@@ -1,5 +1,6 @@
 //! `granfluid campaign run|status|reduce|tables`.
 
+use super::{info, note};
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use granfluid::campaign::reduce::reduce;
@@ -9,8 +10,6 @@ use granfluid::campaign::{Campaign, CampaignError, Progress, Shard, Task, run_ca
 use granfluid::sim::{Phase, RunSummary};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 /// `granfluid campaign …`
@@ -90,6 +89,16 @@ struct StatusArgs {
     /// Workers assumed for the wall-time estimate; default: all cores.
     #[arg(long)]
     jobs: Option<usize>,
+    /// Print one JSON object (points and shards) instead of the tables.
+    #[arg(long)]
+    json: bool,
+}
+
+impl CampaignArgs {
+    /// Whether the subcommand stops cleanly on SIGINT/SIGTERM (it installs its own handler).
+    pub fn stops_cleanly(&self) -> bool {
+        matches!(self.command, CampaignCommand::Run(_))
+    }
 }
 
 /// Run a campaign subcommand.
@@ -103,10 +112,10 @@ pub fn run(a: &CampaignArgs) -> Result<()> {
             cmd_reduce(c)?;
             let camp = load(&c.file)?;
             for f in write_tables(&camp, &c.results)? {
-                println!("wrote {}", f.display());
+                info!("wrote {}", f.display());
             }
             for f in granfluid::campaign::derived::write_derived(&camp, &c.results)? {
-                println!("wrote {}", f.display());
+                info!("wrote {}", f.display());
             }
             Ok(())
         }
@@ -154,6 +163,18 @@ impl Progress for Bars {
         }
     }
     fn task_end(&self, worker: usize, task: &Task, summary: Option<&RunSummary>) {
+        if let Some(s) = summary.filter(|_| super::verbose()) {
+            self.overall.suspend(|| {
+                eprintln!(
+                    "{}: T = {:.4}, Z = {:.4}, {} collisions, {:.1} s",
+                    task.rel_dir(),
+                    s.temperature,
+                    s.z_pressure,
+                    s.collisions,
+                    s.wall_total_s
+                )
+            });
+        }
         if let Some(s) = summary {
             self.overall.inc(1);
             self.overall
@@ -187,7 +208,7 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
         );
     }
     let mp = MultiProgress::new();
-    if r.progress == "never" {
+    if r.progress == "never" || super::quiet() {
         mp.set_draw_target(ProgressDrawTarget::hidden());
     }
     let overall = mp.add(ProgressBar::new(0));
@@ -212,17 +233,8 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
         })
         .collect();
     let bars = Bars { overall, workers };
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A failure to install the handler (e.g. a second one in tests) only loses clean Ctrl-C.
-        let _ = ctrlc::set_handler(move || {
-            eprintln!(
-                "\nstopping: finishing nothing new; runs in progress are abandoned and redone next time"
-            );
-            stop.store(true, Ordering::SeqCst);
-        });
-    }
+    // Ctrl-C or SIGTERM: start no new run; runs in progress are abandoned (redone next time).
+    let stop = super::signals::cooperative();
     let t0 = std::time::Instant::now();
     let rep = run_campaign(&camp, &r.common.results, jobs, shard, &bars, &stop);
     bars.overall.finish_and_clear();
@@ -247,6 +259,29 @@ fn cmd_status(s: &StatusArgs) -> Result<()> {
     let camp = load(&s.common.file)?;
     let jobs = s.jobs.unwrap_or_else(cores) as f64;
     let (pts, shards) = status(&camp, &s.common.results, s.shards);
+    if s.json {
+        // Unknown estimates (no run of the point finished yet) are null.
+        let finite = |x: f64| x.is_finite().then_some(x);
+        let v = serde_json::json!({
+            "campaign": camp.name,
+            "results": s.common.results.join(&camp.name),
+            "jobs": jobs as usize,
+            "points": pts.iter().map(|p| serde_json::json!({
+                "eta": p.eta,
+                "eps": p.eps,
+                "runs_done": p.done,
+                "runs_total": p.total,
+                "cpu_used_s": p.cpu_s,
+                "cpu_left_s": finite(p.cpu_left_s),
+                "wall_left_s": finite(p.cpu_left_s / jobs),
+            })).collect::<Vec<_>>(),
+            "shards": shards.iter().enumerate().map(|(k, (d, t))| serde_json::json!({
+                "shard": k, "of": s.shards, "runs_done": d, "runs_total": t,
+            })).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
     println!(
         "campaign {} ({}):",
         camp.name,
@@ -283,10 +318,10 @@ fn cmd_reduce(c: &CommonArgs) -> Result<()> {
     let camp = load(&c.file)?;
     let rep = reduce(&camp, &c.results)?;
     for (eta, eps, n) in &rep.points {
-        println!("eta = {eta}, eps = {eps}: {n} runs reduced");
+        info!("eta = {eta}, eps = {eps}: {n} runs reduced");
     }
     for f in &rep.files {
-        println!("wrote {}", f.display());
+        info!("wrote {}", f.display());
     }
     Ok(())
 }
@@ -326,7 +361,7 @@ fn cmd_slurm(a: &SlurmArgs) -> Result<()> {
     match &a.output {
         Some(p) => {
             granfluid_io::write_atomic(p, text.as_bytes())?;
-            eprintln!("wrote {}; submit with: bash {}", p.display(), p.display());
+            note!("wrote {}; submit with: bash {}", p.display(), p.display());
         }
         None => print!("{text}"),
     }

@@ -5,11 +5,45 @@ mod describe;
 mod fit;
 mod observe;
 mod paper;
+mod signals;
 mod simulate;
 mod sound;
 mod theory;
 
-use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use clap::{ArgAction, CommandFactory, FromArgMatches, Parser, Subcommand};
+use std::sync::atomic::{AtomicI8, Ordering};
+
+pub use signals::EXIT_INTERRUPTED;
+
+/// How much a command prints besides its results and errors: −1 with `-q`, 0 by default, the
+/// count of `-v` above that. Set once from the command line.
+static VERBOSITY: AtomicI8 = AtomicI8::new(0);
+
+/// `-q`: no progress bars, notes or lists of written files.
+pub(crate) fn quiet() -> bool {
+    VERBOSITY.load(Ordering::Relaxed) < 0
+}
+
+/// `-v`: details (per-run lines of campaigns, resolved parameters, timings).
+pub(crate) fn verbose() -> bool {
+    VERBOSITY.load(Ordering::Relaxed) > 0
+}
+
+/// Informational output on stdout (written files, counts), left out with `-q`.
+macro_rules! info {
+    ($($t:tt)*) => { if !$crate::cli::quiet() { println!($($t)*) } };
+}
+
+/// Notes on stderr, left out with `-q` (warnings and errors are always printed).
+macro_rules! note {
+    ($($t:tt)*) => { if !$crate::cli::quiet() { eprintln!($($t)*) } };
+}
+
+/// Details on stderr, printed only with `-v`.
+macro_rules! detail {
+    ($($t:tt)*) => { if $crate::cli::verbose() { eprintln!($($t)*) } };
+}
+pub(crate) use {detail, info, note};
 
 /// granfluid: driven granular hard-sphere fluids by event-driven MD.
 #[derive(Debug, Parser)]
@@ -17,6 +51,13 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Print only results, warnings and errors: no progress bars, notes or lists of written
+    /// files.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Print details too: per-run lines of a campaign, resolved parameters and timings.
+    #[arg(short, long, global = true, action = ArgAction::Count)]
+    verbose: u8,
 }
 
 #[derive(Debug, Subcommand)]
@@ -74,8 +115,27 @@ where
 
 /// Parse the command line and run the command.
 pub fn main_entry() -> anyhow::Result<()> {
+    // A closed pipe (`granfluid … | head`) ends the process quietly, as for any Unix tool,
+    // instead of a panic on the next print.
+    #[cfg(unix)]
+    // SAFETY: resetting a signal's disposition to its default before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let matches = command().get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    let level = if cli.quiet {
+        -1
+    } else {
+        cli.verbose.min(i8::MAX as u8) as i8
+    };
+    VERBOSITY.store(level, Ordering::Relaxed);
+    // `simulate` and `campaign run` install the cooperative handler themselves.
+    let cooperative = matches!(&cli.command, Command::Simulate(_))
+        || matches!(&cli.command, Command::Campaign(c) if c.stops_cleanly());
+    if !cooperative {
+        signals::immediate();
+    }
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Bench(a) => simulate::bench(&a),
@@ -89,6 +149,25 @@ pub fn main_entry() -> anyhow::Result<()> {
         Command::Plot(a) => paper::run_plot(&a),
         Command::Diffusion(a) => paper::run_diffusion(&a),
     }
+}
+
+/// The process exit code for an error: [`EXIT_INTERRUPTED`] when a signal stopped the command,
+/// 1 otherwise.
+pub fn exit_code(e: &anyhow::Error) -> i32 {
+    use granfluid::campaign::CampaignError;
+    use granfluid::sim::SimError;
+    let interrupted = e.chain().any(|c| {
+        matches!(c.downcast_ref::<SimError>(), Some(SimError::Interrupted))
+            || matches!(
+                c.downcast_ref::<CampaignError>(),
+                Some(CampaignError::Interrupted { .. })
+                    | Some(CampaignError::Sim {
+                        source: SimError::Interrupted,
+                        ..
+                    })
+            )
+    });
+    if interrupted { EXIT_INTERRUPTED } else { 1 }
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! `granfluid paper` and `granfluid plot`: figures and report from reduced campaigns.
 
+use super::info;
 use anyhow::Context;
 use clap::Args;
 use granfluid::campaign::Campaign;
@@ -62,7 +63,7 @@ pub fn run_paper(a: &PaperArgs) -> anyhow::Result<()> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(std::path::Path::new("."));
     let files = paper::make_paper(&cs, &a.results, &a.name, study_dir)?;
-    println!(
+    info!(
         "wrote {} files; report: {}",
         files.len(),
         a.results.join(&a.name).join("report.md").display()
@@ -76,14 +77,14 @@ pub fn run_plot(a: &PlotArgs) -> anyhow::Result<()> {
     let src = paper::sources(&cs, &a.results)?;
     let dir = a.results.join(&cs[0].name).join("figures");
     let figs = paper::draw(&src, &dir)?;
-    println!("wrote {} figures into {}", figs.len(), dir.display());
+    info!("wrote {} figures into {}", figs.len(), dir.display());
     Ok(())
 }
 
 /// `granfluid diffusion`.
 pub fn run_diffusion(a: &DiffusionArgs) -> anyhow::Result<()> {
     let files = paper::diffusion::make(&a.results, &a.campaigns)?;
-    println!(
+    info!(
         "wrote {} files into {}",
         files.len(),
         a.results.join("diffusion").display()

@@ -1,5 +1,6 @@
 //! `granfluid simulate` and `granfluid bench`.
 
+use super::{detail, note};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use granfluid::campaign::plan::Task;
@@ -10,18 +11,21 @@ use granfluid::campaign::store::{
 use granfluid::sim::drive::Pairing;
 use granfluid::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
 use granfluid::sim::{
-    Dissipation, KernelKind, Phases, QueueKind, RunSummary, SimParams, StartState, run_phases,
-    run_phases_from,
+    Dissipation, KernelKind, Phase, Phases, QueueKind, RunSummary, SimParams, StartState,
+    run_phases, run_phases_from,
 };
 use granfluid::theory;
 
 /// Options of `granfluid simulate`. Units: m = a = T = 1, times in a√(m/T).
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Number of spheres N (≥ 2; even when driven).
+    /// Number of spheres N: even when driven, and enough for the cubic box of side
+    /// L = (πN/6η)^(1/3) to hold at least 3 cells of side (1+δ)a, i.e. N ≥ 162(1+δ)³η/π ≈ 51.6η
+    /// (N ≥ 6 at η = 0.1, 11 at η = 0.2, 21 at η = 0.4; with the default δ).
     #[arg(long)]
     pub n: usize,
-    /// Volume fraction η, 0 < η < 0.74.
+    /// Volume fraction η, 0 < η < 0.545 (melting; above freezing, 0.494, a warning unless
+    /// --above-freezing).
     #[arg(long)]
     pub eta: f64,
     /// Coefficient of normal restitution ε ∈ [0, 1] for relaxation and production.
@@ -72,6 +76,10 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of a readable summary.
     #[arg(long)]
     pub json: bool,
+    /// Write into a non-empty --out folder: its contents are deleted first (without --force a
+    /// used folder is refused, so old files never sit next to a new run.json).
+    #[arg(long)]
+    pub force: bool,
     /// η above freezing (0.494) is intended: run without the warning about coexistence.
     #[arg(long = "above-freezing")]
     pub above_freezing: bool,
@@ -162,6 +170,82 @@ impl SimulateArgs {
     }
 }
 
+/// Refuses a non-empty output folder, or with `force` empties it.
+fn prepare_out_dir(dir: &std::path::Path, force: bool) -> Result<()> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e.collect::<std::io::Result<Vec<_>>>(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e).with_context(|| format!("reading --out {}", dir.display())),
+    }
+    .with_context(|| format!("reading --out {}", dir.display()))?;
+    if entries.is_empty() {
+        return Ok(());
+    }
+    if !force {
+        bail!(
+            "invalid --out = {}: the folder holds {} entries (e.g. {}); allowed is a new or empty \
+             folder, or add --force to delete its contents first",
+            dir.display(),
+            entries.len(),
+            entries[0].file_name().to_string_lossy()
+        );
+    }
+    for e in entries {
+        let p = e.path();
+        let removed = if e.file_type().is_ok_and(|t| t.is_dir()) {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+        removed.with_context(|| format!("--force: deleting {}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// A progress bar of the phases on a terminal (none with `-q`, `--json` or when stderr is not a
+/// terminal).
+struct Progress {
+    bar: indicatif::ProgressBar,
+    total: f64,
+    before: [f64; 3],
+}
+
+impl Progress {
+    fn new(phases: &Phases) -> Progress {
+        use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+        let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
+        if super::quiet() {
+            bar.set_draw_target(ProgressDrawTarget::hidden());
+        }
+        bar.set_style(
+            ProgressStyle::with_template("[{bar:30}] {msg}, ETA {eta}")
+                .expect("template")
+                .progress_chars("=> "),
+        );
+        Progress {
+            bar,
+            total: (phases.t_eq + phases.t_relax + phases.t_run).max(f64::MIN_POSITIVE),
+            before: [0.0, phases.t_eq, phases.t_eq + phases.t_relax],
+        }
+    }
+
+    fn update(&mut self, phase: Phase, done: f64, total: f64) {
+        let k = match phase {
+            Phase::Equilibration => 0,
+            Phase::Relaxation => 1,
+            Phase::Production => 2,
+        };
+        let t = self.before[k] + done.min(total);
+        self.bar.set_position((1000.0 * t / self.total) as u64);
+        self.bar
+            .set_message(format!("{} t = {done:.0}/{total:.0}", phase.name()));
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
 /// Run one simulation, print its summary and, with --observe, write its run folder: the same
 /// pipeline and format as a campaign's run (`summary.parquet`, one table per observable, and
 /// `run.json` last, which here also records the configuration and the timings).
@@ -175,10 +259,20 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     };
     params.validate().context("invalid simulation parameters")?;
     phases.validate().context("invalid phases")?;
+    detail!(
+        "resolved: {}",
+        serde_json::json!({"params": &params, "phases": &phases})
+    );
     if let Some(w) = granfluid::limits::eta_warning(a.eta).filter(|_| !a.above_freezing) {
         eprintln!("warning: {w}");
     }
     let start = a.start_state(&params)?;
+    let stop = super::signals::cooperative();
+    let mut progress = Progress::new(&phases);
+    let mut hook = |phase: Phase, done: f64, total: f64| {
+        progress.update(phase, done, total);
+        !super::signals::stopped(&stop)
+    };
     if let Some(dt) = a.dump_every {
         if !(dt > 0.0 && dt.is_finite()) {
             bail!("invalid --dump-every = {dt}: allowed range is dump-every > 0");
@@ -193,10 +287,9 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         a.obs.config(a.t_run)?
     };
     if cfg.is_none() && a.dump_every.is_none() {
-        let out = run_phases_from(&params, &phases, start.as_ref(), &mut [], &mut |_, _, _| {
-            true
-        })
-        .context("simulation failed")?;
+        let out = run_phases_from(&params, &phases, start.as_ref(), &mut [], &mut hook);
+        progress.finish();
+        let out = out.context("simulation failed")?;
         if a.json {
             println!("{}", serde_json::to_string_pretty(&out.summary)?);
         } else {
@@ -217,7 +310,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         )
         .context("q shells")?;
         for note in grid.merge_notes() {
-            eprintln!("note: {note}");
+            note!("note: {note}");
         }
     }
     let task = Task {
@@ -248,8 +341,16 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             p
         },
     };
+    prepare_out_dir(&dir, a.force)?;
+    let created = !dir.exists();
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let out = execute_run(&spec, &mut |_, _, _| true).context("simulation failed")?;
+    let out = execute_run(&spec, &mut hook);
+    progress.finish();
+    if out.is_err() && created {
+        // A failed or stopped run leaves no trace: the folder it made is removed (if empty).
+        let _ = std::fs::remove_dir(&dir);
+    }
+    let out = out.context("simulation failed")?;
     let s = &out.summary;
     let observe_s = out.observe_s + out.finish_s;
     let sim_s = (s.wall_s - out.observe_s).max(0.0);

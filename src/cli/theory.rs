@@ -117,7 +117,7 @@ mod tests {
         }
         assert_eq!(v["transport"].as_array().unwrap().len(), 3);
         assert_eq!(v["transport"][1]["theory"], "Dufty et al.");
-        // theory.md §2 example and §3d row (η = 0.2, ε = 0.9).
+        // docs/theory.md §2 example and §3d row (η = 0.2, ε = 0.9).
         assert!((v["c2"].as_f64().unwrap() - 2.8571).abs() < 5e-5);
         assert!((v["transport"][1]["d_t"].as_f64().unwrap() - 2.0099).abs() < 5e-5);
     }
@@ -125,7 +125,7 @@ mod tests {
     #[test]
     fn text_and_table_render() {
         let text = render(&args(Some(0.05), Some(0.8), false, false)).unwrap();
-        assert!(text.contains("c1 (Eq. c1)") && text.contains("Garzó"));
+        assert!(text.contains("paper Eq. (27)") && text.contains("Garzó"));
         let md = render(&args(None, None, false, true)).unwrap();
         assert!(md.contains("| 0.2 | 0.8 | 1.29 |"));
         assert!(
@@ -134,6 +134,26 @@ mod tests {
         let json = render(&args(None, None, true, true)).unwrap();
         let v: serde_json::Value = serde_json::from_str(&json).unwrap();
         assert_eq!(v.as_array().unwrap().len(), 6);
+        // Words a reader can follow: equations by name and number, not by LaTeX labels, and
+        // docs that are in the repository.
+        for out in [&text, &md] {
+            for raw in [
+                "eq:",
+                "Eq. qc",
+                "Eq. c1",
+                "Eq. c2",
+                "S8fit",
+                "(theory.md",
+                " theory.md",
+            ] {
+                assert!(!out.contains(raw), "output cites {raw:?}:\n{out}");
+            }
+        }
+        assert!(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("docs/theory.md")
+                .exists()
+        );
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! Spectra S(q,ω) and C_l(q,ω) from the time correlations, with the paper's convention
-//! (theory.md §5):
+//! (docs/theory.md §5):
 //!
 //!   S(q,ω) = ∫_{−∞}^{∞} dt e^{iωt} F(q,t) = 2 ∫_0^∞ dt cos(ωt) F(q,t)   (no 1/2π),
 //!

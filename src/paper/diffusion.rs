@@ -736,11 +736,12 @@ pub fn make(results: &Path, campaigns: &Path) -> Result<Vec<PathBuf>, PaperError
     }
     for f in super::figures::diffusion::all(&study) {
         let path = root.join("figures").join(format!("{}.png", f.stem));
-        granfluid_plot::render(&f.figure, &path).map_err(|e| PaperError::Plot {
-            stem: f.stem.clone(),
-            source: e,
-        })?;
-        files.push(path);
+        let twins =
+            granfluid_plot::render_twins(&f.figure, &path).map_err(|e| PaperError::Plot {
+                stem: f.stem.clone(),
+                source: e,
+            })?;
+        files.extend(twins);
     }
     let p = root.join("tables.md");
     granfluid_io::write_atomic(&p, tables(&study).as_bytes())?;

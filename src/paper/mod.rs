@@ -26,7 +26,7 @@ pub enum PaperError {
     #[error(transparent)]
     Io(#[from] granfluid_io::IoError),
     /// Drawing a figure.
-    #[error("figure {stem}: {source}")]
+    #[error("figure {stem}")]
     Plot {
         /// The figure.
         stem: String,
@@ -149,6 +149,20 @@ pub fn sources(campaigns: &[Campaign], results: &Path) -> Result<Sources, PaperE
 /// Draw every figure the sources support into `dir`; returns (stem, caption) per figure.
 pub fn draw(src: &Sources, dir: &Path) -> Result<Vec<(String, String)>, PaperError> {
     let mut out = Vec::new();
+    for f in figure_list(src)? {
+        // A PNG for viewing and its SVG twin for publication.
+        let path = dir.join(format!("{}.png", f.stem));
+        granfluid_plot::render_twins(&f.figure, &path).map_err(|e| PaperError::Plot {
+            stem: f.stem.clone(),
+            source: e,
+        })?;
+        out.push((f.stem, f.caption));
+    }
+    Ok(out)
+}
+
+/// Every figure [`draw`] draws from `src`, not yet rendered (tests check their layout).
+pub fn figure_list(src: &Sources) -> Result<Vec<figures::Fig>, PaperError> {
     let mut all = figures::all(src)?;
     if let Some(study) = &src.study {
         all.extend(figures::speed_accuracy(study)?);
@@ -159,15 +173,7 @@ pub fn draw(src: &Sources, dir: &Path) -> Result<Vec<(String, String)>, PaperErr
             ["diffusion_psi", "diffusion_size", "diffusion_eta"].contains(&f.stem.as_str())
         }));
     }
-    for f in all {
-        let path = dir.join(format!("{}.png", f.stem));
-        granfluid_plot::render(&f.figure, &path).map_err(|e| PaperError::Plot {
-            stem: f.stem.clone(),
-            source: e,
-        })?;
-        out.push((f.stem, f.caption));
-    }
-    Ok(out)
+    Ok(all)
 }
 
 /// Figures, tables and report of a paper made of `campaigns`, into `results/name/`.
@@ -186,7 +192,7 @@ pub fn make_paper(
     let figs = draw(&src, &root.join("figures"))?;
     let mut files: Vec<PathBuf> = figs
         .iter()
-        .map(|(s, _)| root.join("figures").join(format!("{s}.png")))
+        .flat_map(|(s, _)| ["png", "svg"].map(|x| root.join("figures").join(format!("{s}.{x}"))))
         .collect();
     files.extend(report::write(&src, &figs, &root)?);
     Ok(files)

@@ -93,7 +93,7 @@ pub fn write(
         md,
         "Vollmayr-Lee, Aspelmeier, Zippelius, reproduced by granfluid from the campaigns below. Units m = a = T = 1. \
          Every ± is one standard error: the jackknife over the independent runs for fitted quantities. \
-         Theory columns are the closed forms of `granfluid theory` (see `../shared/design/theory.md`).\n"
+         Theory columns are the closed forms of `granfluid theory` (see `docs/theory.md`).\n"
     );
     let mut costs = MdTable::new(&["campaign", "N", "runs", "CPU time [s]"]);
     for (name, n, runs, cpu) in &src.costs {
@@ -130,10 +130,10 @@ pub fn write(
 fn qc_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperError> {
     let _ = writeln!(
         md,
-        "## Crossover wave number q_c (Table qcvalues, Eq. qc)\n"
+        "## Crossover wave number q_c (paper Eq. (32) and its table of q_c values)\n"
     );
     let mut t = Twin::new(
-        &["η", "ε", "q_c a (Eq. qc)", "paper"],
+        &["η", "ε", "q_c a (Eq. (32))", "paper"],
         &["eta", "eps", "q_c", "q_c_paper"],
     );
     for &eta in &c.eta {
@@ -169,14 +169,14 @@ fn sound_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperEr
     let _ = writeln!(md, "## Speed of sound (Table cvalues)\n");
     let _ = writeln!(
         md,
-        "Two estimators side by side, against Eqs. (c1) and (c2). **raw**: the paper's, the linear fit \
+        "Two estimators side by side, against the theory's c1 and c2 (paper Eqs. (27) and (29)). **raw**: the paper's, the linear fit \
          ω_max = c q through the origin of the peak of the transformed C_l(q,ω) over q ≤ 1. \
          **fit**: C_l(q,t) fitted in the time domain by the sound pair and the heat mode \
          (`analysis::current_fit`, independent of the lag window once C_l has decayed), c from the \
          q → 0 limit c + b q² of the sound pole ω_s/q (c pole) and of the fitted spectrum's peak \
          ω_max/q (c peak) over the hydrodynamic shells, q ℓ ≤ 0.5 with ℓ the Enskog mean free \
          path (and q ≤ 1; at least 3 shells, otherwise the box is too small and the cell says so). \
-         At ε = 1 the limit is the adiabatic sound speed, Eq. (c2) with Carnahan–Starling. \
+         At ε = 1 the limit is the adiabatic sound speed c2 of paper Eq. (29) with Carnahan–Starling. \
          Jackknife errors over the runs.\n"
     );
     let mut t = Twin::new(
@@ -186,8 +186,8 @@ fn sound_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperEr
             "c raw (ω_max)",
             "c pole (fit)",
             "c peak (fit)",
-            "Eq. c1",
-            "Eq. c2",
+            "c1, Eq. (27)",
+            "c2, Eq. (29)",
             "fit range",
         ],
         &[

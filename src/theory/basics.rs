@@ -1,5 +1,5 @@
 //! Basics of the dense hard-sphere gas: density, Carnahan–Starling contact value, the paper's
-//! equation of state, the Enskog collision frequency and the driving strength (theory.md §0, §6).
+//! equation of state, the Enskog collision frequency and the driving strength (docs/theory.md §0, §6).
 //!
 //! Mass m = 1 and diameter a = 1 throughout; temperatures are passed explicitly where they matter.
 
@@ -67,7 +67,7 @@ pub fn a2_hcs(eps: f64) -> f64 {
 }
 
 /// Haff time t0 of free cooling, T(t) = T0/(1 + t/t0)², with
-/// t0 = 6/[(1 − ε²) ω_E(T0) (1 + 3 a2_HCS/16)] (theory.md §6).
+/// t0 = 6/[(1 − ε²) ω_E(T0) (1 + 3 a2_HCS/16)] (docs/theory.md §6).
 pub fn haff_t0(eta: f64, eps: f64, t0_temperature: f64) -> f64 {
     6.0 / ((1.0 - eps * eps) * omega_e(eta, t0_temperature) * (1.0 + 3.0 * a2_hcs(eps) / 16.0))
 }
@@ -78,7 +78,7 @@ pub fn haff_temperature(eta: f64, eps: f64, t0_temperature: f64, t: f64) -> f64 
     t0_temperature / (1.0 + t / t0).powi(2)
 }
 
-/// Elastic Enskog self-diffusion coefficient D_E = 3/(8 n a² χ) √(T/(π m)) (theory.md §4).
+/// Elastic Enskog self-diffusion coefficient D_E = 3/(8 n a² χ) √(T/(π m)) (docs/theory.md §4).
 pub fn d_enskog(eta: f64, temperature: f64) -> f64 {
     3.0 / (8.0 * number_density(eta) * chi(eta)) * (temperature / PI).sqrt()
 }
@@ -87,7 +87,7 @@ pub fn d_enskog(eta: f64, temperature: f64) -> f64 {
 pub const DIM: f64 = 3.0;
 
 /// Squared isothermal "thermal velocity" v_th² = (1/m)(∂p/∂n)_T of the paper's equation of state
-/// (Sec. V, after Eq. c1), with the FULL density derivative including χ's (theory.md §2):
+/// (Sec. V, after Eq. c1), with the FULL density derivative including χ's (docs/theory.md §2):
 /// v_th² = (T/m){1 + 2(1+ε)[2ηχ + η² dχ/dη]}.
 pub fn v_th2(eta: f64, eps: f64, temperature: f64) -> f64 {
     temperature * (1.0 + 2.0 * (1.0 + eps) * (2.0 * eta * chi(eta) + eta * eta * dchi_deta(eta)))
@@ -99,23 +99,23 @@ pub fn gamma0(eps: f64) -> f64 {
 }
 
 /// Mean dissipation rate of the stationary state, Γ0 = 2 T0 ω_E γ0 = T0 ω_E (1 − ε²)/3
-/// (paper, Sec. V with ν_coll = ω_E; theory.md §0). Equals m ξ0² (driving balances dissipation).
+/// (paper, Sec. V with ν_coll = ω_E; docs/theory.md §0). Equals m ξ0² (driving balances dissipation).
 pub fn dissipation_rate(eta: f64, eps: f64, t0: f64) -> f64 {
     2.0 * t0 * omega_e(eta, t0) * gamma0(eps)
 }
 
-/// Temperature relaxation rate 3Γ0/(2T0) = 3 γ0 ω_E = ω_E (1 − ε²)/2 (theory.md §0): the rate at
+/// Temperature relaxation rate 3Γ0/(2T0) = 3 γ0 ω_E = ω_E (1 − ε²)/2 (docs/theory.md §0): the rate at
 /// which a homogeneous temperature fluctuation relaxes to T0.
 pub fn temperature_relaxation_rate(eta: f64, eps: f64, t0: f64) -> f64 {
     3.0 * gamma0(eps) * omega_e(eta, t0)
 }
 
-/// Dilute elastic shear viscosity (first Sonine), η0 = (5/16) a⁻² √(mT/π) (theory.md §0).
+/// Dilute elastic shear viscosity (first Sonine), η0 = (5/16) a⁻² √(mT/π) (docs/theory.md §0).
 pub fn eta0_dilute(temperature: f64) -> f64 {
     5.0 / 16.0 * (temperature / PI).sqrt()
 }
 
-/// Dilute elastic heat conductivity (first Sonine), κ0 = (75/64) a⁻² √(T/(πm)) (theory.md §0).
+/// Dilute elastic heat conductivity (first Sonine), κ0 = (75/64) a⁻² √(T/(πm)) (docs/theory.md §0).
 pub fn kappa0_dilute(temperature: f64) -> f64 {
     75.0 / 64.0 * (temperature / PI).sqrt()
 }
@@ -130,7 +130,7 @@ mod tests {
 
     #[test]
     fn anchors_of_theory_md_section_0() {
-        // (η, n, χ, dχ/dη, (n/χ)∂χ/∂n, ω_E) printed in theory.md §0, six digits.
+        // (η, n, χ, dχ/dη, (n/χ)∂χ/∂n, ω_E) printed in docs/theory.md §0, six digits.
         let rows = [
             (0.05, 0.095493, 1.137192, 3.007957, 0.132254, 0.769910),
             (0.10, 0.190986, 1.303155, 3.657979, 0.280702, 1.764544),
@@ -151,7 +151,7 @@ mod tests {
 
     #[test]
     fn pressure_and_dissipation_anchors() {
-        // (ε, η, p, Γ0) of theory.md §0.
+        // (ε, η, p, Γ0) of docs/theory.md §0.
         let rows = [
             (0.8, 0.05, 0.115040, 0.092389),
             (0.9, 0.20, 0.892262, 0.301489),
@@ -174,7 +174,7 @@ mod tests {
 
     #[test]
     fn v_th2_and_relaxation_anchors() {
-        // (ε, η, p, v_th², Γ0, 3Γ0/(2T0)) of theory.md §0, six digits.
+        // (ε, η, p, v_th², Γ0, 3Γ0/(2T0)) of docs/theory.md §0, six digits.
         let rows = [
             (0.8, 0.05, 0.115040, 1.436461, 0.092389, 0.138584),
             (0.8, 0.10, 0.280584, 2.069959, 0.211745, 0.317618),

@@ -1,5 +1,5 @@
 //! Crossover wave number q_c between the inelastic and the elastic-like (diffusive) regime of the
-//! temperature fluctuations (paper Eq. eq:qc, theory.md §1).
+//! temperature fluctuations (paper Eq. eq:qc, docs/theory.md §1).
 
 use super::basics::chi;
 use std::f64::consts::PI;

@@ -1,4 +1,4 @@
-//! Self-diffusion coefficient D of a tagged sphere (theory.md §4; the paper's Fig. Dofeta, for
+//! Self-diffusion coefficient D of a tagged sphere (docs/theory.md §4; the paper's Fig. Dofeta, for
 //! which the paper prints no numbers). m = a = 1.
 //!
 //! Three predictions, as labelled in the paper's figure:
@@ -18,26 +18,26 @@ use std::f64::consts::PI;
 
 /// Caveat attached to [`d_garzo`] wherever it is printed.
 pub const GARZO_D_NOTE: &str = "Garzó D: reconstructed form D0·4/[(1+ε)²χ(1+3a2/16)]; the cited \
-Eq. (2.10) could not be read, treat as uncertain (theory.md §4)";
+Eq. (2.10) could not be read, treat as uncertain (docs/theory.md §4)";
 
 /// Caveat attached to [`d_enskog_driven`] wherever it is printed.
 pub const ENSKOG_DRIVEN_NOTE: &str = "Enskog driven D = D_E·2/(1+ε): the project's reading of \
-Eq. (5) of Fiege et al. (theory.md §4)";
+Eq. (5) of Fiege et al. (docs/theory.md §4)";
 
-/// Elastic Enskog self-diffusion D_E = 3/(8 n a² χ) √(T/(πm)) (theory.md §4; same as
+/// Elastic Enskog self-diffusion D_E = 3/(8 n a² χ) √(T/(πm)) (docs/theory.md §4; same as
 /// [`d_enskog`]).
 pub fn d_enskog_elastic(eta: f64, temperature: f64) -> f64 {
     d_enskog(eta, temperature)
 }
 
 /// Enskog self-diffusion of the driven inelastic gas at leading order, D = 3T/[(1+ε) m ω_E]
-/// = D_E · 2/(1+ε) (theory.md §4, see [`ENSKOG_DRIVEN_NOTE`]).
+/// = D_E · 2/(1+ε) (docs/theory.md §4, see [`ENSKOG_DRIVEN_NOTE`]).
 pub fn d_enskog_driven(eta: f64, eps: f64, temperature: f64) -> f64 {
     3.0 * temperature / ((1.0 + eps) * omega_e(eta, temperature))
 }
 
 /// Garzó's self-diffusion, D = D0 · 4/[(1+ε)² χ (1 + 3 a2_HCS/16)] with the dilute
-/// D0 = 3/(8 n a²) √(T/(πm)) (theory.md §4). Uncertain form: see [`GARZO_D_NOTE`].
+/// D0 = 3/(8 n a²) √(T/(πm)) (docs/theory.md §4). Uncertain form: see [`GARZO_D_NOTE`].
 pub fn d_garzo(eta: f64, eps: f64, temperature: f64) -> f64 {
     let d0 = 3.0 / (8.0 * number_density(eta)) * (temperature / PI).sqrt();
     d0 * 4.0 / ((1.0 + eps).powi(2) * chi(eta) * (1.0 + 3.0 * a2_hcs(eps) / 16.0))

@@ -1,5 +1,5 @@
 //! Elastic hard-sphere references of Enskog theory (first Sonine) and the finite-size correction of
-//! the self-diffusion coefficient (theory.md §6). Used by the tests of the engine at ε = 1.
+//! the self-diffusion coefficient (docs/theory.md §6). Used by the tests of the engine at ε = 1.
 
 use super::basics::{chi, eta0_dilute, kappa0_dilute};
 use serde::Serialize;
@@ -17,7 +17,7 @@ pub struct EnskogElastic {
 }
 
 /// Elastic Enskog η_s, ζ_bulk, λ at volume fraction η and temperature T, with bρ = 4η
-/// (theory.md §6; Chapman & Cowling, first approximation).
+/// (docs/theory.md §6; Chapman & Cowling, first approximation).
 pub fn enskog_elastic(eta: f64, temperature: f64) -> EnskogElastic {
     let c = chi(eta);
     let b_rho = 4.0 * eta;

@@ -1,4 +1,4 @@
-//! Linear fluctuating hydrodynamics of the driven granular fluid (paper Sec. V, theory.md §5):
+//! Linear fluctuating hydrodynamics of the driven granular fluid (paper Sec. V, docs/theory.md §5):
 //! the dynamic structure factor S(q,ω), the longitudinal current correlation C_l(q,ω) and the pole
 //! structure (sound pair and heat mode), for given thermal diffusivity D_T and longitudinal
 //! viscosity ν_l. Everything else comes from the paper's equation of state, ω_E, γ0 and ξ0².
@@ -604,7 +604,7 @@ mod tests {
     #[test]
     fn static_structure_enhanced_by_driving() {
         // ε < 1: ∫S dω/(2π) (quadrature, 1e-7) equals the Lyapunov value, exceeds 1/v_th² and
-        // grows as q → 0 (theory.md §5).
+        // grows as q → 0 (docs/theory.md §5).
         let (eta, eps) = (0.1, 0.8);
         let m = model(eta, eps);
         let t = TransportTheory::Dufty.coefficients(eta, eps, 1.0);

@@ -1,4 +1,4 @@
-//! Closed-form kinetic theory and hydrodynamics (`../shared/design/theory.md`).
+//! Closed-form kinetic theory and hydrodynamics (`docs/theory.md`).
 //!
 //! Pure functions, no I/O (the `granfluid theory` command prints them). Units m = a = T0 = 1 and
 //! d = 3; where a temperature matters it is passed explicitly.
@@ -16,7 +16,7 @@
 //! | [`transverse`] | transverse current C_T(q,0), C_T(q,t) for global and local pairs | — (derived in the module) |
 //! | [`tails`] | mode coupling: the tail of ψ(t), the growth of D(t), the finite-box D(L, t) | — (derived in the module) |
 //!
-//! Each labelled theory is its own function; they are not mutually consistent (theory.md, preamble).
+//! Each labelled theory is its own function; they are not mutually consistent (docs/theory.md, preamble).
 
 pub mod basics;
 pub mod crossover;

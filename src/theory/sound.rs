@@ -1,5 +1,5 @@
 //! Sound speeds and sound damping of the driven granular fluid (paper Sec. V, Eqs. c1, c2;
-//! theory.md §2).
+//! docs/theory.md §2).
 
 use super::basics::{DIM, dissipation_rate, n_dlnchi_dn, number_density, pressure, v_th2};
 
@@ -50,7 +50,7 @@ mod tests {
         assert!(agrees(c2(0.05, 0.8, 1.0), 1.5505, 4));
         assert!(agrees(c1(0.2, 0.9, 1.0), 1.4047, 4));
         assert!(agrees(c2(0.2, 0.9, 1.0), 2.8571, 4));
-        // The trap of theory.md §2: with the full χ derivative c1 ≈ 1.37 at η = 0.2, ε = 0.8,
+        // The trap of docs/theory.md §2: with the full χ derivative c1 ≈ 1.37 at η = 0.2, ε = 0.8,
         // not ≈ 1.03.
         assert!((c1(0.2, 0.8, 1.0) - 1.37).abs() < 0.01);
     }

@@ -38,7 +38,7 @@ pub struct TransportRow {
     pub sound_damping: Option<f64>,
 }
 
-/// Self-diffusion predictions (theory.md §4) with their caveats.
+/// Self-diffusion predictions (docs/theory.md §4) with their caveats.
 #[derive(Debug, Clone, Serialize)]
 pub struct DiffusionRow {
     /// Elastic Enskog D_E.

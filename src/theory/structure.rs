@@ -1,9 +1,9 @@
 //! Percus–Yevick static structure factor of elastic hard spheres (Wertheim 1963, Thiele 1963;
-//! theory.md §6). Accurate to about 1 % at η ≤ 0.2; underestimates the first peak by a few % at
+//! docs/theory.md §6). Accurate to about 1 % at η ≤ 0.2; underestimates the first peak by a few % at
 //! η = 0.4. Used by the structure test of the engine.
 
 /// ∫₀¹ r^m j0(x r) dr for m = 2, 3, 5: power series for |x| < 2 (the closed forms cancel
-/// badly at small x), closed forms F2, F3, F5 of theory.md §6 otherwise.
+/// badly at small x), closed forms F2, F3, F5 of docs/theory.md §6 otherwise.
 fn moment(m: u32, x: f64) -> f64 {
     if x.abs() < 2.0 {
         moment_series(m, x)

@@ -1,5 +1,5 @@
 //! Transport coefficients of the granular fluid, one function per labelled theory of the paper's
-//! Table DTnultable (theory.md §3).
+//! Table DTnultable (docs/theory.md §3).
 //!
 //! Common definitions (paper Sec. VI): D_T = 2κ/(d n), ν_l = [2η_s(d−1)/d + ζ_b]/ρ with ρ = m n.
 //! The three theories are NOT mutually consistent (different approximations, driven or undriven
@@ -12,11 +12,11 @@ use std::f64::consts::PI;
 /// The labelled theories of the paper's Table DTnultable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum TransportTheory {
-    /// Brilliantov & Pöschel (BP book Eqs. 20.13, 20.30; ζ_b of Dufty Eq. 32), theory.md §3a.
+    /// Brilliantov & Pöschel (BP book Eqs. 20.13, 20.30; ζ_b of Dufty Eq. 32), docs/theory.md §3a.
     Brilliantov,
-    /// Dufty et al., Physica A 240, 212 (1997), Eqs. 29, 30, 32; theory.md §3b.
+    /// Dufty et al., Physica A 240, 212 (1997), Eqs. 29, 30, 32; docs/theory.md §3b.
     Dufty,
-    /// Garzó et al., Physica A 376, 94 (2007), Eqs. B1, 2.2, 3.8, 2.3, 3.9; theory.md §3c.
+    /// Garzó et al., Physica A 376, 94 (2007), Eqs. B1, 2.2, 3.8, 2.3, 3.9; docs/theory.md §3c.
     Garzo,
 }
 
@@ -87,12 +87,12 @@ pub fn zeta_b_enskog(eta: f64, eps: f64, temperature: f64) -> f64 {
     eta0_dilute(temperature) * kappa_b_star(eta, eps)
 }
 
-/// κ_b* = 128/(5π) η² χ (1+ε), the bulk viscosity in units of η0 (theory.md §3b).
+/// κ_b* = 128/(5π) η² χ (1+ε), the bulk viscosity in units of η0 (docs/theory.md §3b).
 fn kappa_b_star(eta: f64, eps: f64) -> f64 {
     128.0 / (5.0 * PI) * eta * eta * chi(eta) * (1.0 + eps)
 }
 
-/// "Brilliantov et al." (theory.md §3a): first Sonine, a2 = 0, heated dilute gas, density only
+/// "Brilliantov et al." (docs/theory.md §3a): first Sonine, a2 = 0, heated dilute gas, density only
 /// through 1/χ; ζ_b from Dufty Eq. 32:
 /// η_s = 5√(mT/π) / [4(1+ε)(3−ε) χ a²], κ = 75√(T/(πm)) / [2(1+ε)(49−33ε) χ a²].
 pub fn brilliantov(eta: f64, eps: f64, temperature: f64) -> Transport {
@@ -103,7 +103,7 @@ pub fn brilliantov(eta: f64, eps: f64, temperature: f64) -> Transport {
     Transport::from_viscosities(eta, eta_s, kappa, zeta_b_enskog(eta, eps, temperature))
 }
 
-/// "Dufty et al." (theory.md §3b): kinetic-model Enskog structure for the undriven gas. With
+/// "Dufty et al." (docs/theory.md §3b): kinetic-model Enskog structure for the undriven gas. With
 /// ζ* = (5/12) χ (1−ε²) and κ_b* = 128/(5π) η² χ (1+ε):
 /// - η_s/η0 = [1 − (2/5)(1+ε)(1−3ε) η χ][1 + (4/5) η χ (1+ε)]/(χ − ζ*/2) + (3/5) κ_b*
 /// - κ/κ0 = (2/3)[1 + (3/5) η χ (1+ε)²(2ε−1)][1 + (6/5) η χ (1+ε)]/(χ − 2ζ*)
@@ -130,7 +130,7 @@ pub fn dufty(eta: f64, eps: f64, temperature: f64) -> Transport {
     )
 }
 
-/// "Garzó et al." (theory.md §3c): dilute modified-Sonine results for the undriven gas with
+/// "Garzó et al." (docs/theory.md §3c): dilute modified-Sonine results for the undriven gas with
 /// a2 = a2_HCS; η_s and κ carry no χ, only ζ_b depends on density:
 /// - ζ* = (5/12)(1−ε²)(1 + 3a2/16)
 /// - ν_η* = (3−ε)(1+ε)/4 · (1 + 7a2/16), η_s/η0 = 1/(ν_η* − ζ*/2)

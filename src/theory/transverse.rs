@@ -93,7 +93,7 @@ mod tests {
         for q in [0.1, 0.5, 2.0] {
             assert_eq!(ct_static(1.0, xi, 0.5, Pairing::Global, q), 1.0);
         }
-        // η = 0.2, ε = 0.8: ξ0² = 0.571242 (theory.md §0); ν = 0.5.
+        // η = 0.2, ε = 0.8: ξ0² = 0.571242 (docs/theory.md §0); ν = 0.5.
         let xi = xi0_sq(0.2, 0.8, 1.0);
         let ex = ct_static(1.0, xi, 0.5, Pairing::Global, 0.2) - 1.0;
         assert!((ex - 0.571242 / (2.0 * 0.5 * 0.04)).abs() < 1e-4, "{ex}");

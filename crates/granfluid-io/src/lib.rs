@@ -33,7 +33,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum IoError {
     /// File-system error, with the path involved.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Fs {
         /// File or folder.
         path: PathBuf,

@@ -2,6 +2,7 @@
 //! spectrum C_l(q,ω) and the peak position ω_max(q) that gives the speed of sound, from the
 //! collective campaign's `fqt`, `cl`, `clw` and derived `omega_max`, `c`.
 
+use super::units;
 use super::{
     Fig, Part, eta_eps, has, line, nearest, of_omega, of_t, or_first, over_q, panel, point, points,
     series, shells, style_of, with_err,
@@ -51,9 +52,9 @@ fn fqt(c: &Part) -> Result<Option<Fig>, PaperError> {
     let title = format!("F(q,t), η = {eta}, ε = {eps}");
     let p = panel(
         title,
-        Axis::lin("t"),
+        Axis::lin(units::T),
         Axis::lin("F(q, t)"),
-        LegendPos::UpperRight,
+        LegendPos::Auto,
         sv,
     );
     let caption = format!(
@@ -80,9 +81,9 @@ fn clt(c: &Part) -> Result<Option<Fig>, PaperError> {
     let title = format!("Longitudinal current correlation, q ≈ {qn:.2}");
     let main = panel(
         title,
-        Axis::lin("t"),
-        Axis::lin("C_l(q, t)"),
-        LegendPos::LowerLeft,
+        Axis::lin(units::T),
+        Axis::lin("C_l(q, t) [T/m]"),
+        LegendPos::Auto,
         sv,
     );
     let (eta, eps) = point(c, 0.1, 0.9);
@@ -93,9 +94,9 @@ fn clt(c: &Part) -> Result<Option<Fig>, PaperError> {
     }
     let inset = panel(
         eta_eps(eta, eps),
-        Axis::lin("t"),
-        Axis::lin("C_l"),
-        LegendPos::UpperRight,
+        Axis::lin(units::T),
+        Axis::lin("C_l [T/m]"),
+        LegendPos::Auto,
         sv,
     );
     let styles: Vec<String> = c
@@ -114,7 +115,7 @@ fn clt(c: &Part) -> Result<Option<Fig>, PaperError> {
         c.n
     );
     Ok(Some(
-        Fig::single("Clt", caption, main).inset((0.5, 0.03, 0.48, 0.42), inset),
+        Fig::single("Clt", caption, main).inset((0.48, 0.42), inset),
     ))
 }
 
@@ -131,9 +132,9 @@ fn clomega(c: &Part) -> Result<Option<Fig>, PaperError> {
     let title = format!("C_l(q, ω), η = {eta}, ε = {eps}");
     let p = panel(
         title,
-        Axis::lin("ω"),
-        Axis::lin("C_l(q, ω)"),
-        LegendPos::UpperRight,
+        Axis::lin(units::OMEGA),
+        Axis::lin("C_l(q, ω) [a√(T/m)]"),
+        LegendPos::Auto,
         sv,
     );
     let caption = format!(
@@ -164,9 +165,9 @@ fn omegamax(c: &Part) -> Result<Option<Fig>, PaperError> {
             sv.push(line(label, q, |q| r.est.value * q, Style::Dashed, ci));
         }
     }
-    let (x, y) = (Axis::lin("q"), Axis::lin("ω_max"));
+    let (x, y) = (Axis::lin(units::Q), Axis::lin("ω_{max} [√(T/m)/a]"));
     let title = format!("Peak of C_l(q, ω), ε = {eps_main}");
-    let main = panel(title, x.clone(), y.clone(), LegendPos::UpperLeft, sv);
+    let main = panel(title, x.clone(), y.clone(), LegendPos::Auto, sv);
     let mut sv = Vec::new();
     for (ci, eta, eps) in points(c).filter(|&(_, _, eps)| eps == 0.8 || eps == 0.9) {
         let style = if eps == 0.9 {
@@ -187,7 +188,7 @@ fn omegamax(c: &Part) -> Result<Option<Fig>, PaperError> {
     let inset = panel("ε = 0.9 solid, 0.8 dash-dot", x, y, LegendPos::None, sv);
     Ok(Some(Fig {
         caption: caption + "; inset: ε = 0.9 (solid) against ε = 0.8 (dash-dotted).",
-        ..fig.inset((0.6, 0.64, 0.38, 0.32), inset)
+        ..fig.inset((0.38, 0.32), inset)
     }))
 }
 
@@ -246,12 +247,12 @@ fn crossover(c: &Part) -> Result<Option<Fig>, PaperError> {
     }
     sv.push(line("c2", vec![0.0, x_hi], |_| 1.0, Style::DashDot, 0));
     let main = panel(
-        "Sound speed c(q) = ω_s/q over c2".to_string(),
+        "Sound speed c(q) = ω_s/q over c_2".to_string(),
         Axis::lin("q / q_c"),
-        Axis::lin("c(q) / c2"),
-        LegendPos::LowerRight,
+        Axis::lin("c(q) / c_2"),
+        LegendPos::Auto,
         sv,
     );
-    let caption = "Speed of sound c(q) = ω_s/q from the time-domain mode fit of C_l(q,t) (symbols, jackknife errors) over the adiabatic c2 of Eq. (c2), against q/q_c of Eq. (qc), for every driven state point at a·q ≤ 1 (ε = 0.9 joined, ε = 0.8 filled circles); dashed: c1/c2 of Eq. (c1), the isothermal limit expected for q ≪ q_c; dash-dotted: 1.".to_string();
+    let caption = "Speed of sound c(q) = ω_s/q from the time-domain mode fit of C_l(q,t) (symbols, jackknife errors) over the adiabatic sound speed c2 of the paper's Eq. (29), against q/q_c with the crossover wave number q_c of Eq. (32), for every driven state point at a·q ≤ 1 (ε = 0.9 joined, ε = 0.8 filled circles); dashed: c1/c2 with c1 of Eq. (27), the isothermal limit expected for q ≪ q_c; dash-dotted: 1.".to_string();
     Ok(Some(Fig::single("soundcrossover", caption, main)))
 }

@@ -3,6 +3,7 @@
 //! with error bars are data (jackknife or standard error over runs); lines are the closed forms
 //! and the mode-coupling predictions of [`crate::theory::tails`] (no fitted parameter).
 
+use super::units;
 use super::{Fig, line, log_grid, panel, with_err};
 use crate::paper::data::XY;
 use crate::paper::diffusion::{Case, Study, local_slope, running_integral, secant_box_term};
@@ -69,7 +70,7 @@ pub fn psi_tail(study: &Study) -> Option<Fig> {
         ));
     }
     // Guides through ψ = 0.01 at t = 2.
-    for (k, (p, name)) in [(0.5, "t^−1/2"), (1.0, "t^−1"), (1.5, "t^−3/2")]
+    for (k, (p, name)) in [(0.5, "t^{−1/2}"), (1.0, "t^{−1}"), (1.5, "t^{−3/2}")]
         .iter()
         .enumerate()
     {
@@ -83,9 +84,9 @@ pub fn psi_tail(study: &Study) -> Option<Fig> {
     }
     let p = panel(
         "velocity autocorrelation, η = 0.2, N = 16000",
-        Axis::log("t"),
-        Axis::log("ψ(t)/T"),
-        LegendPos::LowerLeft,
+        Axis::log(units::T),
+        Axis::log("m ψ(t)/T"),
+        LegendPos::Auto,
         sv,
     );
     Some(Fig::single(
@@ -140,9 +141,9 @@ pub fn d_of_t(study: &Study) -> Option<Fig> {
     }
     let p = panel(
         "local slope of the MSD, η = 0.2, N = 16000",
-        Axis::log("t"),
-        Axis::lin("D(t) = d⟨Δr²⟩/6dt"),
-        LegendPos::UpperLeft,
+        Axis::log(units::T),
+        Axis::lin("D(t) = d⟨Δr²⟩/6dt [a√(T/m)]"),
+        LegendPos::Auto,
         sv,
     );
     Some(Fig::single(
@@ -201,9 +202,9 @@ pub fn ct_static(study: &Study) -> Option<Fig> {
         }
         panels.push(panel(
             format!("η = {eta}, ε = 0.8, N = 16000"),
-            Axis::log("q"),
-            Axis::log("C_T(q,0)/T"),
-            LegendPos::UpperRight,
+            Axis::log(units::Q),
+            Axis::log("m C_T(q, 0)/T"),
+            LegendPos::Auto,
             sv,
         ));
     }
@@ -292,8 +293,8 @@ pub fn d_vs_n(study: &Study) -> Option<Fig> {
     let p = panel(
         "D at the fixed window t = [3.75, 20], η = 0.2",
         Axis::log("N"),
-        Axis::lin("D_secant"),
-        LegendPos::UpperLeft,
+        Axis::lin("D_{secant} [a√(T/m)]"),
+        LegendPos::Auto,
         sv,
     );
     Some(Fig::single(
@@ -359,8 +360,8 @@ pub fn d_vs_eta(study: &Study) -> Option<Fig> {
     let p = panel(
         "D against η, N = 16000",
         Axis::lin("η"),
-        Axis::log("D_secant"),
-        LegendPos::UpperRight,
+        Axis::log("D_{secant} [a√(T/m)]"),
+        LegendPos::Auto,
         sv,
     );
     Some(Fig::single(

@@ -3,6 +3,7 @@
 //! ν_l(q) against the crossover q_c, from the collective campaign's `sqw` and derived `D_T`,
 //! `nu_l`.
 
+use super::units;
 use super::{
     Fig, Part, eta_eps, has, lin_grid, line, nearest, of_omega, over_q, panel, points, shells,
     with_err,
@@ -90,7 +91,7 @@ fn sqw_fit(c: &Part, (eta, eps, lo, hi, stem): SqwFig) -> Result<Option<Fig>, Pa
     let columns = panels.len().min(2);
     let shells_list: Vec<String> = qs.iter().map(|q| format!("{q}")).collect();
     let caption = format!(
-        "S(q,ω) at η = {eta}, ε = {eps}, q = {lo}–{hi} (available shells {}): simulation (unwindowed transform of F(q,t), standard errors over runs) and the fit of Eqs. (S8fitnumerator, S8fitdenominator) with D_T, ν_l free.",
+        "S(q,ω) at η = {eta}, ε = {eps}, q = {lo}–{hi} (available shells {}): simulation (unwindowed transform of F(q,t), standard errors over runs) and the fit of fluctuating hydrodynamics, paper Eqs. (33)-(34), with D_T, ν_l free.",
         shells_list.join(", ")
     );
     Ok(Some(Fig::grid(stem, caption, panels, columns)))
@@ -124,9 +125,9 @@ fn sqw_panel(
     let title = format!("q = {qm:.2}");
     let p = panel(
         title,
-        Axis::lin("ω"),
-        Axis::lin("S(q, ω)"),
-        LegendPos::UpperRight,
+        Axis::lin(units::OMEGA),
+        Axis::lin("S(q, ω) [a√(m/T)]"),
+        LegendPos::Auto,
         sv,
     );
     Panel { note, ..p }
@@ -161,10 +162,21 @@ fn transport_of_q(c: &Part, quantity: &str, stem: &str) -> Result<Option<Fig>, P
         })
         .collect();
     let title = format!("{sym}(q) from the S(q,ω) fits");
-    let x = Axis::log("q").range(0.1, 4.0);
-    let p = panel(title, x, Axis::log(sym), LegendPos::UpperRight, sv);
-    let caption = format!(
-        "{sym}(q) from the fits to S(q,ω) (jackknife errors) for all η (colour) and ε = 0.8 (filled, joined), 0.9 (filled), 1.0 (open); the arrows mark q_c(η, ε) of Eq. (qc), labelled with ε."
+    let x = Axis::log(units::Q).range(0.1, 4.0);
+    let p = panel(
+        title,
+        x,
+        Axis::log(format!("{sym}(q) [a√(T/m)]")),
+        LegendPos::Auto,
+        sv,
     );
-    Ok(Some(Fig::single(stem, caption, Panel { arrows, ..p })))
+    let caption = format!(
+        "{sym}(q) from the fits to S(q,ω) (jackknife errors) for all η (colour) and ε = 0.8 (filled, joined), 0.9 (filled), 1.0 (open); the arrows mark the crossover wave number q_c(η, ε) of paper Eq. (32), labelled with ε."
+    );
+    let note = Some("arrows: crossover wave number q_c(η, ε),\nlabelled with ε".to_string());
+    Ok(Some(Fig::single(
+        stem,
+        caption,
+        Panel { arrows, note, ..p },
+    )))
 }

@@ -21,6 +21,18 @@ mod selfpart;
 mod speed;
 mod steady;
 
+/// Axis labels with their units. granfluid's units are m = a = k_B T = 1 (the driven steady
+/// state holds T = 1), so times are in a√(m/T), wave numbers in 1/a and frequencies in
+/// √(T/m)/a. `_x`, `_{…}` and `^{…}` in labels are drawn as sub- and superscripts.
+mod units {
+    /// Time.
+    pub const T: &str = "t [a√(m/T)]";
+    /// Wave number.
+    pub const Q: &str = "q [1/a]";
+    /// Angular frequency.
+    pub const OMEGA: &str = "ω [√(T/m)/a]";
+}
+
 pub use speed::speed_accuracy;
 
 use super::data::{Derived, Tab, XY};
@@ -106,14 +118,10 @@ impl Fig {
         }
     }
 
-    /// The same figure with `content` drawn inside its first panel at `rect` (`(x0, y0, w, h)`
-    /// as fractions of the plotting area, origin top-left).
-    fn inset(mut self, rect: (f64, f64, f64, f64), content: Panel) -> Fig {
-        self.figure.inset = Some(Inset {
-            panel: 0,
-            rect,
-            content,
-        });
+    /// The same figure with `content` drawn inside its first panel, `w` × `h` (fractions of the
+    /// plotting area), placed where it hides no data, legend or note.
+    fn inset(mut self, (w, h): (f64, f64), content: Panel) -> Fig {
+        self.figure.inset = Some(Inset::auto(0, w, h, content));
         self
     }
 }

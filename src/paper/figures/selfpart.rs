@@ -2,6 +2,7 @@
 //! approximation, the self-diffusion constant D(η) and time–density superposition, from the
 //! self campaign's `msd`, `fs` and derived `tau`, `D`.
 
+use super::units;
 use super::{
     Fig, Part, eta_eps, has, lin_grid, line, log_grid, of_t, or_first, over_eta, panel, point,
     points, rows_xy, series, shells, style_of, with_err, with_n,
@@ -41,7 +42,7 @@ fn of_lag(msd: &Tab, value: &str, eta: f64, eps: f64) -> Result<XY, PaperError> 
 
 /// The F_incoh axis of Figs. fsqt, Gaussian and superpos.
 fn f_incoh_axis() -> Axis {
-    Axis::lin("F_incoh(q, t)").range(0.0, 1.02)
+    Axis::lin("F_{incoh}(q, t)").range(0.0, 1.02)
 }
 
 /// Fig. fsqt: the incoherent scattering function F_incoh(q,t) (Eq. fqtdef) at the main q, for
@@ -61,9 +62,9 @@ fn fsqt(s: &Part) -> Result<Option<Fig>, PaperError> {
     let title = format!("Incoherent scattering function, q = {qn:.2}");
     let p = panel(
         title,
-        Axis::log("t"),
+        Axis::log(units::T),
         f_incoh_axis(),
-        LegendPos::UpperRight,
+        LegendPos::Auto,
         sv,
     );
     let caption = format!(
@@ -98,8 +99,8 @@ fn tau(s: &Part) -> Result<Option<Fig>, PaperError> {
         let p = panel(
             title,
             Axis::lin("η"),
-            Axis::log("τ"),
-            LegendPos::UpperLeft,
+            Axis::log("τ [a√(m/T)]"),
+            LegendPos::Auto,
             sv,
         );
         panels.push(with_n(p, s));
@@ -134,9 +135,9 @@ fn msd_eps08(s: &Part) -> Result<Option<Fig>, PaperError> {
     let title = format!("Mean-square displacement, ε = {eps}");
     let p = panel(
         title,
-        Axis::log("t"),
-        Axis::log("⟨Δr²(t)⟩"),
-        LegendPos::LowerRight,
+        Axis::log(units::T),
+        Axis::log("⟨Δr²(t)⟩ [a²]"),
+        LegendPos::Auto,
         sv,
     );
     let caption = format!(
@@ -178,9 +179,9 @@ fn gaussian(s: &Part) -> Result<Option<Fig>, PaperError> {
     let title = format!("Gaussian approximation, η = {eta}, ε = {eps}");
     let main = panel(
         title,
-        Axis::log("t"),
+        Axis::log(units::T),
         f_incoh_axis(),
-        LegendPos::LowerLeft,
+        LegendPos::Auto,
         sv,
     );
     let a2 = vec![with_err(
@@ -190,9 +191,9 @@ fn gaussian(s: &Part) -> Result<Option<Fig>, PaperError> {
         6,
     )];
     let inset = panel(
-        "α2(t)",
-        Axis::log("t"),
-        Axis::lin("α2"),
+        "α_2(t)",
+        Axis::log(units::T),
+        Axis::lin("α_2"),
         LegendPos::None,
         a2,
     );
@@ -205,7 +206,7 @@ fn gaussian(s: &Part) -> Result<Option<Fig>, PaperError> {
         s.n
     );
     Ok(Some(
-        Fig::single("Gaussian", caption, main).inset((0.7, 0.03, 0.28, 0.28), inset),
+        Fig::single("Gaussian", caption, main).inset((0.28, 0.28), inset),
     ))
 }
 
@@ -245,12 +246,12 @@ fn d_of_eta(s: &Part) -> Result<Option<Fig>, PaperError> {
         sv.push(theory("Enskog", d_enskog_driven, Style::Dashed));
         sv.push(theory("Garzó", d_garzo, Style::DashDot));
     }
-    let (x, y) = (Axis::lin("η"), Axis::log("D"));
+    let (x, y) = (Axis::lin("η"), Axis::log("D [a√(T/m)]"));
     let main = panel(
         "Self-diffusion constant",
         x.clone(),
         y.clone(),
-        LegendPos::LowerLeft,
+        LegendPos::Auto,
         sv,
     );
     let caption = format!(
@@ -271,7 +272,7 @@ fn d_of_eta(s: &Part) -> Result<Option<Fig>, PaperError> {
         line("", fine, |h| d_enskog_elastic(h, 1.0), Style::Dashed, 2),
     ];
     let inset = panel("ε = 1", x, y, LegendPos::None, elastic);
-    Ok(Some(fig.inset((0.45, 0.04, 0.52, 0.45), inset)))
+    Ok(Some(fig.inset((0.42, 0.36), inset)))
 }
 
 /// Fig. superpos: time–density superposition, F_incoh(q, t/τ) at the main q and ε = 0.9 for every
@@ -298,7 +299,7 @@ fn superpos(s: &Part) -> Result<Option<Fig>, PaperError> {
         title,
         Axis::log("t / τ"),
         f_incoh_axis(),
-        LegendPos::LowerLeft,
+        LegendPos::Auto,
         sv,
     );
     let caption = format!(

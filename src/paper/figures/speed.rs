@@ -40,7 +40,7 @@ pub fn speed_accuracy(study: &Tab) -> Result<Option<Fig>, PaperError> {
             let x = rows.iter().map(|&i| cpu[i]).collect();
             let y = rows.iter().map(|&i| rel[i]).collect();
             sv.push(Series::new(
-                format!("vary {ax}"),
+                format!("vary {}", if ax == "t_run" { "t_{run}" } else { ax }),
                 x,
                 y,
                 Style::LinePoints,
@@ -51,7 +51,7 @@ pub fn speed_accuracy(study: &Tab) -> Result<Option<Fig>, PaperError> {
         if let Some(&i) = along("runs").first() {
             let ideal = |c: f64| rel[i] * (cpu[i] / c).sqrt();
             sv.push(line(
-                "∝ CPU^(−1/2)",
+                "∝ CPU^{−1/2}",
                 log_grid(cpu[i], 21),
                 ideal,
                 Style::Dashed,
@@ -59,7 +59,7 @@ pub fn speed_accuracy(study: &Tab) -> Result<Option<Fig>, PaperError> {
             ));
         }
         let (x, y) = (Axis::log("CPU time [s]"), Axis::log("relative error"));
-        panels.push(panel(q.clone(), x, y, LegendPos::UpperRight, sv));
+        panels.push(panel(q.clone(), x, y, LegendPos::Auto, sv));
     }
     if panels.is_empty() {
         return Ok(None);

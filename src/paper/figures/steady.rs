@@ -74,7 +74,7 @@ pub(super) fn timeseries(s: &Part) -> Result<Option<Fig>, PaperError> {
             ci,
         ));
     }
-    let x = || Axis::lin("time since the start of the run, t / τ");
+    let x = || Axis::lin("time since the start of the run, t [a√(m/T)]");
     let caption = format!(
         "Steady state of campaign `{}` (N = {}): granular temperature T and compressibility \
          factor Z at every synchronisation point, mean ± standard error over the runs; \
@@ -90,14 +90,14 @@ pub(super) fn timeseries(s: &Part) -> Result<Option<Fig>, PaperError> {
                 "Temperature",
                 x(),
                 Axis::lin("T / T₀"),
-                LegendPos::LowerRight,
+                LegendPos::Auto,
                 sv_t,
             ),
             panel(
                 "Compressibility factor",
                 x(),
                 Axis::lin("Z = pV / (N k_B T)"),
-                LegendPos::LowerRight,
+                LegendPos::Auto,
                 sv_z,
             ),
         ],

@@ -1,0 +1,268 @@
+//! The command line as a user meets it: messages of bad input, used folders, verbosity, JSON
+//! status and the exit code 130 of a signal (the ecosystem issue's command-line cases).
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn granfluid(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_granfluid"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("granfluid runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+const SMALL_RUN: &[&str] = &[
+    "simulate",
+    "--n",
+    "108",
+    "--eta",
+    "0.2",
+    "--eps",
+    "0.9",
+    "--t-eq",
+    "1",
+    "--t-relax",
+    "1",
+    "--t-run",
+    "2",
+    "--observe",
+    "msd",
+];
+
+fn campaign_text(name: &str, t_run: f64, runs: u32) -> String {
+    format!(
+        "name = \"{name}\"\nseed = 3\nn = 108\nruns = {runs}\neta = [0.2]\neps = [0.9]\n\
+         [phases]\nt_eq = 1.0\nt_relax = 1.0\nt_run = {t_run}\n\
+         [observe]\nobservables = [\"msd\"]\n"
+    )
+}
+
+#[test]
+fn a_used_output_folder_is_refused_unless_forced() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("old.parquet"), b"old").unwrap();
+    let mut args = SMALL_RUN.to_vec();
+    args.extend(["--out", "out"]);
+    let o = granfluid(&args, tmp.path());
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("invalid --out = out") && e.contains("old.parquet") && e.contains("--force"),
+        "{e}"
+    );
+    assert!(
+        out.join("old.parquet").exists(),
+        "refusal must not touch the folder"
+    );
+    args.push("--force");
+    let o = granfluid(&args, tmp.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        !out.join("old.parquet").exists(),
+        "--force clears the folder"
+    );
+    assert!(out.join("run.json").exists() && out.join("msd.parquet").exists());
+}
+
+#[test]
+fn an_os_error_is_printed_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = granfluid(&["campaign", "run", "missing.toml"], tmp.path());
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("missing.toml"), "{e}");
+    let os = "No such file or directory";
+    assert_eq!(e.matches(os).count(), 1, "OS message repeated: {e}");
+}
+
+#[test]
+fn a_changed_campaign_names_the_keys_that_differ() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("c.toml"), campaign_text("chg", 2.0, 1)).unwrap();
+    let o = granfluid(&["-q", "campaign", "run", "c.toml"], tmp.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(tmp.path().join("c.toml"), campaign_text("chg", 3.0, 1)).unwrap();
+    let o = granfluid(&["campaign", "run", "c.toml"], tmp.path());
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("phases.t_run: 2.0 in the results folder, 3.0 in the file"),
+        "{e}"
+    );
+    assert!(
+        !e.contains("Phases {"),
+        "Rust debug text in the message: {e}"
+    );
+}
+
+#[test]
+fn reducing_nothing_is_refused_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("c.toml"), campaign_text("none", 2.0, 2)).unwrap();
+    for cmd in ["reduce", "tables"] {
+        let o = granfluid(&["campaign", cmd, "c.toml"], tmp.path());
+        assert_eq!(o.status.code(), Some(1), "{cmd}: {}", stdout(&o));
+        assert!(stderr(&o).contains("no complete run"), "{}", stderr(&o));
+        assert!(!tmp.path().join("results/none/ensemble").exists());
+        assert!(!tmp.path().join("results/none/tables").exists());
+    }
+}
+
+#[test]
+fn status_json_and_verbosity() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("c.toml"), campaign_text("st", 2.0, 2)).unwrap();
+    let o = granfluid(&["campaign", "status", "c.toml", "--json"], tmp.path());
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("status --json is JSON");
+    assert_eq!(v["points"][0]["runs_done"], 0);
+    assert_eq!(v["points"][0]["runs_total"], 2);
+    assert!(
+        v["points"][0]["cpu_left_s"].is_null(),
+        "unknown estimate is null: {v}"
+    );
+
+    // -v prints one line per finished run; -q prints no list of written files.
+    let o = granfluid(
+        &["-v", "campaign", "run", "c.toml", "--jobs", "1"],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert_eq!(e.matches("eta0.2/eps0.9/run").count(), 2, "{e}");
+    let o = granfluid(&["campaign", "reduce", "c.toml"], tmp.path());
+    assert!(stdout(&o).contains("wrote "));
+    let o = granfluid(&["-q", "campaign", "reduce", "c.toml"], tmp.path());
+    assert!(o.status.success());
+    assert_eq!(stdout(&o), "", "-q prints nothing on success");
+
+    let o = granfluid(&["campaign", "status", "c.toml", "--json"], tmp.path());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["points"][0]["runs_done"], 2);
+    assert!(v["points"][0]["cpu_used_s"].as_f64().unwrap() > 0.0);
+}
+
+/// SIGINT or SIGTERM to `simulate`: it stops at its next synchronisation point, writes no run
+/// folder, and exits with 130. The run is sized to take minutes, so the signal (after 1 s)
+/// always arrives during it, on any machine.
+#[cfg(unix)]
+#[test]
+fn a_signal_stops_simulate_with_130_and_no_files() {
+    for signal in ["INT", "TERM"] {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_granfluid"))
+            .args([
+                "simulate",
+                "--n",
+                "4000",
+                "--eta",
+                "0.3",
+                "--eps",
+                "0.9",
+                "--t-eq",
+                "100",
+                "--t-relax",
+                "100",
+                "--t-run",
+                "10000",
+                "--observe",
+                "msd",
+                "--out",
+                "out",
+            ])
+            .current_dir(tmp.path())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_secs(1));
+        let t0 = Instant::now();
+        let ok = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(130), "SIG{signal}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "stop took {:?}",
+            t0.elapsed()
+        );
+        let out = tmp.path().join("out");
+        assert!(!out.exists(), "SIG{signal}: a stopped run leaves no folder");
+    }
+}
+
+/// SIGINT to `campaign run` once the first run is on disk: exit 130, and the next `campaign
+/// run` finishes the campaign without redoing the runs that were complete.
+#[cfg(unix)]
+#[test]
+fn a_signal_stops_a_campaign_with_130_and_it_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Runs of ≈ 0.5 s each (N = 2000, 10 time units), one worker: the signal comes while runs
+    // remain.
+    let text = "name = \"sig\"\nseed = 5\nn = 2000\nruns = 12\neta = [0.2]\neps = [0.9]\n\
+                [phases]\nt_eq = 2.0\nt_relax = 2.0\nt_run = 10.0\n";
+    std::fs::write(tmp.path().join("c.toml"), text).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_granfluid"))
+        .args([
+            "campaign",
+            "run",
+            "c.toml",
+            "--jobs",
+            "1",
+            "--progress",
+            "never",
+        ])
+        .current_dir(tmp.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let runs = tmp.path().join("results/sig/runs/eta0.2/eps0.9");
+    let done = || -> usize {
+        (0..12)
+            .filter(|k| runs.join(format!("run{k:04}/run.json")).exists())
+            .count()
+    };
+    let t0 = Instant::now();
+    while done() == 0 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "first run never finished"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "campaign ended early");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    let done = done();
+    if done < 12 {
+        assert_eq!(status.code(), Some(130));
+    }
+    let o = granfluid(
+        &["campaign", "run", "c.toml", "--progress", "never"],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = stdout(&o);
+    assert!(
+        s.contains(&format!("{done} already complete")),
+        "resume redid complete runs: {s}"
+    );
+}
