@@ -132,9 +132,11 @@ fn committed_paper_figures_hide_no_data() {
     let results = root.join("results");
     let mut src = granfluid::paper::sources(&camps, &results).unwrap();
     let study = granfluid::paper::diffusion::load(&results, &root.join("campaigns")).unwrap();
+    // Every figure of `granfluid diffusion` too (the paper shows three of them).
+    let mut figs = granfluid::paper::figures::diffusion::all(&study);
     src.diffusion = Some(study).filter(|d| !d.cases.is_empty());
-    let figs = granfluid::paper::figure_list(&src).unwrap();
-    assert!(figs.len() >= 17, "only {} figures", figs.len());
+    figs.extend(granfluid::paper::figure_list(&src).unwrap());
+    assert!(figs.len() >= 20, "only {} figures", figs.len());
     let mut hidden = Vec::new();
     for f in &figs {
         let layout = granfluid_plot::layout(&f.figure).unwrap();

@@ -314,10 +314,10 @@ pub enum PlotError {
     #[error("drawing failed: {0}")]
     Draw(String),
     /// PNG encoding failed.
-    #[error("PNG encoding failed: {0}")]
+    #[error("PNG encoding failed")]
     Encode(#[from] png::EncodingError),
     /// Writing the file failed.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// File or folder that could not be written.
         path: PathBuf,
