@@ -142,12 +142,16 @@ pub const T0: Limit = limit("t0", "T", Open(0.0), Unbounded);
 pub const F_DR: Limit = limit("f_dr", "1/(a√(m/T))", Open(0.0), Unbounded);
 /// Driving strength ξ0².
 pub const XI0_SQ: Limit = limit("xi0_sq", "T/(m·a√(m/T))", Closed(0.0), Unbounded);
+/// The longest phase, 10⁹ time units: at the slowest rate of the paper's states (≈ 0.8
+/// collisions per particle per time unit at η = 0.05) that is ≈ 10⁹ collisions per particle, years
+/// of CPU for any N; beyond it lag and origin counts no longer fit the integer types.
+pub const MAX_DURATION: f64 = 1e9;
 /// Duration of the elastic equilibration.
-pub const T_EQ: Limit = limit("t_eq", "a√(m/T)", Closed(0.0), Unbounded);
+pub const T_EQ: Limit = limit("t_eq", "a√(m/T)", Closed(0.0), Closed(MAX_DURATION));
 /// Duration of the relaxation at ε with driving.
-pub const T_RELAX: Limit = limit("t_relax", "a√(m/T)", Closed(0.0), Unbounded);
+pub const T_RELAX: Limit = limit("t_relax", "a√(m/T)", Closed(0.0), Closed(MAX_DURATION));
 /// Duration of production.
-pub const T_RUN: Limit = limit("t_run", "a√(m/T)", Open(0.0), Unbounded);
+pub const T_RUN: Limit = limit("t_run", "a√(m/T)", Open(0.0), Closed(MAX_DURATION));
 /// A requested wave number |q| of the correlators. The first peak of S(q) lies at q ≈ 2π/a
 /// (6.5–7); beyond q = 40, six times that, S(q) = 1 to better than 1 % and F(q,t) decays within
 /// the free-flight time 1/q, so larger q carry no structure and only cost: their shells hold
@@ -176,8 +180,8 @@ mod tests {
         assert_eq!(ETA.range(), "0 < eta < 0.545");
         assert_eq!(ETA_THEORY.range(), "0 < eta < 0.74");
         assert_eq!(EPS.range(), "0 ≤ eps ≤ 1");
-        assert_eq!(T_EQ.range(), "t_eq ≥ 0");
-        assert_eq!(T_RUN.range(), "t_run > 0");
+        assert_eq!(T_EQ.range(), "0 ≤ t_eq ≤ 1000000000");
+        assert_eq!(T_RUN.range(), "0 < t_run ≤ 1000000000");
         assert_eq!(N.range(), "2 ≤ n ≤ 100000000");
     }
 
@@ -186,7 +190,7 @@ mod tests {
         assert!(EPS.contains(0.0) && EPS.contains(1.0) && !EPS.contains(1.0 + 1e-15));
         assert!(!ETA.contains(0.0) && ETA.contains(1e-9) && !ETA.contains(0.545));
         assert!(ETA.contains(0.5) && eta_warning(0.5).is_some() && eta_warning(0.49).is_none());
-        assert!(!T_RUN.contains(0.0) && T_RUN.contains(1e300));
+        assert!(!T_RUN.contains(0.0) && T_RUN.contains(MAX_DURATION) && !T_RUN.contains(1.01e9));
         for l in ALL {
             assert!(
                 !l.contains(f64::NAN) && !l.contains(f64::INFINITY),

@@ -51,15 +51,16 @@ fn campaign_text(name: &str, t_run: f64, runs: u32) -> String {
 fn a_used_output_folder_is_refused_unless_forced() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
-    std::fs::create_dir(&out).unwrap();
-    std::fs::write(out.join("old.parquet"), b"old").unwrap();
     let mut args = SMALL_RUN.to_vec();
     args.extend(["--out", "out"]);
+    let o = granfluid(&args, tmp.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(out.join("old.parquet"), b"old").unwrap();
     let o = granfluid(&args, tmp.path());
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(
-        e.contains("invalid --out = out") && e.contains("old.parquet") && e.contains("--force"),
+        e.contains("invalid --out = out") && e.contains("entries") && e.contains("--force"),
         "{e}"
     );
     assert!(
@@ -71,9 +72,33 @@ fn a_used_output_folder_is_refused_unless_forced() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         !out.join("old.parquet").exists(),
-        "--force clears the folder"
+        "--force replaces the old run"
     );
     assert!(out.join("run.json").exists() && out.join("msd.parquet").exists());
+    let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "the replaced run is deleted: {left:?}");
+
+    // --force replaces only run folders, and never the current folder.
+    let other = tmp.path().join("notes");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::write(other.join("thesis.tex"), b"keep me").unwrap();
+    let mut forced = SMALL_RUN.to_vec();
+    forced.extend(["--force", "--out", "notes"]);
+    let o = granfluid(&forced, tmp.path());
+    assert!(
+        !o.status.success() && stderr(&o).contains("only a run folder"),
+        "{}",
+        stderr(&o)
+    );
+    let mut here = SMALL_RUN.to_vec();
+    here.extend(["--force", "--out", "."]);
+    let o = granfluid(&here, &out);
+    assert!(
+        !o.status.success() && stderr(&o).contains("current folder"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(other.join("thesis.tex").exists() && out.join("run.json").exists());
 }
 
 #[test]
@@ -203,6 +228,51 @@ fn a_signal_stops_simulate_with_130_and_no_files() {
         let out = tmp.path().join("out");
         assert!(!out.exists(), "SIG{signal}: a stopped run leaves no folder");
     }
+    // A run that was to replace a previous one with --force, stopped: the old run comes back.
+    let tmp = tempfile::tempdir().unwrap();
+    let mut first = SMALL_RUN.to_vec();
+    first.extend(["--out", "out"]);
+    assert!(granfluid(&first, tmp.path()).status.success());
+    let before = std::fs::read(tmp.path().join("out/run.json")).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_granfluid"))
+        .args([
+            "simulate",
+            "--n",
+            "4000",
+            "--eta",
+            "0.3",
+            "--eps",
+            "0.9",
+            "--t-eq",
+            "100",
+            "--t-relax",
+            "100",
+            "--t-run",
+            "10000",
+            "--observe",
+            "msd",
+            "--out",
+            "out",
+            "--force",
+        ])
+        .current_dir(tmp.path())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let after = std::fs::read(tmp.path().join("out/run.json")).unwrap();
+    assert_eq!(before, after, "the replaced run is restored");
+    assert_eq!(
+        std::fs::read_dir(tmp.path()).unwrap().count(),
+        1,
+        "no copy left"
+    );
 }
 
 /// SIGINT to `campaign run` once the first run is on disk: exit 130, and the next `campaign

@@ -36,7 +36,7 @@ pub enum CampaignError {
     Mismatch {
         /// Results folder.
         path: PathBuf,
-        /// First difference.
+        /// The differences, key by key.
         why: String,
     },
     /// A simulation parameter problem.
@@ -103,6 +103,17 @@ pub enum CampaignError {
     /// An estimator could not be applied to the data.
     #[error(transparent)]
     Analysis(#[from] crate::analysis::AnalysisError),
+}
+
+/// An error and its causes in one line, "error: cause: cause" (for messages kept as text).
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s = format!("{s}: {c}");
+        cause = c.source();
+    }
+    s
 }
 
 pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {

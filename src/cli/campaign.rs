@@ -234,7 +234,7 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
         .collect();
     let bars = Bars { overall, workers };
     // Ctrl-C or SIGTERM: start no new run; runs in progress are abandoned (redone next time).
-    let stop = super::signals::cooperative();
+    let stop = super::signals::flag();
     let t0 = std::time::Instant::now();
     let rep = run_campaign(&camp, &r.common.results, jobs, shard, &bars, &stop);
     bars.overall.finish_and_clear();
@@ -242,6 +242,11 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
         b.finish_and_clear();
     }
     let rep = rep.with_context(|| format!("campaign {}", camp.name))?;
+    if super::signals::stopped(&stop) {
+        // The signal came after the last run had started: every run is complete, but the user
+        // asked to stop, so the exit code says so.
+        return Err(CampaignError::Interrupted { done: rep.ran }.into());
+    }
     println!(
         "campaign {}: {} runs in scope, {} already complete, {} run now, {} left to another process ({:.1} s, {} workers)",
         camp.name,

@@ -133,7 +133,9 @@ pub fn main_entry() -> anyhow::Result<()> {
     // `simulate` and `campaign run` install the cooperative handler themselves.
     let cooperative = matches!(&cli.command, Command::Simulate(_))
         || matches!(&cli.command, Command::Campaign(c) if c.stops_cleanly());
-    if !cooperative {
+    if cooperative {
+        signals::cooperative();
+    } else {
         signals::immediate();
     }
     match cli.command {

@@ -76,8 +76,9 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of a readable summary.
     #[arg(long)]
     pub json: bool,
-    /// Write into a non-empty --out folder: its contents are deleted first (without --force a
-    /// used folder is refused, so old files never sit next to a new run.json).
+    /// Replace a previous run folder given as --out (one with run.json; it is kept until the new
+    /// run is written, and comes back if the run fails or is stopped). Without --force a used
+    /// folder is refused, so old files never sit next to a new run.json.
     #[arg(long)]
     pub force: bool,
     /// η above freezing (0.494) is intended: run without the warning about coexistence.
@@ -170,36 +171,58 @@ impl SimulateArgs {
     }
 }
 
-/// Refuses a non-empty output folder, or with `force` empties it.
-fn prepare_out_dir(dir: &std::path::Path, force: bool) -> Result<()> {
+/// Refuses a non-empty output folder. With `force`, a previous run folder (one holding
+/// `run.json`) is moved aside to a hidden sibling and the path of that copy returned: the caller
+/// deletes it once the new run is written, or moves it back if the run fails or is stopped.
+/// `--force` never replaces the current folder or one above it, or a folder that is not a run
+/// folder.
+fn prepare_out_dir(dir: &std::path::Path, force: bool) -> Result<Option<std::path::PathBuf>> {
+    let read = |e| format!("reading --out {}: {e}", dir.display());
     let entries = match std::fs::read_dir(dir) {
-        Ok(e) => e.collect::<std::io::Result<Vec<_>>>(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(e).with_context(|| format!("reading --out {}", dir.display())),
-    }
-    .with_context(|| format!("reading --out {}", dir.display()))?;
+        Ok(e) => e
+            .collect::<std::io::Result<Vec<_>>>()
+            .map_err(|e| anyhow::anyhow!(read(e)))?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => bail!(read(e)),
+    };
     if entries.is_empty() {
-        return Ok(());
+        return Ok(None);
     }
     if !force {
         bail!(
             "invalid --out = {}: the folder holds {} entries (e.g. {}); allowed is a new or empty \
-             folder, or add --force to delete its contents first",
+             folder, or add --force to replace a previous run folder",
             dir.display(),
             entries.len(),
             entries[0].file_name().to_string_lossy()
         );
     }
-    for e in entries {
-        let p = e.path();
-        let removed = if e.file_type().is_ok_and(|t| t.is_dir()) {
-            std::fs::remove_dir_all(&p)
-        } else {
-            std::fs::remove_file(&p)
-        };
-        removed.with_context(|| format!("--force: deleting {}", p.display()))?;
+    let abs = std::fs::canonicalize(dir).with_context(|| format!("--out {}", dir.display()))?;
+    let cwd = std::env::current_dir().context("the current folder")?;
+    let cwd = std::fs::canonicalize(&cwd).unwrap_or(cwd);
+    if cwd.starts_with(&abs) {
+        bail!(
+            "invalid --out = {} with --force: it is the current folder or contains it; allowed is \
+             a run folder below the current one",
+            dir.display()
+        );
     }
-    Ok(())
+    if !dir.join("run.json").is_file() {
+        bail!(
+            "invalid --out = {} with --force: --force replaces only a run folder of granfluid (one \
+             with run.json), and this one has none; choose another --out or empty it yourself",
+            dir.display()
+        );
+    }
+    let name = abs.file_name().map(|n| n.to_string_lossy().into_owned());
+    let backup = abs.with_file_name(format!(
+        ".{}.replaced-{}",
+        name.unwrap_or_default(),
+        std::process::id()
+    ));
+    std::fs::rename(&abs, &backup)
+        .with_context(|| format!("--force: moving {} aside", dir.display()))?;
+    Ok(Some(backup))
 }
 
 /// A progress bar of the phases on a terminal (none with `-q`, `--json` or when stderr is not a
@@ -211,10 +234,10 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(phases: &Phases) -> Progress {
+    fn new(phases: &Phases, json: bool) -> Progress {
         use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
         let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
-        if super::quiet() {
+        if super::quiet() || json {
             bar.set_draw_target(ProgressDrawTarget::hidden());
         }
         bar.set_style(
@@ -267,8 +290,8 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         eprintln!("warning: {w}");
     }
     let start = a.start_state(&params)?;
-    let stop = super::signals::cooperative();
-    let mut progress = Progress::new(&phases);
+    let stop = super::signals::flag();
+    let mut progress = Progress::new(&phases, a.json);
     let mut hook = |phase: Phase, done: f64, total: f64| {
         progress.update(phase, done, total);
         !super::signals::stopped(&stop)
@@ -295,7 +318,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         } else {
             print_summary(&out.summary);
         }
-        return Ok(());
+        return stopped_after_run(&stop);
     };
     let dir = a
         .obs
@@ -341,14 +364,23 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             p
         },
     };
-    prepare_out_dir(&dir, a.force)?;
+    let replaced = prepare_out_dir(&dir, a.force)?;
     let created = !dir.exists();
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let out = execute_run(&spec, &mut hook);
     progress.finish();
-    if out.is_err() && created {
-        // A failed or stopped run leaves no trace: the folder it made is removed (if empty).
-        let _ = std::fs::remove_dir(&dir);
+    match (&out, &replaced) {
+        // A failed or stopped run leaves things as they were: the folder it made is removed,
+        // and a run folder replaced with --force comes back.
+        (Err(_), Some(old)) => {
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::rename(old, &dir)
+                .with_context(|| format!("restoring {} from {}", dir.display(), old.display()))?;
+        }
+        (Err(_), None) if created => {
+            let _ = std::fs::remove_dir(&dir);
+        }
+        _ => {}
     }
     let out = out.context("simulation failed")?;
     let s = &out.summary;
@@ -384,6 +416,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     };
     // write_run_folder fills in write_s.
     let rec = write_run_folder(&dir, record, &out.files)?;
+    if let Some(old) = &replaced {
+        std::fs::remove_dir_all(old)
+            .with_context(|| format!("--force: deleting the replaced run {}", old.display()))?;
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&rec)?);
     } else {
@@ -405,6 +441,16 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
                 dir.join("traj.extxyz").display()
             );
         }
+    }
+    stopped_after_run(&stop)
+}
+
+/// A signal that came after the last synchronisation point: the run and its output are
+/// complete, and the exit code still says that the user asked to stop (130).
+fn stopped_after_run(stop: &std::sync::atomic::AtomicBool) -> Result<()> {
+    if super::signals::stopped(stop) {
+        return Err(anyhow::Error::new(granfluid::sim::SimError::Interrupted)
+            .context("stop signal after the run had finished (its output is complete)"));
     }
     Ok(())
 }

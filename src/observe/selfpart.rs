@@ -87,8 +87,12 @@ impl SelfConfig {
     pub fn validate(&self) -> Result<(), ObserveError> {
         ObserveError::positive("self-lag-min", self.lag_min)?;
         ObserveError::at_least("self-max-lag", self.lag_max, "self-lag-min", self.lag_min)?;
-        if self.lags_per_decade == 0 {
-            return Err(ObserveError::range("lags-per-decade", 0, "≥ 1"));
+        if !(1..=1000).contains(&self.lags_per_decade) {
+            return Err(ObserveError::range(
+                "lags-per-decade",
+                self.lags_per_decade,
+                "1 ≤ lags-per-decade ≤ 1000",
+            ));
         }
         ObserveError::at_least("origin-dt", self.origin_dt, "self-lag-min", self.lag_min)?;
         ObserveError::positive("t-run", self.t_run)?;
@@ -194,7 +198,8 @@ impl SelfCorrelator {
         for j in 0.. {
             let tau = cfg.lag_min * 10f64.powf(j as f64 / cfg.lags_per_decade as f64);
             let mut k = (tau / d).round() as u64;
-            if k > max_tick {
+            // (The second test stops the loop where both counts saturate the integer type.)
+            if k > max_tick || k == u64::MAX {
                 break;
             }
             if k >= origin_ticks {

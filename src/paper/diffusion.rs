@@ -359,7 +359,7 @@ pub fn load(results: &Path, campaigns: &Path) -> Result<Study, PaperError> {
         }
         let c = Campaign::load(&file).map_err(|e| PaperError::Study {
             path: file.clone(),
-            reason: e.to_string(),
+            reason: crate::campaign::error::chain(&e),
         })?;
         let pairing = if c.driving.pairing.is_global() {
             "global"

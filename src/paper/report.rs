@@ -166,7 +166,10 @@ fn fmt_opt(v: f64, digits: usize) -> String {
 }
 
 fn sound_table(c: &Part, dir: &Path, md: &mut String) -> Result<PathBuf, PaperError> {
-    let _ = writeln!(md, "## Speed of sound (Table cvalues)\n");
+    let _ = writeln!(
+        md,
+        "## Speed of sound (the paper's table of sound speeds)\n"
+    );
     let _ = writeln!(
         md,
         "Two estimators side by side, against the theory's c1 and c2 (paper Eqs. (27) and (29)). **raw**: the paper's, the linear fit \

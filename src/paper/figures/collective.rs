@@ -245,7 +245,7 @@ fn crossover(c: &Part) -> Result<Option<Fig>, PaperError> {
     if sv.is_empty() {
         return Ok(None);
     }
-    sv.push(line("c2", vec![0.0, x_hi], |_| 1.0, Style::DashDot, 0));
+    sv.push(line("c_2", vec![0.0, x_hi], |_| 1.0, Style::DashDot, 0));
     let main = panel(
         "Sound speed c(q) = ω_s/q over c_2".to_string(),
         Axis::lin("q / q_c"),

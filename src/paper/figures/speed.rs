@@ -59,7 +59,7 @@ pub fn speed_accuracy(study: &Tab) -> Result<Option<Fig>, PaperError> {
             ));
         }
         let (x, y) = (Axis::log("CPU time [s]"), Axis::log("relative error"));
-        panels.push(panel(q.clone(), x, y, LegendPos::Auto, sv));
+        panels.push(panel(study_title(q), x, y, LegendPos::Auto, sv));
     }
     if panels.is_empty() {
         return Ok(None);
@@ -67,4 +67,17 @@ pub fn speed_accuracy(study: &Tab) -> Result<Option<Fig>, PaperError> {
     let caption = "Relative statistical error (jackknife over runs) against the CPU seconds of the runs, as N, the number of runs and the production time vary (scripts/speed-accuracy.sh); dashed: the ideal CPU^(−1/2).";
     let n = panels.len();
     Ok(Some(Fig::grid("speed_accuracy", caption, panels, n)))
+}
+
+/// The panel title of a quantity of the speed/accuracy study (`scripts/speed_accuracy.py`: D at
+/// η = 0.2, c and D_T at η = 0.1, and "D_eta0.1", D at η = 0.1), with the state point and in
+/// the figure markup (D_T with a real subscript).
+fn study_title(q: &str) -> String {
+    match q {
+        "D" => "D, η = 0.2".to_string(),
+        "D_eta0.1" => "D, η = 0.1".to_string(),
+        "c" => "c, η = 0.1".to_string(),
+        "D_T" => "D_T, η = 0.1".to_string(),
+        other => other.replace('_', "\\_"),
+    }
 }
