@@ -179,52 +179,58 @@ fn status_json_and_verbosity() {
     assert!(v["points"][0]["cpu_used_s"].as_f64().unwrap() > 0.0);
 }
 
+/// A `simulate` into `dir/out` sized to take minutes (so a signal after 1 s always arrives
+/// during it, on any machine), with `extra` options; it is sent SIG`signal` after 1 s and its
+/// exit status returned with the time the stop took.
+#[cfg(unix)]
+fn signal_long_simulate(dir: &Path, extra: &[&str], signal: &str) -> (Option<i32>, Duration) {
+    let mut args = vec![
+        "simulate",
+        "--n",
+        "4000",
+        "--eta",
+        "0.3",
+        "--eps",
+        "0.9",
+        "--t-eq",
+        "100",
+        "--t-relax",
+        "100",
+        "--t-run",
+        "10000",
+        "--observe",
+        "msd",
+        "--out",
+        "out",
+    ];
+    args.extend(extra);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_granfluid"))
+        .args(&args)
+        .current_dir(dir)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    let t0 = Instant::now();
+    let ok = Command::new("kill")
+        .args([format!("-{signal}"), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let status = child.wait().unwrap();
+    (status.code(), t0.elapsed())
+}
+
 /// SIGINT or SIGTERM to `simulate`: it stops at its next synchronisation point, writes no run
-/// folder, and exits with 130. The run is sized to take minutes, so the signal (after 1 s)
-/// always arrives during it, on any machine.
+/// folder, and exits with 130.
 #[cfg(unix)]
 #[test]
 fn a_signal_stops_simulate_with_130_and_no_files() {
     for signal in ["INT", "TERM"] {
         let tmp = tempfile::tempdir().unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_granfluid"))
-            .args([
-                "simulate",
-                "--n",
-                "4000",
-                "--eta",
-                "0.3",
-                "--eps",
-                "0.9",
-                "--t-eq",
-                "100",
-                "--t-relax",
-                "100",
-                "--t-run",
-                "10000",
-                "--observe",
-                "msd",
-                "--out",
-                "out",
-            ])
-            .current_dir(tmp.path())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_secs(1));
-        let t0 = Instant::now();
-        let ok = Command::new("kill")
-            .args([format!("-{signal}"), child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(ok.success());
-        let status = child.wait().unwrap();
-        assert_eq!(status.code(), Some(130), "SIG{signal}");
-        assert!(
-            t0.elapsed() < Duration::from_secs(30),
-            "stop took {:?}",
-            t0.elapsed()
-        );
+        let (code, took) = signal_long_simulate(tmp.path(), &[], signal);
+        assert_eq!(code, Some(130), "SIG{signal}");
+        assert!(took < Duration::from_secs(30), "stop took {took:?}");
         let out = tmp.path().join("out");
         assert!(!out.exists(), "SIG{signal}: a stopped run leaves no folder");
     }
@@ -234,38 +240,8 @@ fn a_signal_stops_simulate_with_130_and_no_files() {
     first.extend(["--out", "out"]);
     assert!(granfluid(&first, tmp.path()).status.success());
     let before = std::fs::read(tmp.path().join("out/run.json")).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_granfluid"))
-        .args([
-            "simulate",
-            "--n",
-            "4000",
-            "--eta",
-            "0.3",
-            "--eps",
-            "0.9",
-            "--t-eq",
-            "100",
-            "--t-relax",
-            "100",
-            "--t-run",
-            "10000",
-            "--observe",
-            "msd",
-            "--out",
-            "out",
-            "--force",
-        ])
-        .current_dir(tmp.path())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_secs(1));
-    let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
-    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let (code, _) = signal_long_simulate(tmp.path(), &["--force"], "INT");
+    assert_eq!(code, Some(130));
     let after = std::fs::read(tmp.path().join("out/run.json")).unwrap();
     assert_eq!(before, after, "the replaced run is restored");
     assert_eq!(

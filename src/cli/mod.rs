@@ -158,15 +158,12 @@ pub fn main_entry() -> anyhow::Result<()> {
 pub fn exit_code(e: &anyhow::Error) -> i32 {
     use granfluid::campaign::CampaignError;
     use granfluid::sim::SimError;
+    // The chain reaches a run's SimError through CampaignError::Sim, its source.
     let interrupted = e.chain().any(|c| {
         matches!(c.downcast_ref::<SimError>(), Some(SimError::Interrupted))
             || matches!(
                 c.downcast_ref::<CampaignError>(),
                 Some(CampaignError::Interrupted { .. })
-                    | Some(CampaignError::Sim {
-                        source: SimError::Interrupted,
-                        ..
-                    })
             )
     });
     if interrupted { EXIT_INTERRUPTED } else { 1 }
