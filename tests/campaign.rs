@@ -1,13 +1,13 @@
-//! Campaign pipeline: determinism across worker counts, interruption (SIGKILL) and resume,
+//! Campaign pipeline: determinism across worker counts, interruption (SIGKILL at disk-chosen
+//! moments, checkpoints) and resume, concurrent processes,
 //! extension, bad input and recovery, and the calibration of the reported standard errors.
 
 use granfluid::campaign::reduce::reduce;
 use granfluid::campaign::tables::write_tables;
-use granfluid::campaign::{Campaign, NoProgress, run_campaign};
+use granfluid::campaign::{Campaign, NoProgress, RunControl, run_campaign};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::AtomicBool;
 
 fn toml(name: &str, n: usize, eta: &str, eps: &str, runs: u32, t_run: f64) -> String {
     format!(
@@ -42,20 +42,12 @@ fn run_all(
     results: &Path,
     jobs: usize,
 ) -> Result<granfluid::campaign::runner::RunReport, granfluid::campaign::CampaignError> {
-    run_campaign(c, results, jobs, None, &NoProgress, &AtomicBool::new(false))
+    run_campaign(c, results, jobs, None, &NoProgress, &RunControl::default())
 }
 
 fn run_lib(file: &Path, results: &Path, jobs: usize) {
     let c = Campaign::load(file).unwrap();
-    run_campaign(
-        &c,
-        results,
-        jobs,
-        None,
-        &NoProgress,
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    run_campaign(&c, results, jobs, None, &NoProgress, &RunControl::default()).unwrap();
     reduce(&c, results).unwrap();
     write_tables(&c, results).unwrap();
     granfluid::campaign::derived::write_derived(&c, results).unwrap();
@@ -101,37 +93,154 @@ fn ensemble_is_identical_for_one_and_two_workers() {
     assert_eq!(a, b);
 }
 
+/// A moment to kill a running `campaign run` at, judged by what is on disk.
+#[derive(Debug, Clone, Copy)]
+enum KillAt {
+    /// When `k` more runs have their run.json than at the start of the round.
+    RunsDone(usize),
+    /// When checkpoint files have been written `m` times since the start of the round.
+    Checkpoints(usize),
+    /// As soon as a temporary file (a table or checkpoint being written) is seen.
+    Writing,
+}
+
+/// Every file below `dir` (relative path, inode), for spotting writes and renames.
+#[cfg(unix)]
+fn inodes(dir: &Path) -> Vec<(PathBuf, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    let mut v = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(rd) = fs::read_dir(&d) else { continue };
+        for e in rd.flatten() {
+            let p = e.path();
+            match e.metadata() {
+                Ok(m) if m.is_dir() => stack.push(p),
+                Ok(m) => v.push((p, m.ino())),
+                Err(_) => {}
+            }
+        }
+    }
+    v
+}
+
+/// Wait for `at` while `child` runs; true if the moment came (then the caller kills), false
+/// if the campaign ended first.
+#[cfg(unix)]
+fn wait_for(child: &mut std::process::Child, root: &Path, at: KillAt) -> bool {
+    let t0 = std::time::Instant::now();
+    let done = |v: &[(PathBuf, u64)]| {
+        v.iter()
+            .filter(|(p, _)| p.file_name().is_some_and(|n| n == "run.json"))
+            .count()
+    };
+    let ckpts = |v: &[(PathBuf, u64)]| -> Vec<u64> {
+        v.iter()
+            .filter(|(p, _)| p.extension().is_some_and(|x| x == "gfck"))
+            .map(|x| x.1)
+            .collect()
+    };
+    let start = inodes(root);
+    let done0 = done(&start);
+    let mut seen: Vec<u64> = ckpts(&start);
+    let mut writes = 0;
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return false;
+        }
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(120),
+            "{at:?} never came"
+        );
+        let now = inodes(root);
+        let hit = match at {
+            KillAt::RunsDone(k) => done(&now) >= done0 + k,
+            KillAt::Checkpoints(m) => {
+                for ino in ckpts(&now) {
+                    if !seen.contains(&ino) {
+                        seen.push(ino);
+                        writes += 1;
+                    }
+                }
+                writes >= m
+            }
+            KillAt::Writing => now
+                .iter()
+                .any(|(p, _)| p.to_string_lossy().ends_with(".tmp")),
+        };
+        if hit {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
+/// SIGKILL at moments chosen by what is on disk (after k more runs are written, after m
+/// checkpoint writes, while a file is being written), from a seeded list, with checkpoints at
+/// every synchronisation point, at ε = 0 and ε = 0.9 with a tiny hull δ = 10⁻⁸ and observers:
+/// the campaign then finishes with the uninterrupted campaign's bytes, no run is left
+/// incomplete, nothing temporary is left, and runs did continue from checkpoints.
+#[cfg(unix)]
 #[test]
-fn sigkill_and_resume_give_the_uninterrupted_result() {
+fn sigkill_at_disk_chosen_moments_and_resume_give_the_uninterrupted_result() {
+    use rand::{RngExt, SeedableRng};
     let tmp = tempfile::tempdir().unwrap();
-    let f = write_campaign(tmp.path(), &toml("kill", 1000, "[0.1]", "[0.9]", 16, 400.0));
+    let text = toml("kill", 2000, "[0.2]", "[0.0, 0.9]", 4, 100.0)
+        + "[engine]\ndelta = 1e-8\n[observe]\nobservables = [\"msd\", \"fqt\"]\nq = [2.0]\n";
+    let f = write_campaign(tmp.path(), &text);
     let reference = tmp.path().join("ref");
     run_lib(&f, &reference, 2);
     let exe = env!("CARGO_BIN_EXE_granfluid");
     let res = tmp.path().join("res");
-    // Kill at several moments of the run (the campaign takes ≈ 2–4 s on 2 workers).
-    for delay_ms in [150u64, 700, 1300] {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(16);
+    let (mut landed, mut with_checkpoint) = (0, 0);
+    let mut moments = Vec::new();
+    for _ in 0..8 {
+        let at = match rng.random_range(0..3) {
+            0 => KillAt::RunsDone(1),
+            1 => KillAt::Checkpoints(rng.random_range(1..=20)),
+            _ => KillAt::Writing,
+        };
         let mut child = Command::new(exe)
             .args(["campaign", "run"])
             .arg(&f)
             .arg("--results")
             .arg(&res)
-            .args(["--jobs", "2", "--progress", "never"])
+            .args([
+                "--jobs",
+                "2",
+                "--progress",
+                "never",
+                "--checkpoint-every",
+                "0.001",
+            ])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
-        let _ = child.kill(); // SIGKILL
+        let hit = wait_for(&mut child, &res, at);
+        if hit {
+            let _ = child.kill(); // SIGKILL
+            landed += 1;
+            moments.push(at);
+        }
         let _ = child.wait();
+        if !hit {
+            break;
+        }
+        let ck = res.join("kill/checkpoints");
+        if fs::read_dir(&ck).is_ok_and(|mut d| d.next().is_some()) {
+            with_checkpoint += 1;
+        }
     }
-    let c = Campaign::load(&f).unwrap();
-    let store = granfluid::campaign::store::Store::new(&res, &c);
-    let done = granfluid::campaign::plan::tasks(&c)
-        .iter()
-        .filter(|t| store.complete_record(t).is_some())
-        .count();
+    eprintln!("kills: {landed} landed ({moments:?}), {with_checkpoint} left checkpoints");
     assert!(
-        done < 16,
-        "the kills came too late to interrupt anything ({done} runs complete)"
+        landed >= 6,
+        "only {landed} kills landed inside the campaign"
+    );
+    assert!(
+        with_checkpoint >= 3,
+        "only {with_checkpoint} kills left a checkpoint to resume from"
     );
     let st = Command::new(exe)
         .args(["campaign", "run"])
@@ -154,22 +263,88 @@ fn sigkill_and_resume_give_the_uninterrupted_result() {
         reduced_files(&res.join("kill")),
         reduced_files(&reference.join("kill"))
     );
-    // Exactly the 16 runs, each complete, no leftovers.
-    let runs: Vec<_> = fs::read_dir(res.join("kill/runs/eta0.1/eps0.9"))
-        .unwrap()
-        .collect();
-    assert_eq!(runs.len(), 16);
-    for r in runs {
-        let d = r.unwrap().path();
-        assert!(d.join("run.json").exists());
-        assert!(
-            fs::read_dir(&d).unwrap().all(|e| !e
-                .unwrap()
-                .file_name()
-                .to_string_lossy()
-                .ends_with(".tmp"))
-        );
+    // Every per-run table equals the uninterrupted run's too.
+    let c = Campaign::load(&f).unwrap();
+    for t in granfluid::campaign::plan::tasks(&c) {
+        let rel = t.rel_dir();
+        for name in ["summary.parquet", "msd.parquet", "fqt.parquet"] {
+            assert_eq!(
+                fs::read(res.join("kill/runs").join(&rel).join(name)).unwrap(),
+                fs::read(reference.join("kill/runs").join(&rel).join(name)).unwrap(),
+                "{rel}/{name}"
+            );
+        }
     }
+    // Nothing temporary and no checkpoint is left.
+    let left: Vec<_> = inodes(&res)
+        .into_iter()
+        .map(|x| x.0)
+        .filter(|p| {
+            let s = p.to_string_lossy();
+            s.ends_with(".tmp") || s.contains(".gfck")
+        })
+        .collect();
+    assert!(left.is_empty(), "left over: {left:?}");
+}
+
+/// Two `campaign run` on the same results folder at once (the per-run locks): both succeed,
+/// every run is made exactly once, and the results equal a single process's.
+#[test]
+fn two_concurrent_campaign_runs_neither_corrupt_nor_duplicate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = write_campaign(tmp.path(), &toml("lock", 1000, "[0.2]", "[0.9]", 8, 30.0));
+    let reference = tmp.path().join("ref");
+    run_lib(&f, &reference, 1);
+    let exe = env!("CARGO_BIN_EXE_granfluid");
+    let res = tmp.path().join("res");
+    let spawn = || {
+        Command::new(exe)
+            .args(["campaign", "run"])
+            .arg(&f)
+            .arg("--results")
+            .arg(&res)
+            .args(["--jobs", "1", "--progress", "never"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn(), spawn());
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    let mut ran = 0;
+    for o in [&a, &b] {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s = String::from_utf8_lossy(&o.stdout);
+        // "… K already complete, R run now, B left to another process …"
+        let r: usize = s
+            .split(" run now")
+            .next()
+            .and_then(|x| x.rsplit(' ').next())
+            .and_then(|x| x.parse().ok())
+            .unwrap_or_else(|| panic!("no run count in {s}"));
+        ran += r;
+    }
+    assert_eq!(ran, 8, "runs made by the two processes together");
+    let st = Command::new(exe)
+        .args(["campaign", "tables"])
+        .arg(&f)
+        .arg("--results")
+        .arg(&res)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let reduce_ref = Command::new(exe)
+        .args(["campaign", "tables"])
+        .arg(&f)
+        .arg("--results")
+        .arg(&reference)
+        .status()
+        .unwrap();
+    assert!(reduce_ref.success());
+    assert_eq!(
+        reduced_files(&res.join("lock")),
+        reduced_files(&reference.join("lock"))
+    );
 }
 
 #[test]
@@ -265,8 +440,9 @@ fn damaged_run_files_are_redone_not_trusted() {
     assert!(!run1.join("summary.parquet.tmp").exists());
 }
 
-/// A full disk (a 96 KiB tmpfs) makes the run fail with a clear error and leaves no complete-looking
-/// run behind; after space is freed the same command finishes the campaign.
+/// A full disk (a 96 KiB tmpfs) makes the run fail with a clear error and leaves no
+/// complete-looking run that is not complete; after space is freed (the tmpfs grown in place)
+/// the same call finishes the campaign with the bytes of a campaign that never met a full disk.
 #[test]
 fn full_disk_fails_cleanly_and_resumes() {
     let tmp = tempfile::tempdir().unwrap();
@@ -282,20 +458,56 @@ fn full_disk_fails_cleanly_and_resumes() {
         eprintln!("cannot mount a tmpfs here (not root?): full-disk test skipped");
         return;
     }
+    struct Unmount<'a>(&'a Path);
+    impl Drop for Unmount<'_> {
+        fn drop(&mut self) {
+            let _ = Command::new("umount").arg(self.0).status();
+        }
+    }
+    let _guard = Unmount(&mnt);
     let f = write_campaign(tmp.path(), &toml("full", 256, "[0.1]", "[0.9]", 40, 2.0));
     let c = Campaign::load(&f).unwrap();
     let err = run_all(&c, &mnt, 1).map(|_| ()).unwrap_err().to_string();
-    let store = granfluid::campaign::store::Store::new(&mnt, &c);
-    let complete = granfluid::campaign::plan::tasks(&c)
-        .iter()
-        .filter(|t| store.complete_record(t).is_some())
-        .count();
-    let _ = Command::new("umount").arg(&mnt).status();
     assert!(
         err.contains("No space left") || err.contains("space"),
         "{err}"
     );
-    assert!(complete < 40);
+    // Every run folder that has a run.json is complete (its files check against it), and the
+    // disk did stop the campaign before its end.
+    let store = granfluid::campaign::store::Store::new(&mnt, &c);
+    let tasks = granfluid::campaign::plan::tasks(&c);
+    let mut complete = 0;
+    for t in &tasks {
+        let dir = mnt.join("full/runs").join(t.rel_dir());
+        let rec = store.complete_record(t);
+        if dir.join("run.json").exists() {
+            assert!(
+                rec.is_some(),
+                "{}: run.json without its complete files",
+                t.rel_dir()
+            );
+        }
+        complete += rec.is_some() as usize;
+    }
+    assert!(complete < tasks.len(), "the disk never filled");
+    // Free space: grow the tmpfs in place, then the same call finishes the campaign.
+    let grown = Command::new("mount")
+        .args(["-o", "remount,size=64m"])
+        .arg(&mnt)
+        .status()
+        .unwrap();
+    assert!(grown.success(), "remount of the tmpfs failed");
+    run_all(&c, &mnt, 1).unwrap();
+    let reference = tmp.path().join("ref");
+    run_all(&c, &reference, 1).unwrap();
+    for r in [&mnt, &reference] {
+        reduce(&c, r).unwrap();
+        write_tables(&c, r).unwrap();
+    }
+    assert_eq!(
+        reduced_files(&mnt.join("full")),
+        reduced_files(&reference.join("full"))
+    );
 }
 
 /// The reported SEM matches the scatter of independent sub-ensembles: 32 runs split into 8

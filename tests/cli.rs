@@ -221,26 +221,49 @@ fn signal_long_simulate(dir: &Path, extra: &[&str], signal: &str) -> (Option<i32
     (status.code(), t0.elapsed())
 }
 
-/// SIGINT or SIGTERM to `simulate`: it stops at its next synchronisation point, writes no run
-/// folder, and exits with 130.
+/// SIGINT or SIGTERM to `simulate`: it stops at its next synchronisation point, writes its
+/// checkpoint and no tables, and exits with 130 (`tests/kill.rs` resumes such runs).
 #[cfg(unix)]
 #[test]
-fn a_signal_stops_simulate_with_130_and_no_files() {
+fn a_signal_stops_simulate_with_130_and_a_checkpoint() {
     for signal in ["INT", "TERM"] {
         let tmp = tempfile::tempdir().unwrap();
         let (code, took) = signal_long_simulate(tmp.path(), &[], signal);
         assert_eq!(code, Some(130), "SIG{signal}");
         assert!(took < Duration::from_secs(30), "stop took {took:?}");
         let out = tmp.path().join("out");
-        assert!(!out.exists(), "SIG{signal}: a stopped run leaves no folder");
+        let mut names: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(
+            names,
+            ["checkpoint.gfck"],
+            "SIG{signal}: only the checkpoint"
+        );
     }
-    // A run that was to replace a previous one with --force, stopped: the old run comes back.
+    // A run that was to replace a previous one with --force: once it has a checkpoint, the
+    // folder is the new run's.
     let tmp = tempfile::tempdir().unwrap();
     let mut first = SMALL_RUN.to_vec();
     first.extend(["--out", "out"]);
     assert!(granfluid(&first, tmp.path()).status.success());
-    let before = std::fs::read(tmp.path().join("out/run.json")).unwrap();
     let (code, _) = signal_long_simulate(tmp.path(), &["--force"], "INT");
+    assert_eq!(code, Some(130));
+    assert!(tmp.path().join("out/checkpoint.gfck").exists());
+    assert!(!tmp.path().join("out/run.json").exists());
+    assert_eq!(
+        std::fs::read_dir(tmp.path()).unwrap().count(),
+        1,
+        "no copy of the replaced run left"
+    );
+    // A run that cannot checkpoint (it appends a trajectory) stopped: nothing of it stays, and
+    // the run it was to replace comes back.
+    let tmp = tempfile::tempdir().unwrap();
+    assert!(granfluid(&first, tmp.path()).status.success());
+    let before = std::fs::read(tmp.path().join("out/run.json")).unwrap();
+    let (code, _) = signal_long_simulate(tmp.path(), &["--force", "--dump-every", "100"], "INT");
     assert_eq!(code, Some(130));
     let after = std::fs::read(tmp.path().join("out/run.json")).unwrap();
     assert_eq!(before, after, "the replaced run is restored");

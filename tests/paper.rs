@@ -3,8 +3,7 @@
 
 use granfluid::campaign::reduce::reduce;
 use granfluid::campaign::tables::write_tables;
-use granfluid::campaign::{Campaign, NoProgress, run_campaign};
-use std::sync::atomic::AtomicBool;
+use granfluid::campaign::{Campaign, NoProgress, RunControl, run_campaign};
 
 const SELF: &str = r#"
 name = "tiny-self"
@@ -47,7 +46,7 @@ fn paper_draws_figures_and_tables_from_reduced_campaigns() {
     let mut cs = Vec::new();
     for text in [SELF, COLL] {
         let c = Campaign::from_toml(text, "c.toml").unwrap();
-        run_campaign(&c, &res, 2, None, &NoProgress, &AtomicBool::new(false)).unwrap();
+        run_campaign(&c, &res, 2, None, &NoProgress, &RunControl::default()).unwrap();
         reduce(&c, &res).unwrap();
         write_tables(&c, &res).unwrap();
         granfluid::campaign::derived::write_derived(&c, &res).unwrap();

@@ -90,6 +90,17 @@ pub enum CampaignError {
         /// The campaign's results folder.
         path: PathBuf,
     },
+    /// A checkpoint that belongs to another build or another run: it is kept, and the run is
+    /// not started over it.
+    #[error(
+        "{path}: refusing this checkpoint: {reason} (delete it to start the run from the beginning)"
+    )]
+    CheckpointRefused {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What differs.
+        reason: String,
+    },
     /// Bad command-line value.
     #[error("invalid {name} = {value}: allowed range is {range}")]
     Option {

@@ -6,6 +6,7 @@
 //! [`tables`] (scalar tables); [`status`] reports progress; [`slurm`] writes job-array scripts. This is the only layer that touches
 //! the file system and threads.
 
+pub mod checkpoint;
 pub mod derived;
 pub mod error;
 pub mod plan;
@@ -20,5 +21,5 @@ pub mod tables;
 
 pub use error::CampaignError;
 pub use plan::{Shard, Task};
-pub use runner::{NoProgress, Progress, RunReport, run_campaign};
+pub use runner::{NoProgress, Progress, RunControl, RunReport, run_campaign};
 pub use spec::Campaign;

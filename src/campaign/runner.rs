@@ -5,18 +5,27 @@
 //! the same run (the second skips it). Runs are written with [`Store::write_run`]: tables first,
 //! `run.json` last and atomically, so an interruption at any moment (Ctrl-C, SIGKILL, a full
 //! disk) leaves at worst an incomplete folder that the next `campaign run` clears and redoes.
+//! A run also writes checkpoints (`checkpoints/ID.gfck`, [`super::checkpoint`]) every few
+//! minutes of wall time and when it is stopped; the next `campaign run` continues it from there,
+//! bit-identically.
 
+use super::checkpoint::CheckpointFiles;
 use super::error::{CampaignError, io_err};
 use super::plan::{Shard, Task, tasks};
 use super::spec::Campaign;
 use super::store::{RunFile, Store};
 use crate::observe::{Correlators, ObserveConfig, RunMeta, Timed};
-use crate::sim::{Phase, Phases, RunSummary, SimError, SimParams, run_phases_from};
+use crate::sim::{
+    Control, Phase, Phases, RunCheckpoint, RunSummary, SimError, SimParams, run_phases_controlled,
+};
 use granfluid_io::Table;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::fs::{File, TryLockError};
 use std::path::Path;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
 use std::time::Instant;
 
 /// Progress reports of a running campaign (the CLI draws them with indicatif).
@@ -29,6 +38,13 @@ pub trait Progress: Sync {
     fn task_update(&self, worker: usize, task: &Task, phase: Phase, done: f64, total: f64);
     /// Worker `worker` finished `task` (`None` if it was skipped or stopped).
     fn task_end(&self, worker: usize, task: &Task, summary: Option<&RunSummary>);
+    /// Something the user should know about `task` (a damaged checkpoint skipped); printed to
+    /// standard error by default.
+    fn warn(&self, _worker: usize, task: &Task, msg: &str) {
+        eprintln!("warning: run {}: {msg}", task.rel_dir());
+    }
+    /// A note about `task` (it continues from a checkpoint); silent by default.
+    fn note(&self, _worker: usize, _task: &Task, _msg: &str) {}
 }
 
 /// No progress output.
@@ -83,6 +99,66 @@ pub struct DumpSpec {
     pub path: std::path::PathBuf,
 }
 
+/// What makes a run the run it is: everything its outputs are made from, stored in its
+/// checkpoints (a checkpoint of another identity is refused) and enough to rebuild the run from
+/// one (`simulate --resume`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunIdentity {
+    /// (η, ε, run, seed) and the id.
+    pub task: Task,
+    /// Physics and engine parameters.
+    pub params: SimParams,
+    /// Phase durations.
+    pub phases: Phases,
+    /// The observation, if any.
+    pub observe: Option<ObserveConfig>,
+    /// The per-run files' metadata (it names the campaign).
+    pub provenance: Vec<(String, String)>,
+}
+
+impl RunSpec {
+    /// The run's identity (its checkpoints carry it).
+    pub fn identity(&self) -> RunIdentity {
+        RunIdentity {
+            task: self.task,
+            params: self.params.clone(),
+            phases: self.phases,
+            observe: self.observe.clone(),
+            provenance: self.provenance.clone(),
+        }
+    }
+}
+
+/// Default wall time between two checkpoints of a run [s].
+pub const DEFAULT_CHECKPOINT_EVERY_S: f64 = 300.0;
+
+/// Checkpoints and stops of one run ([`execute_run`]).
+pub struct Checkpoints<'a> {
+    /// Where its checkpoints go (and are resumed from, when present).
+    pub files: CheckpointFiles,
+    /// Wall time between checkpoints (`None`: only when stopped).
+    pub every: Option<Duration>,
+    /// Set by a stop signal: the run checkpoints at its next synchronisation point and stops.
+    pub stop: Arc<AtomicBool>,
+    /// Told of damaged checkpoint files that were skipped.
+    pub warn: &'a (dyn Fn(&str) + Sync),
+    /// Told where the run continues from, when it does.
+    pub note: &'a (dyn Fn(&str) + Sync),
+}
+
+/// Checkpoint figures of one run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CheckpointStats {
+    /// The checkpoint the run continued from, if any.
+    pub resumed_from: Option<std::path::PathBuf>,
+    /// Checkpoints written.
+    pub written: u64,
+    /// Size of the last one [bytes].
+    pub bytes: u64,
+    /// Wall seconds of the longest write (state, encoding, file, renames).
+    pub write_s_max: f64,
+}
+
 /// What one run produced.
 #[derive(Debug)]
 pub struct RunOutput {
@@ -100,6 +176,8 @@ pub struct RunOutput {
     pub collective_plan: Option<Vec<(u64, usize)>>,
     /// Memory of the correlators [bytes].
     pub observe_memory_bytes: usize,
+    /// Checkpoints resumed from and written.
+    pub checkpoints: CheckpointStats,
 }
 
 /// Simulate one run and build its tables: the one run pipeline, used by campaigns
@@ -107,6 +185,7 @@ pub struct RunOutput {
 pub fn execute_run(
     spec: &RunSpec,
     hook: &mut dyn FnMut(Phase, f64, f64) -> bool,
+    checkpoints: Option<&Checkpoints<'_>>,
 ) -> Result<RunOutput, CampaignError> {
     let t = &spec.task;
     let ctx = || format!("run {}", t.rel_dir());
@@ -160,12 +239,81 @@ pub fn execute_run(
     if let Some(d) = dump.as_mut() {
         observers.push(d);
     }
-    let out = run_phases_from(
+    let id = spec.identity();
+    let mut ck_stats = CheckpointStats::default();
+    let resume = match checkpoints {
+        None => None,
+        Some(c) => {
+            let (loaded, warnings) = c.files.load(&id)?;
+            for w in warnings {
+                (c.warn)(&w);
+            }
+            loaded.map(|l| {
+                (c.note)(&format!(
+                    "continuing from the checkpoint {} ({}, stretch {} of the phase)",
+                    l.path.display(),
+                    l.run.cursor.phase.name(),
+                    l.run.cursor.step
+                ));
+                ck_stats.resumed_from = Some(l.path);
+                l.run
+            })
+        }
+    };
+    let stop_flag = checkpoints.map(|c| c.stop.clone());
+    let stop = move || {
+        stop_flag
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed))
+    };
+    let mut save = |ck: &RunCheckpoint| -> Result<(), SimError> {
+        let c = checkpoints.expect("save only with checkpoints");
+        let t0 = Instant::now();
+        let bytes = c
+            .files
+            .write(&id, ck)
+            .map_err(|e| SimError::Checkpoint(super::error::chain(&e)))?;
+        ck_stats.written += 1;
+        ck_stats.bytes = bytes;
+        ck_stats.write_s_max = ck_stats.write_s_max.max(t0.elapsed().as_secs_f64());
+        Ok(())
+    };
+    let control = checkpoints.map(|c| {
+        let flag = c.stop.clone();
+        let every = c.every;
+        let mut last = Instant::now();
+        Control {
+            pause: Box::new(move || {
+                if flag.load(Ordering::Relaxed) {
+                    return true;
+                }
+                match every {
+                    Some(d) if last.elapsed() >= d => {
+                        last = Instant::now();
+                        true
+                    }
+                    _ => false,
+                }
+            }),
+            stop: &stop,
+            // A trajectory dump is a file being appended to: such a run only stops.
+            save: None,
+            resume,
+        }
+    });
+    let control = control.map(|mut c| {
+        if spec.dump.is_none() {
+            c.save = Some(&mut save);
+        }
+        c
+    });
+    let out = run_phases_controlled(
         &spec.params,
         &spec.phases,
         spec.start.as_ref(),
         &mut observers,
         hook,
+        control,
     )
     .map_err(|e| CampaignError::Sim {
         context: ctx(),
@@ -215,6 +363,7 @@ pub fn execute_run(
         finish_s: t_fin.elapsed().as_secs_f64(),
         collective_plan,
         observe_memory_bytes,
+        checkpoints: ck_stats,
     })
 }
 
@@ -224,6 +373,7 @@ pub fn execute(
     c: &Campaign,
     t: &Task,
     hook: &mut dyn FnMut(Phase, f64, f64) -> bool,
+    checkpoints: Option<&Checkpoints<'_>>,
 ) -> Result<(RunSummary, Vec<RunFile>), CampaignError> {
     let phases = c.phases_at(t.eta, t.eps);
     let observe = match &c.observe {
@@ -245,7 +395,7 @@ pub fn execute(
         start: None,
         dump: None,
     };
-    let out = execute_run(&spec, hook)?;
+    let out = execute_run(&spec, hook, checkpoints)?;
     Ok((out.summary, out.files))
 }
 
@@ -317,15 +467,27 @@ pub fn summary_table(t: &Task, s: &RunSummary) -> Table {
     tab
 }
 
-/// Run the campaign's missing tasks (those of `shard`, if given) with `jobs` workers.
+/// How a `campaign run` stops and checkpoints its runs.
+#[derive(Debug, Clone, Default)]
+pub struct RunControl {
+    /// Set by a stop signal: start no new run, checkpoint the running ones at their next
+    /// synchronisation point and stop.
+    pub stop: Arc<AtomicBool>,
+    /// Wall time between two checkpoints of a run (`None`: only when stopped).
+    pub checkpoint_every: Option<Duration>,
+}
+
+/// Run the campaign's missing tasks (those of `shard`, if given) with `jobs` workers; a task
+/// with a checkpoint continues from it.
 pub fn run_campaign(
     c: &Campaign,
     results: &Path,
     jobs: usize,
     shard: Option<Shard>,
     progress: &dyn Progress,
-    stop: &AtomicBool,
+    control: &RunControl,
 ) -> Result<RunReport, CampaignError> {
+    let stop: &AtomicBool = &control.stop;
     if jobs == 0 {
         return Err(CampaignError::Option {
             name: "--jobs".into(),
@@ -339,11 +501,15 @@ pub fn run_campaign(
         .into_iter()
         .filter(|t| shard.is_none_or(|s| s.contains(t)))
         .collect();
-    let pending: Vec<Task> = all
-        .iter()
-        .copied()
-        .filter(|t| store.complete_record(t).is_none())
-        .collect();
+    let mut pending = Vec::new();
+    for t in &all {
+        if store.complete_record(t).is_none() {
+            pending.push(*t);
+        } else {
+            // A kill between writing a run and deleting its checkpoints leaves them behind.
+            store.checkpoint_files(t).remove()?;
+        }
+    }
     let mut report = RunReport {
         total: all.len(),
         skipped: all.len() - pending.len(),
@@ -369,7 +535,7 @@ pub fn run_campaign(
                     return Ok(());
                 }
                 let worker = rayon::current_thread_index().unwrap_or(0);
-                let r = run_one(c, &store, t, worker, progress, stop);
+                let r = run_one(c, &store, t, worker, progress, control);
                 match &r {
                     Ok(Outcome::Ran) => {
                         ran.fetch_add(1, Ordering::Relaxed);
@@ -407,7 +573,7 @@ fn run_one(
     t: &Task,
     worker: usize,
     progress: &dyn Progress,
-    stop: &AtomicBool,
+    control: &RunControl,
 ) -> Result<Outcome, CampaignError> {
     let lock_path = store.lock_path(t);
     let lock = File::create(&lock_path).map_err(io_err(&lock_path))?;
@@ -426,19 +592,31 @@ fn run_one(
         return Ok(Outcome::Busy);
     }
     progress.task_begin(worker, t);
+    // A stop is the engine's to make: it checkpoints at its next synchronisation point first.
     let mut hook = |phase: Phase, done: f64, total: f64| {
         progress.task_update(worker, t, phase, done, total);
-        !stop.load(Ordering::Relaxed)
+        true
     };
-    let res = execute(c, t, &mut hook);
+    let warn = |w: &str| progress.warn(worker, t, w);
+    let note = |w: &str| progress.note(worker, t, w);
+    let checkpoints = Checkpoints {
+        files: store.checkpoint_files(t),
+        every: control.checkpoint_every,
+        stop: control.stop.clone(),
+        warn: &warn,
+        note: &note,
+    };
+    let res = execute(c, t, &mut hook, Some(&checkpoints));
     match res {
         Ok((summary, tables)) => {
             store.write_run(t, &summary, &tables)?;
+            // The run is complete on disk: its checkpoints have served.
+            checkpoints.files.remove()?;
             progress.task_end(worker, t, Some(&summary));
             Ok(Outcome::Ran)
         }
         Err(CampaignError::Sim {
-            source: SimError::Interrupted,
+            source: SimError::Interrupted | SimError::Checkpointed,
             ..
         }) => {
             progress.task_end(worker, t, None);

@@ -6,6 +6,13 @@
 //! it executes `granfluid campaign run FILE --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`
 //! with `$SLURM_CPUS_PER_TASK` worker threads. Shards are fixed slices of the stable task ids,
 //! so a re-submitted array skips every run already complete and redoes only what is missing.
+//!
+//! Time limits and preemption: the tasks ask Slurm for SIGUSR1 two minutes before their limit
+//! (`--signal=B:USR1@120`) and may be requeued (`--requeue`). The task's shell passes the signal
+//! on to `campaign run`, whose runs in progress write checkpoints at their next
+//! synchronisation point and stop (exit code 0, "checkpointed"); the task then requeues itself
+//! (`scontrol requeue`), and its next start continues every stopped run from its checkpoint,
+//! bit-identically.
 
 use super::spec::Campaign;
 use std::fmt::Write as _;
@@ -101,6 +108,10 @@ pub fn script(
     let _ = writeln!(s, "#SBATCH --ntasks=1");
     let _ = writeln!(s, "#SBATCH --cpus-per-task={}", opts.cpus_per_task);
     let _ = writeln!(s, "#SBATCH --time={}", opts.time);
+    let _ = writeln!(s, "#SBATCH --signal=B:USR1@120");
+    let _ = writeln!(s, "#SBATCH --requeue");
+    // A requeued task appends to its log instead of replacing it.
+    let _ = writeln!(s, "#SBATCH --open-mode=append");
     if let Some(p) = &opts.partition {
         let _ = writeln!(s, "#SBATCH --partition={p}");
     }
@@ -139,13 +150,29 @@ pub fn script(
     );
     let _ = writeln!(s, "    exit 0");
     let _ = writeln!(s, "fi");
-    let _ = writeln!(
-        s,
-        "# Inside Slurm: one array task = one shard, SLURM_CPUS_PER_TASK worker threads."
-    );
-    let _ = writeln!(
-        s,
-        "exec \"$GRANFLUID\" campaign run \"$CAMPAIGN\" --results \"$RESULTS\" \\\n    --shard \"$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT\" --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\" --progress never"
+    s.push_str(
+        r#"# Inside Slurm: one array task = one shard, SLURM_CPUS_PER_TASK worker threads.
+# SIGUSR1 (from Slurm 120 s before the time limit, or `scancel --signal=USR1 --batch`) is
+# passed on to granfluid: its runs in progress checkpoint and stop, it exits with 0, and the
+# task requeues itself; the next start continues from the checkpoints.
+"$GRANFLUID" campaign run "$CAMPAIGN" --results "$RESULTS" \
+    --shard "$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT" --jobs "${SLURM_CPUS_PER_TASK:-1}" --progress never &
+pid=$!
+usr1=0
+trap 'usr1=1; kill -USR1 "$pid" 2>/dev/null || true' USR1
+status=0
+while true; do
+    # A trapped signal ends `wait` early: wait again until granfluid itself has exited.
+    wait "$pid" && status=0 || status=$?
+    kill -0 "$pid" 2>/dev/null || break
+done
+if [ "$usr1" = 1 ] && [ "$status" = 0 ]; then
+    task="${SLURM_ARRAY_JOB_ID:-$SLURM_JOB_ID}${SLURM_ARRAY_TASK_ID:+_$SLURM_ARRAY_TASK_ID}"
+    echo "granfluid checkpointed before the time limit: requeueing $task"
+    scontrol requeue "$task"
+fi
+exit "$status"
+"#,
     );
     s
 }

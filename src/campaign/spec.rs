@@ -544,6 +544,17 @@ impl Campaign {
 /// The leaves in which `old` and `new` differ, as "key: OLD in the results folder, NEW in the
 /// file" (keys dotted, list entries by index).
 fn json_diff(key: &str, old: &serde_json::Value, new: &serde_json::Value, out: &mut Vec<String>) {
+    json_diff_labelled(key, old, new, ("in the results folder", "in the file"), out)
+}
+
+/// [`json_diff`] with the two sides named by `labels` ("KEY: OLD labels.0, NEW labels.1").
+pub(crate) fn json_diff_labelled(
+    key: &str,
+    old: &serde_json::Value,
+    new: &serde_json::Value,
+    labels: (&str, &str),
+    out: &mut Vec<String>,
+) {
     use serde_json::Value;
     let sub = |k: &str| {
         if key.is_empty() {
@@ -562,12 +573,12 @@ fn json_diff(key: &str, old: &serde_json::Value, new: &serde_json::Value, out: &
                     a.get(k).unwrap_or(&Value::Null),
                     b.get(k).unwrap_or(&Value::Null),
                 );
-                json_diff(&sub(k), x, y, out);
+                json_diff_labelled(&sub(k), x, y, labels, out);
             }
         }
         (Value::Array(a), Value::Array(b)) if a.len() == b.len() => {
             for (i, (x, y)) in a.iter().zip(b).enumerate() {
-                json_diff(&format!("{key}[{i}]"), x, y, out);
+                json_diff_labelled(&format!("{key}[{i}]"), x, y, labels, out);
             }
         }
         _ if old == new => {}
@@ -577,9 +588,11 @@ fn json_diff(key: &str, old: &serde_json::Value, new: &serde_json::Value, out: &
                 v => v.to_string(),
             };
             out.push(format!(
-                "{key}: {} in the results folder, {} in the file",
+                "{key}: {} {}, {} {}",
                 show(old),
-                show(new)
+                labels.0,
+                show(new),
+                labels.1
             ));
         }
     }

@@ -5,6 +5,7 @@
 //! results/NAME/runs/etaE/epsP/runRRRR/*.parquet      per-run tables
 //! results/NAME/runs/etaE/epsP/runRRRR/run.json       written last: marks the run complete
 //! results/NAME/locks/ID.lock                       advisory locks of runs in progress
+//! results/NAME/checkpoints/ID.gfck                 the newest checkpoint of a run in progress
 //! results/NAME/ensemble/*.parquet                  reduced ensemble averages
 //! results/NAME/tables/*.parquet, tables/*.md        scalar tables
 //! ```
@@ -161,6 +162,47 @@ pub struct RunFile {
     pub meta: Vec<(String, String)>,
 }
 
+/// Delete the temporary files in `dir` that a process which no longer runs left behind (a
+/// kill during a write): `NAME.PID.K.tmp` of [`granfluid_io::write_atomic`] and
+/// `NAME.gfck.PID.tmp` of the checkpoints. A file whose process still runs is in use and stays.
+fn clear_stale_tmp(dir: &Path) {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let parts: Vec<&str> = name.split('.').collect();
+        if parts.len() < 4 || parts[parts.len() - 1] != "tmp" {
+            continue;
+        }
+        let pid = if parts[parts.len() - 3] == "gfck" {
+            parts[parts.len() - 2]
+        } else {
+            parts[parts.len() - 3]
+        };
+        if let Ok(pid) = pid.parse::<i32>()
+            && !process_alive(pid)
+        {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Whether process `pid` exists (signal 0 probes without sending anything).
+fn process_alive(pid: i32) -> bool {
+    #[cfg(unix)]
+    {
+        // SAFETY: kill with signal 0 sends nothing; it only reports whether the process exists.
+        let r = unsafe { libc::kill(pid, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
+    }
+}
+
 /// FNV-1a, 64 bit.
 pub fn fnv64(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -225,6 +267,14 @@ impl Store {
     /// Lock file of one run.
     pub fn lock_path(&self, t: &Task) -> PathBuf {
         self.root.join("locks").join(format!("{:016x}.lock", t.id))
+    }
+
+    /// The checkpoint files of task `t` (`checkpoints/ID.gfck`).
+    pub fn checkpoint_files(&self, t: &Task) -> super::checkpoint::CheckpointFiles {
+        super::checkpoint::CheckpointFiles::new(
+            &self.root.join("checkpoints"),
+            &format!("{:016x}", t.id),
+        )
     }
 
     /// The ensemble folder.
@@ -292,8 +342,15 @@ impl Store {
     /// Create the folder for `c`, or check that the existing folder holds the same campaign or
     /// one that `c` only extends (then record the extension).
     pub fn prepare(&self, c: &Campaign) -> Result<(), CampaignError> {
-        for d in [self.root.join("runs"), self.root.join("locks")] {
+        for d in [
+            self.root.join("runs"),
+            self.root.join("locks"),
+            self.root.join("checkpoints"),
+        ] {
             fs::create_dir_all(&d).map_err(io_err(&d))?;
+        }
+        for d in ["", "checkpoints", "ensemble", "tables"] {
+            clear_stale_tmp(&self.root.join(d));
         }
         self.migrate_layout()?;
         let path = self.campaign_json();

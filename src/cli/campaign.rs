@@ -77,6 +77,20 @@ struct RunArgs {
     /// Progress bars: auto (when stderr is a terminal) or never.
     #[arg(long, default_value = "auto")]
     progress: String,
+    /// Wall seconds between two checkpoints of a run (0: only when stopped by SIGINT, SIGTERM
+    /// or SIGUSR1). A run with a checkpoint continues from it at the next `campaign run`.
+    #[arg(long = "checkpoint-every", default_value_t = granfluid::campaign::runner::DEFAULT_CHECKPOINT_EVERY_S)]
+    checkpoint_every: f64,
+}
+
+/// The interval of `--checkpoint-every` (0: none), or an error naming the value.
+pub(super) fn checkpoint_interval(s: f64) -> Result<Option<std::time::Duration>> {
+    if !(s.is_finite() && s >= 0.0) {
+        anyhow::bail!(
+            "invalid --checkpoint-every = {s}: allowed range is 0 ≤ checkpoint-every < ∞ seconds (0: only when stopped)"
+        );
+    }
+    Ok((s > 0.0).then(|| std::time::Duration::from_secs_f64(s)))
 }
 
 #[derive(Debug, Args)]
@@ -185,6 +199,18 @@ impl Progress for Bars {
             b.set_position(0);
         }
     }
+
+    fn note(&self, _worker: usize, task: &Task, msg: &str) {
+        if !super::quiet() {
+            self.overall
+                .suspend(|| eprintln!("run {}: {msg}", task.rel_dir()));
+        }
+    }
+
+    fn warn(&self, _worker: usize, task: &Task, msg: &str) {
+        self.overall
+            .suspend(|| eprintln!("warning: run {}: {msg}", task.rel_dir()));
+    }
 }
 
 fn cmd_run(r: &RunArgs) -> Result<()> {
@@ -233,13 +259,29 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
         })
         .collect();
     let bars = Bars { overall, workers };
-    // Ctrl-C or SIGTERM: start no new run; runs in progress are abandoned (redone next time).
+    // Ctrl-C, SIGTERM or SIGUSR1: start no new run; runs in progress checkpoint at their next
+    // synchronisation point and stop (the next `campaign run` continues them).
     let stop = super::signals::flag();
+    let control = granfluid::campaign::RunControl {
+        stop: stop.clone(),
+        checkpoint_every: checkpoint_interval(r.checkpoint_every)?,
+    };
     let t0 = std::time::Instant::now();
-    let rep = run_campaign(&camp, &r.common.results, jobs, shard, &bars, &stop);
+    let rep = run_campaign(&camp, &r.common.results, jobs, shard, &bars, &control);
     bars.overall.finish_and_clear();
     for b in &bars.workers {
         b.finish_and_clear();
+    }
+    if super::signals::checkpoint_requested()
+        && let Err(CampaignError::Interrupted { done }) = &rep
+    {
+        // SIGUSR1 (Slurm before its time limit): a clean stop, exit code 0.
+        println!(
+            "campaign {}: checkpointed: {done} runs finished in this session, the runs in progress \
+             wrote checkpoints; the next `campaign run` continues them",
+            camp.name
+        );
+        return Ok(());
     }
     let rep = rep.with_context(|| format!("campaign {}", camp.name))?;
     if super::signals::stopped(&stop) {

@@ -160,11 +160,13 @@ pub fn exit_code(e: &anyhow::Error) -> i32 {
     use granfluid::sim::SimError;
     // The chain reaches a run's SimError through CampaignError::Sim, its source.
     let interrupted = e.chain().any(|c| {
-        matches!(c.downcast_ref::<SimError>(), Some(SimError::Interrupted))
-            || matches!(
-                c.downcast_ref::<CampaignError>(),
-                Some(CampaignError::Interrupted { .. })
-            )
+        matches!(
+            c.downcast_ref::<SimError>(),
+            Some(SimError::Interrupted | SimError::Checkpointed)
+        ) || matches!(
+            c.downcast_ref::<CampaignError>(),
+            Some(CampaignError::Interrupted { .. })
+        )
     });
     if interrupted { EXIT_INTERRUPTED } else { 1 }
 }

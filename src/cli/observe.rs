@@ -209,7 +209,7 @@ fn overhead_run(n: usize, eta: f64, seed: u64) -> Result<(f64, f64, f64)> {
         start: None,
         dump: None,
     };
-    let out = execute_run(&spec, &mut |_, _, _| true).context("overhead run")?;
+    let out = execute_run(&spec, &mut |_, _, _| true, None).context("overhead run")?;
     let observe_s = out.observe_s + out.finish_s;
     let sim_s = (out.summary.wall_s - out.observe_s).max(1e-9);
     Ok((observe_s / sim_s, sim_s, observe_s))

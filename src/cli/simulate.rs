@@ -3,8 +3,9 @@
 use super::{detail, note};
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use granfluid::campaign::checkpoint::CheckpointFiles;
 use granfluid::campaign::plan::Task;
-use granfluid::campaign::runner::{DumpSpec, RunSpec, execute_run, provenance};
+use granfluid::campaign::runner::{Checkpoints, DumpSpec, RunSpec, execute_run, provenance};
 use granfluid::campaign::store::{
     FileRecord, Machine, RunConfig, RunRecord, RunTimings, write_run_folder,
 };
@@ -22,14 +23,14 @@ pub struct SimulateArgs {
     /// Number of spheres N: even when driven, and enough for the cubic box of side
     /// L = (πN/6η)^(1/3) to hold at least 3 cells of side (1+δ)a, i.e. N ≥ 162(1+δ)³η/π ≈ 51.6η
     /// (N ≥ 6 at η = 0.1, 11 at η = 0.2, 21 at η = 0.4; with the default δ).
-    #[arg(long)]
+    #[arg(long, required_unless_present = "resume", default_value_t = 0)]
     pub n: usize,
     /// Volume fraction η, 0 < η < 0.545 (melting; above freezing, 0.494, a warning unless
     /// --above-freezing).
-    #[arg(long)]
+    #[arg(long, required_unless_present = "resume", default_value_t = f64::NAN)]
     pub eta: f64,
     /// Coefficient of normal restitution ε ∈ [0, 1] for relaxation and production.
-    #[arg(long)]
+    #[arg(long, required_unless_present = "resume", default_value_t = f64::NAN)]
     pub eps: f64,
     /// Seed of all random streams (placement, velocities, pairing, kicks).
     #[arg(long, default_value_t = 1)]
@@ -76,11 +77,22 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of a readable summary.
     #[arg(long)]
     pub json: bool,
-    /// Replace a previous run folder given as --out (one with run.json; it is kept until the new
-    /// run is written, and comes back if the run fails or is stopped). Without --force a used
-    /// folder is refused, so old files never sit next to a new run.json.
+    /// Replace a previous run folder given as --out (one with run.json or a checkpoint; it is
+    /// kept until the new run is written or has written its first checkpoint, and comes back if
+    /// the run fails or is stopped before). Without --force a used folder is refused, so old
+    /// files never sit next to a new run.json.
     #[arg(long)]
     pub force: bool,
+    /// Wall seconds between two checkpoints of the run into OUT/checkpoint.gfck (0: only when
+    /// stopped by SIGINT, SIGTERM or SIGUSR1); needs --out. A stopped or killed run continues
+    /// with --resume OUT, bit-identically.
+    #[arg(long = "checkpoint-every", default_value_t = granfluid::campaign::runner::DEFAULT_CHECKPOINT_EVERY_S)]
+    pub checkpoint_every: f64,
+    /// Continue the run whose folder DIR holds a checkpoint (OUT/checkpoint.gfck); the run's
+    /// parameters, phases and observables are those of the checkpoint, so no other option of
+    /// the run is given.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["from", "from_frame", "dump_every", "force", "calibrate", "no_drive"])]
+    pub resume: Option<std::path::PathBuf>,
     /// η above freezing (0.494) is intended: run without the warning about coexistence.
     #[arg(long = "above-freezing")]
     pub above_freezing: bool,
@@ -188,6 +200,15 @@ fn prepare_out_dir(dir: &std::path::Path, force: bool) -> Result<Option<std::pat
     if entries.is_empty() {
         return Ok(None);
     }
+    let unfinished = checkpoint_files(dir).exists() && !dir.join("run.json").exists();
+    if !force && unfinished {
+        bail!(
+            "invalid --out = {}: the folder holds the checkpoint of an unfinished run; continue it \
+             with `granfluid simulate --resume {}`, or add --force to start a new run there",
+            dir.display(),
+            dir.display()
+        );
+    }
     if !force {
         bail!(
             "invalid --out = {}: the folder holds {} entries (e.g. {}); allowed is a new or empty \
@@ -207,10 +228,11 @@ fn prepare_out_dir(dir: &std::path::Path, force: bool) -> Result<Option<std::pat
             dir.display()
         );
     }
-    if !dir.join("run.json").is_file() {
+    if !dir.join("run.json").is_file() && !unfinished {
         bail!(
             "invalid --out = {} with --force: --force replaces only a run folder of granfluid (one \
-             with run.json), and this one has none; choose another --out or empty it yourself",
+             with run.json or a checkpoint), and this one has neither; choose another --out or \
+             empty it yourself",
             dir.display()
         );
     }
@@ -273,6 +295,9 @@ impl Progress {
 /// pipeline and format as a campaign's run (`summary.parquet`, one table per observable, and
 /// `run.json` last, which here also records the configuration and the timings).
 pub fn run(a: &SimulateArgs) -> Result<()> {
+    if let Some(dir) = &a.resume {
+        return resume(a, dir);
+    }
     let params = a.params();
     let phases = Phases::new(a.t_eq, a.t_relax, a.t_run);
     let phases = if a.calibrate {
@@ -367,82 +392,222 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let replaced = prepare_out_dir(&dir, a.force)?;
     let created = !dir.exists();
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let out = execute_run(&spec, &mut hook);
-    progress.finish();
-    match (&out, &replaced) {
-        // A failed or stopped run leaves things as they were: the folder it made is removed,
-        // and a run folder replaced with --force comes back.
-        (Err(_), Some(old)) => {
-            let _ = std::fs::remove_dir_all(&dir);
-            std::fs::rename(old, &dir)
-                .with_context(|| format!("restoring {} from {}", dir.display(), old.display()))?;
-        }
-        (Err(_), None) if created => {
-            let _ = std::fs::remove_dir(&dir);
-        }
-        _ => {}
-    }
-    let out = out.context("simulation failed")?;
-    let s = &out.summary;
-    let observe_s = out.observe_s + out.finish_s;
-    let sim_s = (s.wall_s - out.observe_s).max(0.0);
-    let timings = RunTimings {
-        wall_total_s: s.wall_total_s,
-        production_wall_s: s.wall_s,
-        simulation_s: sim_s,
-        observe_s,
-        observe_calls: out.observe_calls,
-        observe_finish_s: out.finish_s,
-        overhead_fraction: observe_s / sim_s,
-        write_s: 0.0,
+    let folder = RunFolder {
+        dir,
+        replaced,
+        created,
+        json: a.json,
+        dump_every: a.dump_every,
+        checkpoint_every: a.checkpoint_every,
     };
-    let record = RunRecord {
-        task,
-        summary: s.clone(),
-        // The trajectory is complete and renamed by now: run.json checks it like the tables.
-        files: match a.dump_every {
-            Some(_) => vec![FileRecord::of(&dir, "traj.extxyz")?],
-            None => Vec::new(),
-        },
-        config: Some(RunConfig {
-            params: params.clone(),
-            phases,
-            observe: cfg.clone(),
-            collective_plan: out.collective_plan.clone(),
-            observe_memory_bytes: out.observe_memory_bytes,
-        }),
-        timings: Some(timings),
-        machine: Some(Machine::here(params.kernel, params.n)),
-    };
-    // write_run_folder fills in write_s.
-    let rec = write_run_folder(&dir, record, &out.files)?;
-    if let Some(old) = &replaced {
-        std::fs::remove_dir_all(old)
-            .with_context(|| format!("--force: deleting the replaced run {}", old.display()))?;
-    }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&rec)?);
-    } else {
-        print_summary(s);
-        println!(
-            "observe: {} samples, {:.3} s ({:.1} % of the {:.3} s simulation), memory {:.1} MiB; wrote {} files and run.json to {}",
-            out.observe_calls,
-            observe_s,
-            100.0 * rec.timings.map_or(0.0, |t| t.overhead_fraction),
-            sim_s,
-            out.observe_memory_bytes as f64 / 1048576.0,
-            out.files.len(),
+    folder.run(&spec, &mut progress, stop)
+}
+
+/// The checkpoint files of a `simulate` run folder.
+fn checkpoint_files(dir: &std::path::Path) -> CheckpointFiles {
+    CheckpointFiles::new(dir, "checkpoint")
+}
+
+/// `simulate --resume DIR`: the run of DIR's checkpoint, continued into DIR.
+fn resume(a: &SimulateArgs, dir: &std::path::Path) -> Result<()> {
+    if dir.join("run.json").exists() {
+        bail!(
+            "invalid --resume = {}: the run in this folder is complete (it has run.json)",
             dir.display()
         );
-        if let Some(dt) = a.dump_every {
-            println!(
-                "configurations: {} frames at t = 0, {dt}, … of production in {}",
-                (a.t_run / dt * (1.0 + 1e-12)).floor() as u64 + 1,
-                dir.join("traj.extxyz").display()
+    }
+    let (id, warnings) = checkpoint_files(dir)
+        .read_identity()
+        .with_context(|| format!("--resume {}", dir.display()))?;
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+    let spec = RunSpec {
+        task: id.task,
+        params: id.params,
+        phases: id.phases,
+        observe: id.observe,
+        provenance: id.provenance,
+        start: None,
+        dump: None,
+    };
+    note!(
+        "resuming n = {}, eta = {}, eps = {}, seed = {} in {}",
+        spec.params.n,
+        spec.params.eta,
+        spec.params.eps,
+        spec.params.seed,
+        dir.display()
+    );
+    let mut progress = Progress::new(&spec.phases, a.json);
+    let folder = RunFolder {
+        dir: dir.to_path_buf(),
+        replaced: None,
+        created: false,
+        json: a.json,
+        dump_every: None,
+        checkpoint_every: a.checkpoint_every,
+    };
+    folder.run(&spec, &mut progress, super::signals::flag())
+}
+
+/// A run written into its folder: checkpoints while it runs, the tables and run.json at the end.
+struct RunFolder {
+    dir: std::path::PathBuf,
+    /// The previous run moved aside by --force.
+    replaced: Option<std::path::PathBuf>,
+    /// The folder was made for this run.
+    created: bool,
+    json: bool,
+    dump_every: Option<f64>,
+    checkpoint_every: f64,
+}
+
+impl RunFolder {
+    fn run(
+        &self,
+        spec: &RunSpec,
+        progress: &mut Progress,
+        stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    ) -> Result<()> {
+        let dir = &self.dir;
+        // A stop is the engine's to make: it checkpoints at its next synchronisation point first.
+        let mut hook = |phase: Phase, done: f64, total: f64| {
+            progress.update(phase, done, total);
+            true
+        };
+        // One process per run folder: a second `--resume` of the same folder is refused.
+        let lock =
+            std::fs::File::open(dir).with_context(|| format!("opening {}", dir.display()))?;
+        if let Err(std::fs::TryLockError::WouldBlock) = lock.try_lock() {
+            bail!(
+                "{}: another granfluid process is running this run (the folder is locked)",
+                dir.display()
             );
         }
+        let warn = |w: &str| eprintln!("warning: {w}");
+        let note = |w: &str| note!("{w}");
+        let files = checkpoint_files(dir);
+        let checkpoints = Checkpoints {
+            files: files.clone(),
+            every: super::campaign::checkpoint_interval(self.checkpoint_every)?,
+            stop: stop.clone(),
+            warn: &warn,
+            note: &note,
+        };
+        let out = execute_run(spec, &mut hook, Some(&checkpoints));
+        progress.finish();
+        let checkpointed = matches!(
+            &out,
+            Err(granfluid::campaign::CampaignError::Sim {
+                source: granfluid::sim::SimError::Checkpointed,
+                ..
+            })
+        );
+        if checkpointed {
+            // The run continues from its checkpoint: its folder stays, and the run it replaced
+            // with --force has been replaced.
+            if let Some(old) = &self.replaced {
+                let _ = std::fs::remove_dir_all(old);
+            }
+            eprintln!(
+                "checkpointed: the run stopped at a synchronisation point and wrote {}; continue \
+                 it with `granfluid simulate --resume {}`",
+                files.path.display(),
+                dir.display()
+            );
+            if super::signals::checkpoint_requested() {
+                return Ok(());
+            }
+        } else if out.is_err() && !files.exists() {
+            // A failed or stopped run leaves things as they were: the folder it made is
+            // removed, and a run folder replaced with --force comes back.
+            match &self.replaced {
+                Some(old) => {
+                    let _ = std::fs::remove_dir_all(dir);
+                    std::fs::rename(old, dir).with_context(|| {
+                        format!("restoring {} from {}", dir.display(), old.display())
+                    })?;
+                }
+                None if self.created => {
+                    let _ = std::fs::remove_dir(dir);
+                }
+                None => {}
+            }
+        }
+        let out = out.context("simulation failed")?;
+        let s = &out.summary;
+        let observe_s = out.observe_s + out.finish_s;
+        let sim_s = (s.wall_s - out.observe_s).max(0.0);
+        let timings = RunTimings {
+            wall_total_s: s.wall_total_s,
+            production_wall_s: s.wall_s,
+            simulation_s: sim_s,
+            observe_s,
+            observe_calls: out.observe_calls,
+            observe_finish_s: out.finish_s,
+            overhead_fraction: observe_s / sim_s,
+            write_s: 0.0,
+        };
+        let record = RunRecord {
+            task: spec.task,
+            summary: s.clone(),
+            // The trajectory is complete and renamed by now: run.json checks it like the tables.
+            files: match self.dump_every {
+                Some(_) => vec![FileRecord::of(dir, "traj.extxyz")?],
+                None => Vec::new(),
+            },
+            config: Some(RunConfig {
+                params: spec.params.clone(),
+                phases: spec.phases,
+                observe: spec.observe.clone(),
+                collective_plan: out.collective_plan.clone(),
+                observe_memory_bytes: out.observe_memory_bytes,
+            }),
+            timings: Some(timings),
+            machine: Some(Machine::here(spec.params.kernel, spec.params.n)),
+        };
+        // write_run_folder fills in write_s.
+        let rec = write_run_folder(dir, record, &out.files)?;
+        // The run is complete on disk: its checkpoints have served.
+        files.remove()?;
+        if let Some(old) = &self.replaced {
+            std::fs::remove_dir_all(old)
+                .with_context(|| format!("--force: deleting the replaced run {}", old.display()))?;
+        }
+        let ck = &out.checkpoints;
+        if ck.written > 0 {
+            detail!(
+                "checkpoints: {} written, the last {:.1} MiB, the slowest in {:.3} s",
+                ck.written,
+                ck.bytes as f64 / 1048576.0,
+                ck.write_s_max
+            );
+        }
+        if self.json {
+            println!("{}", serde_json::to_string_pretty(&rec)?);
+        } else {
+            print_summary(s);
+            println!(
+                "observe: {} samples, {:.3} s ({:.1} % of the {:.3} s simulation), memory {:.1} MiB; wrote {} files and run.json to {}",
+                out.observe_calls,
+                observe_s,
+                100.0 * rec.timings.map_or(0.0, |t| t.overhead_fraction),
+                sim_s,
+                out.observe_memory_bytes as f64 / 1048576.0,
+                out.files.len(),
+                dir.display()
+            );
+            if let Some(dt) = self.dump_every {
+                println!(
+                    "configurations: {} frames at t = 0, {dt}, … of production in {}",
+                    (spec.phases.t_run / dt * (1.0 + 1e-12)).floor() as u64 + 1,
+                    dir.join("traj.extxyz").display()
+                );
+            }
+        }
+        stopped_after_run(&stop)
     }
-    stopped_after_run(&stop)
 }
 
 /// A signal that came after the last synchronisation point: the run and its output are

@@ -62,12 +62,13 @@
 //! 16·(P_s + M_s + 1) bytes, P_s the power of two ≥ 2(M_s + 1) ([`super::correlate`]);
 //! independent of N and of the run length.
 
-use super::correlate::BlockCorrelator;
+use super::correlate::{BlockCorrelator, BlockState};
 use super::error::ObserveError;
 use super::phase::{C64, PhaseKernel};
 use super::qgrid::QGrid;
 use super::spectrum::{Window, spectrum};
 use crate::schema::{CorrelationRows, SpectrumRows, StaticRow};
+use crate::sim::observer::{decode_state, encode_state};
 use crate::sim::{Observer, Snapshot};
 
 /// Default base sample interval (at q ≥ q_ref); see the efficiency table in the module docs.
@@ -467,7 +468,50 @@ impl CollectiveCorrelator {
     }
 }
 
+/// The accumulated part of a [`CollectiveCorrelator`] (its checkpoint): the sample counter and,
+/// per shell, its density, longitudinal and transverse correlators.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+struct CollectiveState {
+    k: u64,
+    shells: Vec<[Option<BlockState>; 3]>,
+}
+
 impl Observer for CollectiveCorrelator {
+    fn save_state(&self) -> Option<Vec<u8>> {
+        let shells = self
+            .plans
+            .iter()
+            .map(|p| [&p.rho, &p.cur, &p.trn].map(|c| c.as_ref().map(|c| c.state())))
+            .collect();
+        Some(encode_state(&CollectiveState { k: self.k, shells }))
+    }
+
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let s: CollectiveState = decode_state(bytes)?;
+        if s.shells.len() != self.plans.len() {
+            return Err(format!(
+                "the saved collective correlator has {} shells, this one {}",
+                s.shells.len(),
+                self.plans.len()
+            ));
+        }
+        for (p, saved) in self.plans.iter_mut().zip(&s.shells) {
+            for (c, st) in [&mut p.rho, &mut p.cur, &mut p.trn].into_iter().zip(saved) {
+                match (c, st) {
+                    (Some(c), Some(st)) => c.set_state(st)?,
+                    (None, None) => {}
+                    _ => {
+                        return Err(
+                            "the saved collective correlator measures other functions".into()
+                        );
+                    }
+                }
+            }
+        }
+        self.k = s.k;
+        Ok(())
+    }
+
     fn next_sample_time(&self) -> Option<f64> {
         (self.k <= self.k_last).then_some(self.k as f64 * self.cfg.sample_dt)
     }

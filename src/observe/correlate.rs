@@ -24,6 +24,21 @@ use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 use std::sync::Arc;
 
+/// The accumulated part of a [`BlockCorrelator`] (its checkpoint).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BlockState {
+    /// The buffer, channel-major.
+    pub buf: Vec<C64>,
+    /// Samples in the buffer.
+    pub len: usize,
+    /// Samples pushed.
+    pub samples: u64,
+    /// Σ x_{t+τ} x_t*, channel-major.
+    pub acc: Vec<C64>,
+    /// Origins per lag.
+    pub count: Vec<u64>,
+}
+
 /// Accumulates the time correlation of many complex channels over all time origins.
 pub struct BlockCorrelator {
     n_ch: usize,
@@ -76,6 +91,44 @@ impl BlockCorrelator {
             fwd,
             inv,
         }
+    }
+
+    /// What has been accumulated (for a checkpoint): the buffered samples, the sums and their
+    /// counts.
+    pub fn state(&self) -> BlockState {
+        let pairs = |v: &[Complex64]| v.iter().map(|z| [z.re, z.im]).collect();
+        BlockState {
+            buf: pairs(&self.buf),
+            len: self.len,
+            samples: self.samples,
+            acc: pairs(&self.acc),
+            count: self.count.clone(),
+        }
+    }
+
+    /// Continue from a [`BlockCorrelator::state`] of a correlator of the same shape.
+    pub fn set_state(&mut self, s: &BlockState) -> Result<(), String> {
+        if s.buf.len() != self.buf.len()
+            || s.acc.len() != self.acc.len()
+            || s.count.len() != self.count.len()
+            || s.len > self.b + self.m
+        {
+            return Err(format!(
+                "a correlator of {} channels and lag {} does not fit the saved one",
+                self.n_ch, self.m
+            ));
+        }
+        let unpair = |d: &mut [Complex64], v: &[C64]| {
+            for (z, x) in d.iter_mut().zip(v) {
+                *z = Complex64::new(x[0], x[1]);
+            }
+        };
+        unpair(&mut self.buf, &s.buf);
+        unpair(&mut self.acc, &s.acc);
+        self.count.copy_from_slice(&s.count);
+        self.len = s.len;
+        self.samples = s.samples;
+        Ok(())
     }
 
     /// Bytes held by the buffers and accumulators: 16·n_ch·(B + 2M + 1).

@@ -413,6 +413,39 @@ impl Correlators {
 }
 
 impl Observer for Correlators {
+    fn save_state(&self) -> Option<Vec<u8>> {
+        let a = match &self.self_part {
+            Some(s) => Some(serde_bytes::ByteBuf::from(s.save_state()?)),
+            None => None,
+        };
+        let b = match &self.collective {
+            Some(c) => Some(serde_bytes::ByteBuf::from(c.save_state()?)),
+            None => None,
+        };
+        Some(crate::sim::observer::encode_state(&(a, b, self.finished)))
+    }
+
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        type Parts = (
+            Option<serde_bytes::ByteBuf>,
+            Option<serde_bytes::ByteBuf>,
+            bool,
+        );
+        let (a, b, finished): Parts = crate::sim::observer::decode_state(bytes)?;
+        match (&mut self.self_part, a) {
+            (Some(s), Some(a)) => s.restore_state(&a)?,
+            (None, None) => {}
+            _ => return Err("the saved correlators measure other observables".into()),
+        }
+        match (&mut self.collective, b) {
+            (Some(c), Some(b)) => c.restore_state(&b)?,
+            (None, None) => {}
+            _ => return Err("the saved correlators measure other observables".into()),
+        }
+        self.finished = finished;
+        Ok(())
+    }
+
     fn next_sample_time(&self) -> Option<f64> {
         let a = self.self_part.as_ref().and_then(|s| s.next_sample_time());
         let b = self.collective.as_ref().and_then(|c| c.next_sample_time());
@@ -463,6 +496,12 @@ impl<O> Timed<O> {
 impl<O: Observer> Observer for Timed<O> {
     fn next_sample_time(&self) -> Option<f64> {
         self.inner.next_sample_time()
+    }
+    fn save_state(&self) -> Option<Vec<u8>> {
+        self.inner.save_state()
+    }
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.inner.restore_state(bytes)
     }
     fn observe(&mut self, snap: &Snapshot<'_>) {
         let t0 = std::time::Instant::now();

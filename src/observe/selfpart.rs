@@ -41,6 +41,7 @@ use super::error::ObserveError;
 use super::phase::{C64, PhaseKernel};
 use super::qgrid::QGrid;
 use crate::schema::{CorrelationRows, MsdRow, VacfRow};
+use crate::sim::observer::{decode_state, encode_state};
 use crate::sim::{Observer, Snapshot};
 
 /// Default smallest lag and tick quantum.
@@ -110,7 +111,7 @@ impl SelfConfig {
     }
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Origin {
     tick0: u64,
     next: usize,
@@ -400,7 +401,68 @@ fn dot_mean(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     s / (3 * a.len()) as f64
 }
 
+/// The accumulated part of a [`SelfCorrelator`] (its checkpoint): the origins still open, the
+/// sums per lag and the VACF's.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+struct SelfState {
+    next_origin: u64,
+    origins: Vec<Origin>,
+    count: Vec<u64>,
+    r2: Vec<f64>,
+    r4: Vec<f64>,
+    fs_acc: Vec<C64>,
+    /// (Σ ψ per lag, Σ ψ(0), origins of ψ(0)).
+    vacf: Option<(Vec<f64>, f64, u64)>,
+}
+
 impl Observer for SelfCorrelator {
+    fn save_state(&self) -> Option<Vec<u8>> {
+        Some(encode_state(&SelfState {
+            next_origin: self.next_origin,
+            origins: self.origins.clone(),
+            count: self.count.clone(),
+            r2: self.r2.clone(),
+            r4: self.r4.clone(),
+            fs_acc: self.fs_acc.clone(),
+            vacf: self
+                .vacf
+                .as_ref()
+                .map(|v| (v.acc.clone(), v.zero, v.zero_count)),
+        }))
+    }
+
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let s: SelfState = decode_state(bytes)?;
+        let fits = s.count.len() == self.count.len()
+            && s.r2.len() == self.r2.len()
+            && s.r4.len() == self.r4.len()
+            && s.fs_acc.len() == self.fs_acc.len()
+            && s.vacf.is_some() == self.vacf.is_some()
+            && s.origins.iter().all(|o| {
+                o.pos.len() == self.n
+                    && o.next < self.lag_ticks.len()
+                    && (o.vel.is_empty() || o.vel.len() == self.n)
+            });
+        if !fits {
+            return Err("the saved self correlator has another lag ladder, N or q shells".into());
+        }
+        self.next_origin = s.next_origin;
+        self.origins = s.origins;
+        self.count = s.count;
+        self.r2 = s.r2;
+        self.r4 = s.r4;
+        self.fs_acc = s.fs_acc;
+        if let (Some(v), Some((acc, zero, zero_count))) = (self.vacf.as_mut(), s.vacf) {
+            if acc.len() != v.acc.len() {
+                return Err("the saved VACF has another lag ladder".into());
+            }
+            v.acc = acc;
+            v.zero = zero;
+            v.zero_count = zero_count;
+        }
+        Ok(())
+    }
+
     fn next_sample_time(&self) -> Option<f64> {
         self.next_tick().map(|k| k as f64 * self.cfg.lag_min)
     }

@@ -102,6 +102,26 @@ impl CellList {
         })
     }
 
+    /// The slots and per-cell counts (for a checkpoint, [`super::checkpoint`]).
+    pub fn contents(&self) -> (&[u32], &[u8]) {
+        (&self.slots, &self.count)
+    }
+
+    /// Replace the slots and counts by saved ones of the same grid; false (and nothing
+    /// changed) if their lengths differ from this list's or a count exceeds the capacity.
+    pub fn set_contents(&mut self, slots: &[u32], count: &[u8]) -> bool {
+        if slots.len() != self.slots.len()
+            || count.len() != self.count.len()
+            || count.iter().any(|&c| c as usize > self.cap)
+            || slots[self.empty..].iter().any(|&x| x != u32::MAX)
+        {
+            return false;
+        }
+        self.slots.copy_from_slice(slots);
+        self.count.copy_from_slice(count);
+        true
+    }
+
     /// Linear index of packed coordinates.
     #[inline(always)]
     pub fn index(&self, c: u32) -> usize {

@@ -45,7 +45,7 @@ impl Pairing {
 }
 
 /// The strength and rate of an active driving.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Drive {
     /// Driving strength ξ0² [T/(m·a√(m/T))], i.e. velocity² per unit time.
     pub xi0_sq: f64,
@@ -82,6 +82,19 @@ impl PairDriving {
             drive: None,
             next_kick: f64::INFINITY,
         }
+    }
+
+    /// Position of the kick stream in 32-bit words (for a checkpoint).
+    pub fn word_pos(&self) -> u128 {
+        self.rng.get_word_pos()
+    }
+
+    /// Put the driving back in a saved state: strength and rate, next kick time and the kick
+    /// stream's position (its seed and stream number are the run's).
+    pub fn restore(&mut self, drive: Option<Drive>, next_kick: f64, word_pos: u128) {
+        self.drive = drive;
+        self.next_kick = next_kick;
+        self.rng.set_word_pos(word_pos);
     }
 
     /// Switch off.

@@ -96,11 +96,26 @@ pub struct Engine {
     pub(super) timeline: Option<Vec<SyncSample>>,
     /// The cumulative phase statistics at the last synchronisation point (for the intervals).
     pub(super) last_sync: SyncMark,
+    /// Asked at every synchronisation point whether to pause there ([`Engine::set_pause_check`]).
+    pub(super) pause_check: Option<PauseCheck>,
+}
+
+/// A test asked at every synchronisation point: true pauses the run there ([`RunEnd::Paused`]).
+pub type PauseCheck = Box<dyn FnMut() -> bool + Send>;
+
+/// How a call of [`Engine::run`] or [`Engine::resume`] ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunEnd {
+    /// The stretch is done: the clock is at its end.
+    Finished,
+    /// Paused right after a synchronisation point because the pause check said so; the state
+    /// can be saved ([`Engine::save_state`]) and [`Engine::resume`] continues the stretch.
+    Paused,
 }
 
 /// The scalars of one synchronisation point: the instantaneous T and a2 of the velocities, and
 /// Z and the collision rate over the interval since the previous point (or the phase start).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SyncSample {
     /// Phase time of the point [τ].
     pub t: f64,
@@ -115,7 +130,7 @@ pub struct SyncSample {
 }
 
 /// Cumulative phase statistics at a synchronisation point.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SyncMark {
     /// Phase time.
     pub t: f64,
@@ -148,7 +163,7 @@ impl Engine {
     /// predictions. The engine starts elastic (ε = 1) without driving; call
     /// [`Engine::set_dynamics`] to switch on restitution and driving.
     pub fn new(params: &SimParams) -> Result<Engine, SimError> {
-        Engine::start(params, None)
+        Engine::assemble(params, None, true)
     }
 
     /// Set up the engine from a given configuration instead of the lattice (`simulate --from`):
@@ -157,10 +172,16 @@ impl Engine {
     /// of [`Engine::new`]. Refused: a count other than N, and two cores that overlap (more than
     /// round-off, 10⁻⁹ a), named by their indices.
     pub fn from_configuration(params: &SimParams, start: &StartState) -> Result<Engine, SimError> {
-        Engine::start(params, Some(start))
+        Engine::assemble(params, Some(start), true)
     }
 
-    fn start(params: &SimParams, from: Option<&StartState>) -> Result<Engine, SimError> {
+    /// The set-up of [`Engine::new`] (`from` = `None`) and [`Engine::from_configuration`];
+    /// `check_overlap` = false skips the overlap test (a restored checkpoint).
+    pub(super) fn assemble(
+        params: &SimParams,
+        from: Option<&StartState>,
+        check_overlap: bool,
+    ) -> Result<Engine, SimError> {
         params.validate()?;
         let n = params.n;
         let l = params.box_side();
@@ -231,6 +252,7 @@ impl Engine {
             kernel: Kernel::select(params.kernel, n)?,
             timeline: None,
             last_sync: SyncMark::default(),
+            pause_check: None,
         };
         for i in 0..n {
             let c = e.cells.cell_of(&positions[i]);
@@ -244,6 +266,7 @@ impl Engine {
             e.cells.insert(c, i as u32);
         }
         if from.is_some()
+            && check_overlap
             && let Some((i, j, d)) = e.closest_pair()
             && d < 1.0 - OVERLAP_TOLERANCE
         {
@@ -395,9 +418,15 @@ impl Engine {
         self.stats.ekin_start = ekin;
     }
 
+    /// Ask `check` at every synchronisation point whether to pause there (`None`: never).
+    pub fn set_pause_check(&mut self, check: Option<PauseCheck>) {
+        self.pause_check = check;
+    }
+
     /// Run the current phase for `duration` more time units, feeding the observers at their
-    /// requested phase times. Returns at phase time (elapsed so far) + `duration`.
-    pub fn run(&mut self, duration: f64, observers: &mut [&mut dyn Observer]) {
+    /// requested phase times. Returns at phase time (elapsed so far) + `duration`, or earlier,
+    /// right after a synchronisation point, if the pause check asks for it.
+    pub fn run(&mut self, duration: f64, observers: &mut [&mut dyn Observer]) -> RunEnd {
         // Room for every synchronisation point of this stretch: the loop itself never allocates.
         if let Some(tl) = self.timeline.as_mut() {
             tl.reserve((duration / self.sync_dt).ceil() as usize + 2);
@@ -405,6 +434,13 @@ impl Engine {
         self.t_end = self.t_now + duration;
         self.refresh_sample_time(observers);
         self.update_global();
+        self.resume(observers)
+    }
+
+    /// Continue the stretch of the last [`Engine::run`] after a pause (or from a restored
+    /// checkpoint), to its end: nothing is recomputed, so the trajectory is the one an
+    /// uninterrupted call would have followed.
+    pub fn resume(&mut self, observers: &mut [&mut dyn Observer]) -> RunEnd {
         loop {
             let (t, i) = self.queue.min();
             debug_assert!(
@@ -419,6 +455,10 @@ impl Engine {
                     self.kick(t);
                 } else if self.next_sync <= t {
                     self.sync(t);
+                    if self.pause_check.as_mut().is_some_and(|f| f()) {
+                        self.update_global();
+                        return RunEnd::Paused;
+                    }
                 } else {
                     // End of the run.
                     self.t_now = t;
@@ -439,6 +479,7 @@ impl Engine {
         self.stats.ekin_end = self.kinetic_energy();
         self.t_end = f64::INFINITY;
         self.update_global();
+        RunEnd::Finished
     }
 
     /// File the earliest global event (sample, kick, synchronisation, end of run) in slot N.

@@ -21,6 +21,12 @@ pub enum SimError {
     /// The run was stopped by its progress hook (e.g. Ctrl-C) before it finished.
     #[error("run interrupted")]
     Interrupted,
+    /// The run was stopped by a signal after it had written a checkpoint to resume from.
+    #[error("run stopped after writing a checkpoint")]
+    Checkpointed,
+    /// A checkpoint could not be written, or a saved state does not fit the run.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
 }
 
 impl SimError {

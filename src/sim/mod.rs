@@ -11,10 +11,12 @@
 //! - [`systems`]: synchronisation points, observer samples, energy books, diagnostics;
 //! - [`engine`]: the state and the event loop, which dispatches to [`events`] (crossings, pair
 //!   events, kicks) and [`systems`];
+//! - [`checkpoint`]: the state saved at a synchronisation point;
 //! - [`observer`]: the sampling hook; [`stats`]: on-the-fly scalars; [`run`]: the three phases
 //!   of a run.
 
 pub mod cells;
+pub mod checkpoint;
 pub mod drive;
 pub mod engine;
 pub mod error;
@@ -33,9 +35,13 @@ pub mod run;
 pub mod stats;
 pub mod systems;
 
-pub use engine::{Engine, StartState, SyncSample};
+pub use checkpoint::EngineState;
+pub use engine::{Engine, PauseCheck, RunEnd, StartState, SyncSample};
 pub use error::SimError;
 pub use observer::{Observer, Snapshot};
 pub use params::{Dissipation, KernelKind, Phases, QueueKind, SimParams};
-pub use run::{Phase, RunOutcome, RunSummary, run_phases, run_phases_from, run_phases_with};
+pub use run::{
+    Control, Phase, RunCheckpoint, RunCursor, RunOutcome, RunSummary, run_phases,
+    run_phases_controlled, run_phases_from, run_phases_with,
+};
 pub use stats::PhaseStats;

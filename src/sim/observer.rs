@@ -28,11 +28,31 @@ pub trait Observer {
     fn next_sample_time(&self) -> Option<f64>;
     /// Take the sample at `snap.t` (equal to the time last returned by `next_sample_time`).
     fn observe(&mut self, snap: &Snapshot<'_>);
+    /// Everything the observer has accumulated, as bytes for a checkpoint
+    /// ([`crate::sim::run::RunCheckpoint`]); `None` (the default): it cannot be checkpointed.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// Continue from the bytes of [`Observer::save_state`] of an observer built with the same
+    /// configuration; an error says why they do not fit.
+    fn restore_state(&mut self, _bytes: &[u8]) -> Result<(), String> {
+        Err("this observer keeps no checkpoint".into())
+    }
+}
+
+/// MessagePack bytes of an observer's state (the encoding of [`Observer::save_state`]).
+pub fn encode_state<T: serde::Serialize>(state: &T) -> Vec<u8> {
+    rmp_serde::to_vec_named(state).expect("observer states serialise")
+}
+
+/// The state of [`encode_state`] back.
+pub fn decode_state<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, String> {
+    rmp_serde::from_slice(bytes).map_err(|e| format!("observer state: {e}"))
 }
 
 /// An observer that records the times it was called at, and the state of a few particles
 /// (for tests of the hook).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Recorder {
     /// Sample interval.
     pub dt: f64,
@@ -69,5 +89,12 @@ impl Observer for Recorder {
             }
         }
         self.momentum.push(p);
+    }
+    fn save_state(&self) -> Option<Vec<u8>> {
+        Some(encode_state(self))
+    }
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        *self = decode_state(bytes)?;
+        Ok(())
     }
 }

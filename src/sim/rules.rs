@@ -37,6 +37,25 @@ impl PendingPairs {
         }
     }
 
+    /// The partner slots and counts (for a checkpoint, [`super::checkpoint`]).
+    pub fn contents(&self) -> (&[[u32; PENDING_MAX]], &[u8]) {
+        (&self.partners, &self.count)
+    }
+
+    /// Replace the lists by saved ones for the same N; false (and nothing changed) if the
+    /// lengths differ or a count exceeds [`PENDING_MAX`].
+    pub fn set_contents(&mut self, partners: &[[u32; PENDING_MAX]], count: &[u8]) -> bool {
+        if partners.len() != self.partners.len()
+            || count.len() != self.count.len()
+            || count.iter().any(|&c| c as usize > PENDING_MAX)
+        {
+            return false;
+        }
+        self.partners.copy_from_slice(partners);
+        self.count.copy_from_slice(count);
+        true
+    }
+
     /// The pending partners of particle i.
     #[inline(always)]
     pub fn of(&self, i: usize) -> &[u32] {

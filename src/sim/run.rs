@@ -2,7 +2,7 @@
 //! lattice, relaxation to the stationary state at ε with driving (optionally calibrating ξ0²),
 //! and production, which alone is measured and observed.
 
-use super::engine::Engine;
+use super::engine::{Engine, RunEnd};
 use super::error::SimError;
 use super::observer::Observer;
 use super::params::{Dissipation, Phases, SimParams};
@@ -178,8 +178,8 @@ pub struct RunOutcome {
     pub timeline: Vec<(Phase, super::engine::SyncSample)>,
 }
 
-/// The phases of a run, for progress reports.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The phases of a run, in their order (for progress reports and checkpoints).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Phase {
     /// Elastic equilibration.
     Equilibration,
@@ -208,31 +208,53 @@ pub type ProgressHook<'a> = dyn FnMut(Phase, f64, f64) -> bool + 'a;
 /// chunk is a global event that touches no particle.
 const CHUNKS: usize = 50;
 
-fn run_chunked(
-    e: &mut Engine,
-    phase: Phase,
-    duration: f64,
-    observers: &mut [&mut dyn Observer],
-    hook: &mut ProgressHook<'_>,
-) -> Result<(), SimError> {
-    if !hook(phase, 0.0, duration) {
-        return Err(SimError::Interrupted);
-    }
-    let step = duration / CHUNKS as f64;
-    for k in 1..=CHUNKS {
-        // Chunks end at exact multiples of the step, the last one exactly at `duration`.
-        let target = if k == CHUNKS {
-            duration
-        } else {
-            k as f64 * step
-        };
-        let done = e.stats().duration;
-        e.run(target - done, observers);
-        if !hook(phase, target, duration) {
-            return Err(SimError::Interrupted);
-        }
-    }
-    Ok(())
+/// Where a run stands when a checkpoint is taken: the stretch being run and what the finished
+/// phases measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunCursor {
+    /// The phase being run.
+    pub phase: Phase,
+    /// The stretch of the phase: chunk 1…50, or calibration window 0…9.
+    pub step: usize,
+    /// Temperature at the end of the equilibration (NaN before).
+    pub temperature_eq: f64,
+    /// Mean temperature of an uncalibrated relaxation (NaN before or when calibrated).
+    pub temperature_relax: f64,
+    /// The calibration's estimates of ξ0² from its late windows so far.
+    pub late: Vec<f64>,
+    /// The synchronisation points of the stretches before.
+    pub timeline: Vec<(Phase, super::engine::SyncSample)>,
+    /// Wall seconds of production spent before this process (0 outside production).
+    pub wall_production_s: f64,
+    /// Wall seconds of the run spent before this process.
+    pub wall_total_s: f64,
+}
+
+/// A run's complete state at a synchronisation point: the engine, where the run stands and
+/// every observer's accumulators (each observer's own bytes, [`Observer::save_state`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunCheckpoint {
+    /// The engine.
+    pub engine: super::checkpoint::EngineState,
+    /// Where the run stands.
+    pub cursor: RunCursor,
+    /// The observers' states, in the order the observers were given.
+    pub observers: Vec<serde_bytes::ByteBuf>,
+}
+
+/// Writes a checkpoint (the file format and its place are the caller's).
+pub type SaveHook<'a> = dyn FnMut(&RunCheckpoint) -> Result<(), SimError> + 'a;
+
+/// Checkpoints and early stops of a run ([`run_phases_controlled`]).
+pub struct Control<'a> {
+    /// Asked at every synchronisation point whether to pause there, to save or to stop.
+    pub pause: super::engine::PauseCheck,
+    /// Asked at each pause: stop the run there (after saving, with `save`)?
+    pub stop: &'a dyn Fn() -> bool,
+    /// Writes a checkpoint at each pause; `None`: a pause only stops the run (if `stop`).
+    pub save: Option<&'a mut SaveHook<'a>>,
+    /// Continue from this checkpoint instead of starting from the beginning.
+    pub resume: Option<RunCheckpoint>,
 }
 
 /// Run the three phases; only production feeds the observers and the summary.
@@ -263,52 +285,89 @@ pub fn run_phases_from(
     observers: &mut [&mut dyn Observer],
     hook: &mut ProgressHook<'_>,
 ) -> Result<RunOutcome, SimError> {
+    run_phases_controlled(params, phases, from, observers, hook, None)
+}
+
+/// [`run_phases_from`] with checkpoints and early stops ([`Control`]): at every
+/// synchronisation point where `pause` says so, the run saves a [`RunCheckpoint`] and either
+/// continues or, if `stop` says so, ends with [`SimError::Checkpointed`] (or
+/// [`SimError::Interrupted`] without `save`). From `resume` it continues where that checkpoint
+/// was taken (`from` is then not used); the outcome is bit-identical to the uninterrupted
+/// run's, apart from wall-clock figures.
+pub fn run_phases_controlled(
+    params: &SimParams,
+    phases: &Phases,
+    from: Option<&super::StartState>,
+    observers: &mut [&mut dyn Observer],
+    hook: &mut ProgressHook<'_>,
+    control: Option<Control<'_>>,
+) -> Result<RunOutcome, SimError> {
     phases.validate()?;
     let start = Instant::now();
-    let mut e = match from {
-        None => Engine::new(params)?,
-        Some(s) => Engine::from_configuration(params, s)?,
+    let (mut control, resume) = match control {
+        Some(mut c) => {
+            let r = c.resume.take();
+            (Some(c), r)
+        }
+        None => (None, None),
     };
-    e.record_timeline();
-    let mut timeline = Vec::new();
-    // 1. Elastic equilibration (ε = 1, no driving).
-    e.begin_phase();
-    run_chunked(&mut e, Phase::Equilibration, phases.t_eq, &mut [], hook)?;
-    timeline.extend(
-        e.take_timeline()
-            .into_iter()
-            .map(|s| (Phase::Equilibration, s)),
-    );
-    let temperature_eq = e.temperature_now();
-    // 2. Relaxation at ε with driving.
-    let xi0_sq_enskog = theory::xi0_sq(params.eta, params.eps, 1.0);
-    let xi0_sq = params.xi0_sq_value();
-    let f_dr = params.f_dr_value();
-    e.set_dynamics(params.eps, params.drive.then_some((xi0_sq, f_dr)))?;
-    let calibrated = phases.calibrate && params.drive && params.eps < 1.0 && phases.t_relax > 0.0;
-    e.begin_phase();
-    let temperature_relax = if calibrated {
-        calibrate(&mut e, phases.t_relax, hook, &mut timeline)?;
-        f64::NAN
-    } else {
-        run_chunked(&mut e, Phase::Relaxation, phases.t_relax, &mut [], hook)?;
-        timeline.extend(
-            e.take_timeline()
-                .into_iter()
-                .map(|s| (Phase::Relaxation, s)),
-        );
-        e.stats().temperature(params.n)
+    let (mut e, cursor, resume_at) = match resume {
+        None => {
+            let mut e = match from {
+                None => Engine::new(params)?,
+                Some(s) => Engine::from_configuration(params, s)?,
+            };
+            e.record_timeline();
+            let cursor = RunCursor {
+                phase: Phase::Equilibration,
+                step: 0,
+                temperature_eq: f64::NAN,
+                temperature_relax: f64::NAN,
+                late: Vec::new(),
+                timeline: Vec::new(),
+                wall_production_s: 0.0,
+                wall_total_s: 0.0,
+            };
+            (e, cursor, None)
+        }
+        Some(ck) => {
+            let e = Engine::restore(params, &ck.engine)?;
+            if ck.observers.len() != observers.len() {
+                return Err(SimError::Checkpoint(format!(
+                    "it holds {} observers, the run has {}",
+                    ck.observers.len(),
+                    observers.len()
+                )));
+            }
+            for (o, b) in observers.iter_mut().zip(&ck.observers) {
+                o.restore_state(b).map_err(SimError::Checkpoint)?;
+            }
+            let at = (ck.cursor.phase, ck.cursor.step);
+            (e, ck.cursor, Some(at))
+        }
     };
-    // 3. Production.
-    e.begin_phase();
-    let t0 = Instant::now();
-    run_chunked(&mut e, Phase::Production, phases.t_run, observers, hook)?;
-    timeline.extend(
-        e.take_timeline()
-            .into_iter()
-            .map(|s| (Phase::Production, s)),
-    );
-    let wall_s = t0.elapsed().as_secs_f64();
+    if let Some(c) = control.as_mut() {
+        e.set_pause_check(Some(std::mem::replace(&mut c.pause, Box::new(|| false))));
+    }
+    let mut p = Pipeline {
+        e,
+        cursor,
+        resume_at,
+        control,
+        hook,
+        started: start,
+        production_started: None,
+    };
+    let result = p.phases(params, phases, observers);
+    p.e.set_pause_check(None);
+    let (calibrated, xi0_sq_enskog) = result?;
+    let Pipeline { e, cursor, .. } = p;
+    let mut e = e;
+    let wall_s = cursor.wall_production_s;
+    let temperature_eq = cursor.temperature_eq;
+    let temperature_relax = cursor.temperature_relax;
+    let timeline = cursor.timeline;
+    let wall_total = cursor.wall_total_s + start.elapsed().as_secs_f64();
     let s = e.stats().clone();
     let n = params.n;
     let max_overlap = (1.0 - e.min_pair_distance()).max(0.0);
@@ -344,7 +403,7 @@ pub fn run_phases_from(
         kick_redraws: (params.pairing == super::drive::Pairing::Local).then_some(s.kick_redraws),
         invalid: s.invalid,
         wall_s,
-        wall_total_s: start.elapsed().as_secs_f64(),
+        wall_total_s: wall_total,
         collisions_per_s: s.collisions as f64 / wall_s,
         events_per_s: s.events() as f64 / wall_s,
         temperature,
@@ -372,6 +431,211 @@ pub fn run_phases_from(
     })
 }
 
+/// A run in progress: the engine, where it stands, and what pauses do.
+struct Pipeline<'c, 'h> {
+    e: Engine,
+    cursor: RunCursor,
+    /// The stretch a restored checkpoint continues (consumed by its [`Pipeline::stretch`]).
+    resume_at: Option<(Phase, usize)>,
+    control: Option<Control<'c>>,
+    hook: &'h mut ProgressHook<'h>,
+    started: Instant,
+    production_started: Option<Instant>,
+}
+
+impl Pipeline<'_, '_> {
+    /// The three phases from wherever the run stands; returns (calibrated, Enskog ξ0²).
+    fn phases(
+        &mut self,
+        params: &SimParams,
+        phases: &Phases,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<(bool, f64), SimError> {
+        // A restored run skips the phases before its checkpoint and does not start its own again.
+        let resumed = self.resume_at.map(|r| r.0);
+        let todo = |p: Phase| resumed.is_none_or(|r| r <= p);
+        let entering = |p: Phase| resumed != Some(p);
+        // 1. Elastic equilibration (ε = 1, no driving).
+        if todo(Phase::Equilibration) {
+            if entering(Phase::Equilibration) {
+                self.e.begin_phase();
+            }
+            self.chunked(Phase::Equilibration, phases.t_eq, observers)?;
+            self.take_timeline(Phase::Equilibration, 0.0);
+            self.cursor.temperature_eq = self.e.temperature_now();
+        }
+        // 2. Relaxation at ε with driving.
+        let xi0_sq_enskog = theory::xi0_sq(params.eta, params.eps, 1.0);
+        let calibrated =
+            phases.calibrate && params.drive && params.eps < 1.0 && phases.t_relax > 0.0;
+        if todo(Phase::Relaxation) {
+            if entering(Phase::Relaxation) {
+                let xi0_sq = params.xi0_sq_value();
+                let f_dr = params.f_dr_value();
+                self.e
+                    .set_dynamics(params.eps, params.drive.then_some((xi0_sq, f_dr)))?;
+                self.e.begin_phase();
+            }
+            if calibrated {
+                self.calibrate(phases.t_relax, observers)?;
+                self.cursor.temperature_relax = f64::NAN;
+            } else {
+                self.chunked(Phase::Relaxation, phases.t_relax, observers)?;
+                self.take_timeline(Phase::Relaxation, 0.0);
+                self.cursor.temperature_relax = self.e.stats().temperature(params.n);
+            }
+        }
+        // 3. Production.
+        if entering(Phase::Production) {
+            self.e.begin_phase();
+        }
+        self.production_started = Some(Instant::now());
+        self.chunked(Phase::Production, phases.t_run, observers)?;
+        self.take_timeline(Phase::Production, 0.0);
+        self.cursor.wall_production_s += self
+            .production_started
+            .take()
+            .map_or(0.0, |t| t.elapsed().as_secs_f64());
+        Ok((calibrated, xi0_sq_enskog))
+    }
+
+    /// Move the engine's recorded synchronisation points into the run's timeline, their times
+    /// shifted by `shift`.
+    fn take_timeline(&mut self, phase: Phase, shift: f64) {
+        self.cursor
+            .timeline
+            .extend(self.e.take_timeline().into_iter().map(|mut s| {
+                s.t += shift;
+                (phase, s)
+            }));
+    }
+
+    /// The progress hook; false stops the run.
+    fn report(&mut self, phase: Phase, done: f64, total: f64) -> Result<(), SimError> {
+        if (self.hook)(phase, done, total) {
+            Ok(())
+        } else {
+            Err(SimError::Interrupted)
+        }
+    }
+
+    /// A phase in [`CHUNKS`] stretches (from the restored one, if the checkpoint is in it);
+    /// `observers` are the run's (only production feeds them).
+    fn chunked(
+        &mut self,
+        phase: Phase,
+        duration: f64,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<(), SimError> {
+        let step = duration / CHUNKS as f64;
+        let first = match self.resume_at {
+            Some((p, k)) if p == phase => k,
+            _ => 1,
+        };
+        self.report(phase, (first - 1) as f64 * step, duration)?;
+        for k in first..=CHUNKS {
+            // Chunks end at exact multiples of the step, the last one exactly at `duration`.
+            let target = if k == CHUNKS {
+                duration
+            } else {
+                k as f64 * step
+            };
+            let done = self.e.stats().duration;
+            self.stretch(phase, k, target - done, observers)?;
+            self.report(phase, target, duration)?;
+        }
+        Ok(())
+    }
+
+    /// One call of [`Engine::run`] (or the continuation of the restored one), saving and
+    /// stopping at its pauses. `observers` are the run's: they are fed in production only, and
+    /// saved at every pause.
+    fn stretch(
+        &mut self,
+        phase: Phase,
+        step: usize,
+        duration: f64,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<(), SimError> {
+        let feed = phase == Phase::Production;
+        let mut end = if self.resume_at == Some((phase, step)) {
+            self.resume_at = None;
+            self.e.resume(if feed { observers } else { &mut [] })
+        } else {
+            self.e.run(duration, if feed { observers } else { &mut [] })
+        };
+        while end == RunEnd::Paused {
+            self.pause(phase, step, observers)?;
+            end = self.e.resume(if feed { observers } else { &mut [] });
+        }
+        Ok(())
+    }
+
+    /// At a pause: save a checkpoint if asked to, then stop if asked to.
+    fn pause(
+        &mut self,
+        phase: Phase,
+        step: usize,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<(), SimError> {
+        let Some(c) = self.control.as_mut() else {
+            return Ok(());
+        };
+        let saved = match c.save.as_mut() {
+            None => false,
+            Some(save) => {
+                let engine = self.e.save_state().ok_or_else(|| {
+                    SimError::Checkpoint("paused away from a synchronisation point".into())
+                })?;
+                let mut obs = Vec::with_capacity(observers.len());
+                for o in observers.iter() {
+                    obs.push(serde_bytes::ByteBuf::from(o.save_state().ok_or_else(
+                        || {
+                            SimError::Checkpoint(
+                                "an observer of this run keeps no checkpoint (a trajectory dump)"
+                                    .into(),
+                            )
+                        },
+                    )?));
+                }
+                let cursor = RunCursor {
+                    phase,
+                    step,
+                    wall_production_s: self.cursor.wall_production_s
+                        + self
+                            .production_started
+                            .map_or(0.0, |t| t.elapsed().as_secs_f64()),
+                    wall_total_s: self.cursor.wall_total_s + self.started.elapsed().as_secs_f64(),
+                    ..self.cursor.clone()
+                };
+                save(&RunCheckpoint {
+                    engine,
+                    cursor,
+                    observers: obs,
+                })?;
+                true
+            }
+        };
+        if (c.stop)() {
+            return Err(if saved {
+                SimError::Checkpointed
+            } else {
+                SimError::Interrupted
+            });
+        }
+        Ok(())
+    }
+
+    /// Calibrate ξ0² during the relaxation (see [`calibrate`]).
+    fn calibrate(
+        &mut self,
+        t_relax: f64,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<(), SimError> {
+        calibrate(self, t_relax, observers)
+    }
+}
+
 /// Calibrate ξ0² during the relaxation so that the stationary temperature is 1.
 ///
 /// The relaxation is cut into [`CALIBRATION_WINDOWS`] windows. In each, the measured dissipation
@@ -381,40 +645,40 @@ pub fn run_phases_from(
 /// applied to the next window; the final value is the mean of the estimates of the second half
 /// of the windows, and it stays frozen during production.
 fn calibrate(
-    e: &mut Engine,
+    p: &mut Pipeline<'_, '_>,
     t_relax: f64,
-    hook: &mut ProgressHook<'_>,
-    timeline: &mut Vec<(Phase, super::engine::SyncSample)>,
+    observers: &mut [&mut dyn Observer],
 ) -> Result<(), SimError> {
-    let n = e.n() as f64;
+    let n = p.e.n() as f64;
     let w = t_relax / CALIBRATION_WINDOWS as f64;
-    let mut late = Vec::new();
-    for k in 0..CALIBRATION_WINDOWS {
-        if !hook(Phase::Relaxation, k as f64 * w, t_relax) {
-            return Err(SimError::Interrupted);
+    let first = match p.resume_at {
+        Some((Phase::Relaxation, k)) => k,
+        _ => 0,
+    };
+    for k in first..CALIBRATION_WINDOWS {
+        p.report(Phase::Relaxation, k as f64 * w, t_relax)?;
+        if p.resume_at.is_none() {
+            p.e.begin_phase();
         }
-        e.begin_phase();
-        e.run(w, &mut []);
+        p.stretch(Phase::Relaxation, k, w, observers)?;
         // Each window is a phase of its own for the engine: its times count from the window's
         // start, so the relaxation's times are shifted by the windows before.
-        timeline.extend(e.take_timeline().into_iter().map(|mut s| {
-            s.t += k as f64 * w;
-            (Phase::Relaxation, s)
-        }));
-        let s = e.stats();
-        let t = s.temperature(e.n());
-        let p = s.e_lost / (n * s.duration);
-        let est = (2.0 / 3.0) * p / t.powf(1.5);
+        p.take_timeline(Phase::Relaxation, k as f64 * w);
+        let s = p.e.stats();
+        let t = s.temperature(p.e.n());
+        let pw = s.e_lost / (n * s.duration);
+        let est = (2.0 / 3.0) * pw / t.powf(1.5);
         if est.is_finite() && est > 0.0 {
-            e.set_xi0_sq(est);
+            p.e.set_xi0_sq(est);
             if k >= CALIBRATION_WINDOWS / 2 {
-                late.push(est);
+                p.cursor.late.push(est);
             }
         }
     }
+    let late = &p.cursor.late;
     if !late.is_empty() {
         let mean = late.iter().sum::<f64>() / late.len() as f64;
-        e.set_xi0_sq(mean);
+        p.e.set_xi0_sq(mean);
     }
     Ok(())
 }

@@ -9,7 +9,12 @@
 # 4. submits the same campaign as a job array of 4 tasks plus the chained reduce job
 #    (`bash script --wait`) and checks that the ensemble and table files are bit-identical;
 # 5. submits again into a fresh folder, kills one array task in the middle of a run, checks that
-#    the reduce job was cancelled, resubmits the array and checks bit-identical files again.
+#    the reduce job was cancelled (its state is CANCELLED and it wrote nothing), resubmits the
+#    array and checks bit-identical files again;
+# 6. submits again into a fresh folder and, once a task has written a checkpoint, sends it
+#    SIGUSR1 the way Slurm does before a time limit (`scancel --signal=USR1 --batch`): the task
+#    must log "checkpointed", requeue itself, continue from its checkpoint ("continuing from the
+#    checkpoint") and the reduce job must run; the files must be bit-identical again.
 # The daemons it started are stopped by their PID files at the end, also on failure.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
@@ -151,6 +156,11 @@ for _ in $(seq 1 20); do
     sleep 0.5
 done
 if squeue -h -j "$reduce" 2>/dev/null | grep -q .; then echo "reduce job still queued after a failed task"; exit 1; fi
+# Gone from the queue is not enough: it must have been cancelled, not run.
+reduce_state=$(scontrol show job "$reduce" 2>/dev/null | sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p')
+[ "$reduce_state" = "CANCELLED" ] || { echo "reduce job state '$reduce_state', expected CANCELLED"; exit 1; }
+[ ! -e "$WORK/results-kill/slurm-test/ensemble" ] || { echo "the cancelled reduce wrote an ensemble"; exit 1; }
+log "reduce job $reduce was cancelled and wrote nothing"
 "$BIN" campaign status "$CAMPAIGN" --results "$WORK/results-kill" --shards 4 | tee "$WORK/status-kill.txt"
 # The kill really interrupted shard 1: it has runs left.
 line=$(grep '^| 1/4 |' "$WORK/status-kill.txt")
@@ -160,5 +170,46 @@ all_runs=$(echo "$line" | sed 's/^| 1\/4 | \([0-9]*\)\/\([0-9]*\) |$/\2/')
 log "shard 1 interrupted with $done_runs of $all_runs runs done"
 bash "$WORK/submit-kill.sh" --wait
 compare "$WORK/results-local" "$WORK/results-kill"
+
+log "SIGUSR1 to a running task: checkpoint, requeue, continue"
+"$BIN" campaign slurm "$CAMPAIGN" --results "$WORK/results-usr1" --array-size 4 --cpus-per-task 1 \
+    --time 00:10:00 --partition test --output "$WORK/submit-usr1.sh"
+grep -q -- '--signal=B:USR1@120' "$WORK/submit-usr1.sh" || { echo "script asks for no USR1"; exit 1; }
+out=$(bash "$WORK/submit-usr1.sh")
+echo "$out"
+array=$(echo "$out" | sed -n 's/^submitted array job \([0-9]*\).*/\1/p')
+reduce=$(echo "$out" | sed -n 's/.*reduce job \([0-9]*\).*/\1/p')
+ck="$WORK/results-usr1/slurm-test/checkpoints"
+# Wait until task 2 runs and some run has a checkpoint (they are written every 5 min by
+# default, and on the signal itself; the signal alone must suffice).
+for _ in $(seq 1 120); do
+    st=$(squeue -h -j "${array}_2" -o %T 2>/dev/null || true)
+    [ "$st" = "RUNNING" ] && break
+    sleep 0.5
+done
+[ "$st" = "RUNNING" ] || { echo "task 2 never ran (state '$st')"; exit 1; }
+sleep 2
+scancel --signal=USR1 --batch "${array}_2"
+log "sent SIGUSR1 to the batch shell of ${array}_2"
+log2="$WORK/results-usr1/slurm-test/slurm/granfluid-slurm-test-${array}_2.out"
+for _ in $(seq 1 120); do
+    grep -q "requeueing" "$log2" 2>/dev/null && break
+    sleep 0.5
+done
+grep -q "checkpointed" "$log2" || { echo "task 2 did not checkpoint:"; cat "$log2"; exit 1; }
+grep -q "requeueing" "$log2" || { echo "task 2 did not requeue itself:"; cat "$log2"; exit 1; }
+log "task 2 checkpointed and requeued itself"
+# The requeued task runs again (a requeued job may be held back for a while: release it).
+scontrol release "${array}_2" 2>/dev/null || true
+for _ in $(seq 1 600); do
+    squeue -h -j "$reduce" 2>/dev/null | grep -q . || break
+    sleep 0.5
+done
+if squeue -h -j "$reduce" 2>/dev/null | grep -q .; then echo "reduce job never ran"; squeue; exit 1; fi
+reduce_state=$(scontrol show job "$reduce" 2>/dev/null | sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p')
+[ "$reduce_state" = "COMPLETED" ] || { echo "reduce job state '$reduce_state'"; exit 1; }
+grep -q "continuing from the checkpoint" "$log2" || { echo "the requeued task did not continue from a checkpoint:"; cat "$log2"; exit 1; }
+[ -z "$(ls -A "$ck" 2>/dev/null)" ] || { echo "checkpoints left: $(ls "$ck")"; exit 1; }
+compare "$WORK/results-local" "$WORK/results-usr1"
 log "passed"
-echo "test-slurm: 2 passed, 0 failed"
+echo "test-slurm: 3 passed, 0 failed"
