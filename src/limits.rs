@@ -130,7 +130,7 @@ pub const EPS: Limit = limit("eps", "", Closed(0.0), Closed(1.0));
 /// Relative hull width δ: dissipation at (1+δ)a.
 pub const DELTA: Limit = limit("delta", "", Open(0.0), Open(0.1));
 /// Smallest cell side of the cell list, when set by hand (the engine also needs at least
-/// (1+δ)a and three cells per axis).
+/// (1+δ)a and four cells per axis, `sim::cells::MIN_CELLS`).
 pub const CELL_SIDE: Limit = limit("cell_side", "a", Closed(1.0), Closed(8.0));
 /// TC time t_c of the TC model.
 pub const TC_TIME: Limit = limit("tc_time", "a√(m/T)", Closed(0.0), Unbounded);

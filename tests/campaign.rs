@@ -195,7 +195,9 @@ fn sigkill_at_disk_chosen_moments_and_resume_give_the_uninterrupted_result() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(16);
     let (mut landed, mut with_checkpoint) = (0, 0);
     let mut moments = Vec::new();
-    for _ in 0..8 {
+    let logs = tmp.path().join("logs");
+    fs::create_dir(&logs).unwrap();
+    for round in 0..8 {
         let at = match rng.random_range(0..3) {
             0 => KillAt::RunsDone(1),
             1 => KillAt::Checkpoints(rng.random_range(1..=20)),
@@ -215,7 +217,7 @@ fn sigkill_at_disk_chosen_moments_and_resume_give_the_uninterrupted_result() {
                 "0.001",
             ])
             .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
+            .stderr(fs::File::create(logs.join(format!("round{round}.err"))).unwrap())
             .spawn()
             .unwrap();
         let hit = wait_for(&mut child, &res, at);
@@ -233,7 +235,19 @@ fn sigkill_at_disk_chosen_moments_and_resume_give_the_uninterrupted_result() {
             with_checkpoint += 1;
         }
     }
-    eprintln!("kills: {landed} landed ({moments:?}), {with_checkpoint} left checkpoints");
+    // The rounds after a kill say which runs they continued from a checkpoint.
+    let resumed: usize = fs::read_dir(&logs)
+        .unwrap()
+        .map(|e| fs::read_to_string(e.unwrap().path()).unwrap())
+        .map(|t| t.matches("continuing from the checkpoint").count())
+        .sum();
+    eprintln!(
+        "kills: {landed} landed ({moments:?}), {with_checkpoint} left checkpoints, {resumed} runs continued from one"
+    );
+    assert!(
+        resumed >= 3,
+        "only {resumed} runs continued from a checkpoint"
+    );
     assert!(
         landed >= 6,
         "only {landed} kills landed inside the campaign"
@@ -267,7 +281,12 @@ fn sigkill_at_disk_chosen_moments_and_resume_give_the_uninterrupted_result() {
     let c = Campaign::load(&f).unwrap();
     for t in granfluid::campaign::plan::tasks(&c) {
         let rel = t.rel_dir();
-        for name in ["summary.parquet", "msd.parquet", "fqt.parquet"] {
+        for name in [
+            "summary.parquet",
+            "timeseries.parquet",
+            "msd.parquet",
+            "fqt.parquet",
+        ] {
             assert_eq!(
                 fs::read(res.join("kill/runs").join(&rel).join(name)).unwrap(),
                 fs::read(reference.join("kill/runs").join(&rel).join(name)).unwrap(),
@@ -566,7 +585,8 @@ fn dataset_reads_with_pyarrow_polars_and_duckdb() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let observe = "[observe]\nobservables = [\"msd\", \"fs\", \"fqt\", \"sq\", \"sqw\"]\nq = [1.0, 2.0]\nsample_dt = 0.1\nmax_lag = 1.0\n";
-    let text = toml("pa", 256, "[0.1, 0.2]", "[0.9]", 3, 5.0) + observe;
+    // Two η and two ε: the reader checks per state point (η, ε).
+    let text = toml("pa", 256, "[0.1, 0.2]", "[0.8, 0.9]", 3, 5.0) + observe;
     let f = write_campaign(tmp.path(), &text);
     let res = tmp.path().join("res");
     run_lib(&f, &res, 2);
@@ -582,7 +602,9 @@ fn dataset_reads_with_pyarrow_polars_and_duckdb() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("rows 6 tables 7"));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("rows 12 tables 7 ensemble correlators 5")
+    );
 }
 
 /// Runs whose summary has non-finite values (calibration leaves no relaxation temperature; a

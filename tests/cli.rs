@@ -274,11 +274,19 @@ fn a_signal_stops_simulate_with_130_and_a_checkpoint() {
     );
 }
 
-/// SIGINT to `campaign run` once the first run is on disk: exit 130, and the next `campaign
-/// run` finishes the campaign without redoing the runs that were complete.
+/// SIGINT (exit 130) or SIGUSR1 (exit 0, "checkpointed") to `campaign run` once the first run
+/// is on disk; the next `campaign run` finishes the campaign without redoing the runs that were
+/// complete.
 #[cfg(unix)]
 #[test]
 fn a_signal_stops_a_campaign_with_130_and_it_resumes() {
+    for (signal, code) in [("INT", 130), ("USR1", 0)] {
+        signal_campaign(signal, code);
+    }
+}
+
+#[cfg(unix)]
+fn signal_campaign(signal: &str, code: i32) {
     let tmp = tempfile::tempdir().unwrap();
     // Runs of ≈ 0.5 s each (N = 2000, 10 time units), one worker: the signal comes while runs
     // remain.
@@ -296,7 +304,7 @@ fn a_signal_stops_a_campaign_with_130_and_it_resumes() {
             "never",
         ])
         .current_dir(tmp.path())
-        .stdout(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -316,13 +324,20 @@ fn a_signal_stops_a_campaign_with_130_and_it_resumes() {
         std::thread::sleep(Duration::from_millis(20));
     }
     Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([format!("-{signal}"), child.id().to_string()])
         .status()
         .unwrap();
-    let status = child.wait().unwrap();
+    let out = child.wait_with_output().unwrap();
     let done = done();
-    if done < 12 {
-        assert_eq!(status.code(), Some(130));
+    if done < 12 || signal == "USR1" {
+        assert_eq!(out.status.code(), Some(code), "SIG{signal}");
+    }
+    if signal == "USR1" && done < 12 {
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("checkpointed"),
+            "SIG{signal}: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
     }
     let o = granfluid(
         &["campaign", "run", "c.toml", "--progress", "never"],

@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::checked_runs;
+use common::{checked_runs, t_bound, welch_dof};
 use granfluid::analysis::mean_sem;
 use granfluid::sim::{Dissipation, Engine, Observer, Phases, SimParams, Snapshot, run_phases};
 use granfluid::theory;
@@ -42,13 +42,14 @@ fn elastic_energy_momentum_and_overlap_over_a_million_collisions() {
 }
 
 /// Z against Carnahan–Starling (CS itself is good to ≈ 0.1–0.3 % here, so 0.5 % is the
-/// issue's systematic allowance), ω against 6(Z − 1)/√π within 3 SEM of the per-run difference,
-/// and ω against ω_E within 1 %.
+/// issue's systematic allowance), ω against 6(Z − 1)/√π within the statistical bound of the
+/// per-run difference, and ω against ω_E within 1 %. Statistical bounds: t_{7} = 4.03 SEM of 8
+/// runs (Student t, false-alarm rate 0.27 % per assertion, 9 assertions).
 #[test]
 fn elastic_equation_of_state_and_collision_rate() {
     for eta in [0.1, 0.2, 0.3] {
         let (mut z, mut w, mut diff) = (Vec::new(), Vec::new(), Vec::new());
-        for seed in 0..4 {
+        for seed in 0..8 {
             let mut p = params(2000, eta, 1.0, 100 + seed);
             p.drive = false;
             let omega = theory::omega_e(eta, 1.0);
@@ -64,23 +65,21 @@ fn elastic_equation_of_state_and_collision_rate() {
         let (zm, zs) = mean_sem(&z);
         let (wm, ws) = mean_sem(&w);
         let (dm, ds) = mean_sem(&diff);
+        let k = t_bound(z.len() as f64 - 1.0);
         let zcs = theory::z_carnahan_starling(eta);
         let we = theory::omega_e(eta, 1.0);
         eprintln!(
             "eta {eta}: Z = {zm:.5} ± {zs:.5} (CS {zcs:.5}); ω = {wm:.5} ± {ws:.5} (ω_E {we:.5}); ω − 6(Z−1)/√π = {dm:.2e} ± {ds:.2e}"
         );
         assert!(
-            (zm - zcs).abs() < 0.005 * zcs + 3.0 * zs,
+            (zm - zcs).abs() < 0.005 * zcs + k * zs,
             "Z = {zm} vs CS {zcs}"
         );
         assert!(
-            dm.abs() < 3.0 * ds.max(1e-6 * wm),
+            dm.abs() < k * ds.max(1e-6 * wm),
             "identity violated: {dm} ± {ds}"
         );
-        assert!(
-            (wm - we).abs() < 0.01 * we + 3.0 * ws,
-            "ω = {wm} vs ω_E {we}"
-        );
+        assert!((wm - we).abs() < 0.01 * we + k * ws, "ω = {wm} vs ω_E {we}");
     }
 }
 
@@ -106,14 +105,15 @@ impl Observer for TemperatureTrace {
 
 /// Free cooling at η = 0.1, ε = 0.9, N = 1000 (box L ≈ 17 well below the clustering length
 /// L_c ≈ 2π√(2ν/ζ0) ≈ 30): T(t) = T0/(1 + t/t0)² with the Enskog t0 (including the HCS a2) to
-/// 2 % for t ≤ 3 t0, averaged over 4 runs (3 SEM added to the allowance).
+/// 2 % for t ≤ 3 t0, averaged over 8 runs (t_{7} = 4.03 SEM added to the allowance: Student t,
+/// false-alarm rate 0.27 % per time, 12 times of the same runs).
 #[test]
 fn free_cooling_follows_haffs_law() {
     let (eta, eps) = (0.1, 0.9);
     let t0 = theory::haff_t0(eta, eps, 1.0);
     let times: Vec<f64> = (1..=12).map(|k| k as f64 * 0.25 * t0).collect();
     let mut runs: Vec<Vec<f64>> = Vec::new();
-    for seed in 0..4 {
+    for seed in 0..8 {
         let mut p = params(1000, eta, eps, 200 + seed);
         p.drive = false;
         let mut e = Engine::new(&p).unwrap();
@@ -134,6 +134,7 @@ fn free_cooling_follows_haffs_law() {
     for (k, &t) in times.iter().enumerate() {
         let vals: Vec<f64> = runs.iter().map(|r| r[k]).collect();
         let (m, s) = mean_sem(&vals);
+        let k = t_bound(vals.len() as f64 - 1.0);
         let haff = theory::haff_temperature(eta, eps, 1.0, t);
         eprintln!(
             "t/t0 = {:.2}: T = {m:.5} ± {s:.5}, Haff {haff:.5}, ratio {:.4}",
@@ -141,7 +142,7 @@ fn free_cooling_follows_haffs_law() {
             m / haff
         );
         assert!(
-            (m / haff - 1.0).abs() < 0.02 + 3.0 * s / haff,
+            (m / haff - 1.0).abs() < 0.02 + k * s / haff,
             "t = {t}: T = {m}, Haff {haff}"
         );
     }
@@ -166,7 +167,10 @@ fn driven_temperature_at_low_density_is_one() {
 }
 
 /// Two-sided 99 % Student-t quantile for 3 degrees of freedom (4 runs): the error bars below come
-/// from 4 independent runs each, so their SEM has 3 degrees of freedom.
+/// from 4 independent runs each, so their SEM has 3 degrees of freedom. False-alarm rate 1 % per
+/// assertion of the test that uses it (6 assertions; the "significantly below" ones are
+/// one-sided, 0.5 % each). Not [`t_bound`]: at 0.27 % (9.2 SEM) the offsets would be tested
+/// far less sharply than 4 runs can.
 const T99_DOF3: f64 = 5.841;
 
 /// What the driven temperature offset at η = 0.2 is: precollisional velocity correlations.
@@ -259,8 +263,9 @@ fn calibrated_driving_holds_unit_temperature_at_high_density() {
     }
 }
 
-/// Hull and TC dissipation give the same T and collision rate at η = 0.2, ε = 0.8 within
-/// 3 combined standard errors (4 runs each).
+/// Hull and TC dissipation give the same T and collision rate at η = 0.2, ε = 0.8 within the
+/// Student-t bound of their combined standard error (4 runs each, Welch–Satterthwaite degrees
+/// of freedom; false-alarm rate 0.27 % per assertion, 2 assertions).
 #[test]
 fn hull_and_tc_agree() {
     let mut res = Vec::new();
@@ -281,13 +286,16 @@ fn hull_and_tc_agree() {
     eprintln!(
         "hull: T = {t1:.5} ± {st1:.5}, ω = {w1:.4} ± {sw1:.4}; tc: T = {t2:.5} ± {st2:.5}, ω = {w2:.4} ± {sw2:.4}"
     );
-    assert!((t1 - t2).abs() < 3.0 * (st1 * st1 + st2 * st2).sqrt());
-    assert!((w1 - w2).abs() < 3.0 * (sw1 * sw1 + sw2 * sw2).sqrt());
+    let kt = t_bound(welch_dof(st1, 4, st2, 4));
+    let kw = t_bound(welch_dof(sw1, 4, sw2, 4));
+    assert!((t1 - t2).abs() < kt * (st1 * st1 + st2 * st2).sqrt());
+    assert!((w1 - w2).abs() < kw * (sw1 * sw1 + sw2 * sw2).sqrt());
 }
 
 /// Long check (`make test-long`): without calibration the dense driven fluid settles a few %
 /// above T = 1 (velocity correlations lower the real cooling rate below the Enskog one), with
-/// hull and TC rules; 4 runs of N = 4000 each.
+/// hull and TC rules; 4 runs of N = 4000 each (T − 1 above t_{3} = 9.2 SEM is asked only to be
+/// positive at the one-sided rate 0.14 %: 1 + 3 SEM would be 2.9 % with 3 degrees of freedom).
 #[test]
 #[ignore]
 fn long_dense_driven_temperature_is_a_few_percent_high() {
@@ -305,13 +313,15 @@ fn long_dense_driven_temperature_is_a_few_percent_high() {
         }
         let (m, s) = mean_sem(&t);
         eprintln!("eta 0.4 eps {eps}: T = {m:.5} ± {s:.5}");
-        assert!(m > 1.0 + 3.0 * s && m < 1.06, "T = {m} ± {s}");
+        // One-sided at FALSE_ALARM / 2 with 3 degrees of freedom.
+        assert!(m > 1.0 + t_bound(3.0) * s && m < 1.06, "T = {m} ± {s}");
     }
 }
 
 /// Long check (`make test-long`): Z of the elastic fluid at η = 0.4, N = 10976, within 0.5 % of
 /// Carnahan–Starling (which underestimates Z by ≈ 0.3 % there) and the exact identity
-/// ω = 6(Z − 1)/√π within 3 SEM.
+/// ω = 6(Z − 1)/√π within the Student-t bound of 3 runs (t_{2} = 19.2 SEM: false-alarm rate
+/// 0.27 % per assertion, 2 assertions).
 #[test]
 #[ignore]
 fn long_elastic_dense_equation_of_state() {
@@ -330,8 +340,9 @@ fn long_elastic_dense_equation_of_state() {
     eprintln!(
         "eta 0.4: Z = {zm:.5} ± {zs:.5} (CS {zcs:.5}); identity residual {dm:.2e} ± {ds:.2e}"
     );
-    assert!((zm - zcs).abs() < 0.005 * zcs + 3.0 * zs);
-    assert!(dm.abs() < 3.0 * ds.max(1e-6));
+    let k = t_bound(z.len() as f64 - 1.0);
+    assert!((zm - zcs).abs() < 0.005 * zcs + k * zs);
+    assert!(dm.abs() < k * ds.max(1e-6));
 }
 
 /// The time series of the scalars (`timeseries.parquet`) against the run's own totals and the

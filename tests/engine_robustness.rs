@@ -104,7 +104,7 @@ fn same_seed_same_run_and_queues_agree() {
 /// (t_eq = 0, short first chunk), where the calendar's current day lies after the present.
 #[test]
 fn queues_agree_from_the_first_event() {
-    for (n, eta, t_eq) in [(1000, 0.2, 0.0), (32, 0.3, 3.0)] {
+    for (n, eta, t_eq) in [(1000, 0.2, 0.0), (64, 0.3, 3.0)] {
         let phases = Phases::new(t_eq, 2.0, 3.0);
         let mut p = SimParams::new(n, eta, 0.5, 9);
         p.queue = QueueKind::Tree;
@@ -288,9 +288,88 @@ fn cell_side_changes_trajectories_only_at_round_off() {
         .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs()))
         .fold(0.0f64, f64::max);
     assert!(dmax < 1e-9, "positions differ by {dmax}");
-    // A side that leaves fewer than three cells per axis falls back to the largest that fits.
+    // A side that leaves fewer than four cells per axis falls back to the largest that fits.
     p.n = 500;
     p.eta = 0.4;
     p.cell_side = Some(8.0);
     assert!(Engine::new(&p).is_ok());
+}
+
+/// Long check (`make test-long`, issue 16): 10⁹ core collisions at η = 0.4, ε = 0.8, driven
+/// with the Enskog ξ0² (N = 20000, after 10 time units elastic and 50 of relaxation). Every
+/// 20 time units (≈ 5·10⁶ collisions): no pair overlaps by more than 10⁻⁹ a, every particle
+/// sits in its cell, the energy books close to within the round-off of their running sums, and
+/// the total momentum stays below 10⁻⁹ per component. Prints the wall time and the figures.
+///
+/// The books: E_kick and E_lost are sums of ≈ 10⁹ terms that turn the kinetic energy over
+/// ≈ 10⁴ times, so their round-off is ≈ ε_mach √(events) of the turnover E_kick + E_lost; the
+/// bound is 10 ε_mach √(events) of the turnover (7·10⁻¹¹ at 10⁹ events). A first version that
+/// asked for 10⁻⁹ of E_kin failed at 1.2·10⁻⁹ for exactly this reason (measured: 1.4·10⁻¹³ of
+/// the turnover after 1.1·10⁸ collisions, 3.3·10⁻¹³ after 2.1·10⁸).
+#[test]
+#[ignore]
+fn a_billion_collisions_keep_the_invariants() {
+    let (n, eta, eps) = (20000, 0.4, 0.8);
+    let p = SimParams::new(n, eta, eps, 1009);
+    let mut e = Engine::new(&p).unwrap();
+    let t0 = std::time::Instant::now();
+    e.begin_phase();
+    e.run(10.0, &mut []);
+    e.set_dynamics(eps, Some((p.xi0_sq_value(), p.f_dr_value())))
+        .unwrap();
+    e.begin_phase();
+    e.run(50.0, &mut []);
+    e.begin_phase();
+    let (mut worst_overlap, mut worst_books) = (0.0f64, 0.0f64);
+    let mut chunks = 0;
+    while e.stats().collisions < 1_000_000_000 {
+        e.run(20.0, &mut []);
+        chunks += 1;
+        let overlap = 1.0 - e.min_pair_distance();
+        worst_overlap = worst_overlap.max(overlap);
+        let s = e.stats();
+        // books_max_rel is relative to E_kin at the phase start; rescale to the turnover.
+        let turnover = (s.e_kick + s.e_lost) / s.ekin_start;
+        let books = s.books_max_rel / turnover;
+        worst_books = worst_books.max(books);
+        if chunks % 25 == 0 {
+            eprintln!(
+                "{} collisions, {:.0} s: books {:e} of E_kin ({books:e} of the turnover {turnover:.0} E_kin), overlap {overlap:e}",
+                s.collisions,
+                t0.elapsed().as_secs_f64(),
+                s.books_max_rel
+            );
+        }
+        assert!(
+            overlap < 1e-9,
+            "overlap {overlap:e} a after {} collisions",
+            s.collisions
+        );
+        let bound = 10.0 * f64::EPSILON * (s.events() as f64).sqrt();
+        assert!(
+            books < bound,
+            "energy books {books:e} of the turnover after {} collisions (bound {bound:e})",
+            s.collisions
+        );
+        assert!(
+            s.momentum_max_abs < 1e-9,
+            "momentum {:e}",
+            s.momentum_max_abs
+        );
+        assert!(e.cells_consistent(), "a particle outside its cell");
+    }
+    let s = e.stats();
+    eprintln!(
+        "{} collisions in {:.0} time units ({} checks), {} events, wall {:.0} s: \
+         worst overlap {worst_overlap:e} a, worst books {worst_books:e} of the turnover, \
+         |P|max {:e}, T = {:.5}, books at the end {:e} of E_kin",
+        s.collisions,
+        s.duration,
+        chunks,
+        s.events(),
+        t0.elapsed().as_secs_f64(),
+        s.momentum_max_abs,
+        s.temperature(n),
+        s.energy_books_error()
+    );
 }

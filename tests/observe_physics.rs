@@ -7,6 +7,9 @@ use granfluid::observe::{
 };
 use granfluid::sim::{Phases, RunSummary, SimParams, run_phases};
 use granfluid::theory;
+
+mod common;
+use common::t_bound;
 use granfluid_io::Table;
 
 struct Run {
@@ -59,6 +62,15 @@ fn col<'a>(t: &'a Table, name: &str) -> &'a [f64] {
         .unwrap_or_else(|| panic!("column {name}"))
 }
 
+/// Degrees of freedom of the stderr of a shell's rows: its vectors less one (the stderr is the
+/// spread of the per-vector values).
+fn dof(t: &Table, q_target: f64) -> f64 {
+    let qt = col(t, "q_target");
+    let nv = t.u64_column("n_vectors").expect("n_vectors");
+    let i = qt.iter().position(|&q| q == q_target).expect("row of q");
+    nv[i] as f64 - 1.0
+}
+
 /// Rows of a q table for one requested q: (t, value, stderr or NaN).
 fn rows(t: &Table, q_target: f64) -> Vec<(f64, f64, f64)> {
     let qt = col(t, "q_target");
@@ -78,8 +90,10 @@ fn q_mean(t: &Table, q_target: f64) -> f64 {
 }
 
 /// Sum rules and short-time limits from one elastic run (N = 2000, η = 0.1, T = 1):
-/// - C_l(q,0) = T/m within 3 stderr (stderr from the spread over the shell's vectors);
-/// - F(q,0) = S(q) → 1 at q = 20, 30 within 3 stderr + 0.01 (the PY deviation there is < 0.01);
+/// - C_l(q,0) = T/m within the Student-t bound of its stderr (the spread over the shell's
+///   vectors: n_vectors − 1 degrees of freedom; false-alarm rate 0.27 % per assertion);
+/// - F(q,0) = S(q) → 1 at q = 20, 30 within the same bound + 0.01 (the PY deviation there is
+///   < 0.01);
 /// - MSD = 3T t² for t ≤ 0.01 (mean free time ≈ 0.6) within 1 % (collisions during t change
 ///   it by O(ω t) ≈ 0.6 %);
 /// - F_incoh(q,t) = exp(−q² T t²/2) for t ≤ 0.05 within 2·10⁻³ absolute;
@@ -120,7 +134,7 @@ fn sum_rules_short_times_and_gaussian_approximation() {
     for q in [0.5, 1.0, 3.0, 20.0] {
         let (_, v, se) = rows(cl, q)[0];
         assert!(
-            (v - t_kin).abs() < 3.0 * se,
+            (v - t_kin).abs() < t_bound(dof(cl, q)) * se,
             "C_l({q}, 0) = {v} ± {se}, T = {t_kin}"
         );
     }
@@ -129,7 +143,7 @@ fn sum_rules_short_times_and_gaussian_approximation() {
     for i in 0..qt.len() {
         if qt[i] >= 20.0 {
             assert!(
-                (v[i] - 1.0).abs() < 3.0 * se[i] + 0.01,
+                (v[i] - 1.0).abs() < t_bound(dof(sq, qt[i])) * se[i] + 0.01,
                 "S({}) = {} ± {}",
                 qt[i],
                 v[i],
@@ -233,8 +247,9 @@ fn ideal_gas_scattering_functions_are_gaussian_in_time() {
 /// Transverse currents and the velocity autocorrelation of one elastic run (N = 2000, η = 0.1,
 /// T = 1, t_run = 100; bins at every q so that each stderr has ≥ 20 vectors behind it):
 /// - C_T(q,0) = T/m (equipartition, no correlation between velocities and positions) within
-///   3 stderr at q = 0.5, 1, 3, 20;
-/// - C_l(q,0) + 2 C_T(q,0) = 3T within 3 stderr of the sum (stderrs added in quadrature: the
+///   the Student-t bound of its stderr at q = 0.5, 1, 3, 20 (n_vectors − 1 degrees of freedom,
+///   false-alarm rate 0.27 % per assertion);
+/// - C_l(q,0) + 2 C_T(q,0) = 3T within the same bound of the sum (stderrs added in quadrature: the
 ///   two come from the same vectors and are nearly uncorrelated, ⟨j_l j_T*⟩ = 0 by symmetry);
 /// - ψ(0) = ⟨v²⟩/3 = T to 10⁻⁹ (the kinetic temperature is conserved exactly);
 /// - Green–Kubo: ∫₀^t ψ dt′ = (1/6) d⟨Δr²⟩/dt at every lag t of the ladder from 0.5 to 20 (an
@@ -267,10 +282,11 @@ fn transverse_currents_and_green_kubo() {
         let (_, vt, st) = rows(ct, q)[0];
         let (_, vl, sl) = rows(cl, q)[0];
         println!("q = {q}: C_T(0) = {vt:.4} ± {st:.4}, C_l(0) = {vl:.4} ± {sl:.4}");
-        assert!((vt - t_kin).abs() < 3.0 * st, "C_T({q}, 0) = {vt} ± {st}");
+        let k = t_bound(dof(ct, q));
+        assert!((vt - t_kin).abs() < k * st, "C_T({q}, 0) = {vt} ± {st}");
         let (sum, se) = (vl + 2.0 * vt, sl.hypot(2.0 * st));
         assert!(
-            (sum - 3.0 * t_kin).abs() < 3.0 * se,
+            (sum - 3.0 * t_kin).abs() < k * se,
             "C_l + 2 C_T at q = {q}: {sum} ± {se}"
         );
     }

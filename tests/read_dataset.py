@@ -9,7 +9,9 @@ Usage: python3 read_dataset.py results/NAME [README.md]
 2. Reads every per-run table (summary and each correlator file) with pyarrow, polars and DuckDB
    and checks that the three agree on the rows and on the identity columns, that the folder
    names agree with the columns, and that no float column holds a NaN (missing values are nulls).
-3. Checks that the ensemble table agrees with the runs.
+3. Checks that the ensemble tables agree with the runs, per state point (η, ε): the scalars'
+   mean of T, and for every correlator file of the ensemble its `value_mean` at each key
+   (q, t, …) against the mean of `value` over that state point's run files, read with DuckDB.
 Needs pyarrow, polars and duckdb (`.ci/run` installs them); a missing one fails.
 """
 import glob
@@ -128,15 +130,49 @@ assert str(runs.schema.field("collisions").type) == "uint64"
 for t in runs.column("temperature").to_pylist():
     assert 0.9 < t < 1.1, t
 
-# 3. The ensemble mean of T at each state point equals the mean over the run files.
+# 3. The ensemble mean of T at each state point (η, ε) equals the mean over the run files.
 ens = pq.read_table(os.path.join(root, "ensemble", "scalars.parquet"))
 assert ens.column_names == ["eta", "eps", "quantity", "unit", "mean", "sem", "n_runs"], ens.column_names
 assert all(ens.column("unit").to_pylist()), "a scalar without unit"
-for eta in sorted(set(runs.column("eta").to_pylist())):
-    sel = runs.filter(pc.equal(runs["eta"], eta))
+points = sorted(set(zip(runs.column("eta").to_pylist(), runs.column("eps").to_pylist())))
+assert len(points) >= 2, f"the dataset test wants several state points, got {points}"
+for eta, eps in points:
+    sel = runs.filter(pc.and_(pc.equal(runs["eta"], eta), pc.equal(runs["eps"], eps)))
     mean = sum(sel.column("temperature").to_pylist()) / sel.num_rows
-    row = ens.filter(pc.and_(pc.equal(ens["eta"], eta), pc.equal(ens["quantity"], "temperature")))
-    assert row.num_rows == 1
+    row = ens.filter(pc.and_(pc.and_(pc.equal(ens["eta"], eta), pc.equal(ens["eps"], eps)),
+                             pc.equal(ens["quantity"], "temperature")))
+    assert row.num_rows == 1, (eta, eps, row.num_rows)
     assert math.isclose(row.column("mean")[0].as_py(), mean, rel_tol=1e-12), (row, mean)
     assert row.column("n_runs")[0].as_py() == sel.num_rows
-print("rows", runs.num_rows, "tables", len(stems))
+
+# Every correlator of the ensemble against the mean of its run files (DuckDB's GROUP BY over the
+# per-run files, joined to the ensemble on all key columns).
+checked = []
+for f in sorted(glob.glob(os.path.join(root, "ensemble", "*.parquet"))):
+    stem = os.path.basename(f)[: -len(".parquet")]
+    if stem in ("scalars", "timeseries") or stem not in stems:
+        continue
+    e_names = pq.read_schema(f).names
+    r_names = pq.read_schema(next(x for x in files if x.endswith(os.sep + stem + ".parquet"))).names
+    value = "msd" if stem == "msd" else "value"
+    assert value in r_names and f"{value}_mean" in e_names, (stem, r_names, e_names)
+    # Keys: the columns both tables have, less the run's identity and the origin counts.
+    keys = [c for c in r_names if c in e_names and c not in ("seed", "run", "n_origins")]
+    assert "eta" in keys and "eps" in keys and len(keys) > 3, (stem, keys)
+    pattern = os.path.join(root, "runs", "**", stem + ".parquet")
+    on = " AND ".join(f"e.{k} IS NOT DISTINCT FROM r.{k}" for k in keys)
+    rows = duckdb.sql(f"""
+        WITH r AS (SELECT {', '.join(keys)}, avg({value}) AS m, count(*) AS k
+                   FROM '{pattern}' GROUP BY {', '.join(keys)})
+        SELECT e.{value}_mean, r.m, e.n_runs, r.k FROM '{f}' e JOIN r ON {on}""").fetchall()
+    n_ens = duckdb.sql(f"SELECT count(*) FROM '{f}'").fetchall()[0][0]
+    assert len(rows) == n_ens and n_ens > 0, (stem, len(rows), n_ens)
+    for em, rm, n_runs, k in rows:
+        assert n_runs == k, (stem, n_runs, k)
+        if em is None or rm is None:
+            assert em is None and rm is None, (stem, em, rm)
+            continue
+        assert math.isclose(em, rm, rel_tol=1e-9, abs_tol=1e-12), (stem, em, rm)
+    checked.append(stem)
+assert {"msd", "fqt", "sq"} <= set(checked), f"correlators checked: {checked}"
+print("rows", runs.num_rows, "tables", len(stems), "ensemble correlators", len(checked))

@@ -9,6 +9,8 @@ use granfluid::observe::{Correlators, Observable, ObserveConfig, RunMeta};
 use granfluid::sim::cells::CellList;
 use granfluid::sim::drive::Pairing;
 use granfluid::sim::{Phases, RunSummary, SimParams, run_phases};
+
+mod common;
 use granfluid::theory::transverse::{Pairing as TheoryPairing, ct_static};
 use rayon::prelude::*;
 
@@ -93,8 +95,8 @@ fn mean_temperature(runs: &[Run]) -> f64 {
 /// The paper's global pairs: at the four shells the measured C_T(q,0) (mean over runs, standard
 /// error σ_C with 7 degrees of freedom) must equal T + ξ0²/(2 ν(q) q²), T the runs' mean
 /// temperature and ν(q) the fitted decay of the same runs (jackknife error σ_ν, propagated into
-/// the excess as excess·σ_ν/ν), within 3·√(σ_C² + σ_excess²) × 1.2 (the Student-t factor for 7
-/// degrees of freedom at the 3σ level). The excess is 0.7–2.6 T here, so a theory that missed
+/// the excess as excess·σ_ν/ν), within t_{7}·√(σ_C² + σ_excess²), t_{7} = 4.03 the Student-t
+/// bound for 7 degrees of freedom (false-alarm rate 0.27 % per shell, 4 shells). The excess is 0.7–2.6 T here, so a theory that missed
 /// the 1/q² law or the factor 2 would fail by many σ. Measured (seeds 900–907): C_T = 3.31 ± 0.12
 /// against 3.24 at q = 0.362, 2.334 ± 0.034 against 2.293 at q = 0.512, 1.92 ± 0.05 / 1.87 and
 /// 1.68 ± 0.04 / 1.71 above; ν(q) = 0.81–0.99 (elastic, same N: 0.92–1.09). 12 s on 2 cores.
@@ -113,7 +115,7 @@ fn driven_transverse_current_has_the_closed_form_excess() {
             nu.value, nu.sigma_jackknife
         );
         assert!(
-            (c0 - theory).abs() < 3.0 * 1.2 * sigma,
+            (c0 - theory).abs() < common::t_bound(7.0) * sigma,
             "q = {q}: measured {c0} ± {s0}, closed form {theory} ± {sigma}"
         );
     }

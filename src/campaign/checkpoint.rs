@@ -6,7 +6,7 @@
 //! crate version and commit of the build that wrote it, the run's [`RunIdentity`] and the
 //! [`RunCheckpoint`] itself.
 //!
-//! * Writing goes to `NAME.gfck.PID.tmp`, which is flushed to disk, then the previous checkpoint
+//! * Writing goes to `NAME.gfck.HOST-PID.tmp`, which is flushed to disk, then the previous checkpoint
 //!   becomes `NAME.prev.gfck` and the new one is renamed into place: at every moment at least one
 //!   complete checkpoint exists once the first has been written.
 //! * Reading tries `NAME.gfck`, then `NAME.prev.gfck`. A file that is truncated, fails its
@@ -14,8 +14,8 @@
 //!   one, or from the beginning). A complete file of another build or another run is refused
 //!   ([`CampaignError::CheckpointRefused`]): it is not deleted and the run does not start over it.
 //!
-//! Bit-identical resumption needs the very same code, so the build is identified by its commit;
-//! any other build refuses the file.
+//! Bit-identical resumption needs the very same code, so the build is identified by its commit
+//! and the checksum of its executable; any other build refuses the file.
 
 use super::error::{CampaignError, io_err};
 use super::runner::RunIdentity;
@@ -33,11 +33,19 @@ pub const FORMAT: u32 = 1;
 /// Bytes before the payload: magic, length, CRC-32.
 const HEADER: usize = 8 + 8 + 4;
 
-/// The build that writes checkpoints: version and commit.
+/// The build that writes checkpoints: the crate version, and the commit with the CRC-32 of the
+/// running executable (a commit alone does not tell two builds of an edited tree apart).
 fn build() -> (String, String) {
+    static EXE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    let exe = EXE.get_or_init(|| {
+        std::env::current_exe()
+            .and_then(std::fs::read)
+            .map(|b| format!("{:08x}", crc32fast::hash(&b)))
+            .unwrap_or_else(|_| "unknown".into())
+    });
     (
         env!("CARGO_PKG_VERSION").to_string(),
-        env!("GRANFLUID_GIT_COMMIT").to_string(),
+        format!("{} exe {exe}", env!("GRANFLUID_GIT_COMMIT")),
     )
 }
 
@@ -50,11 +58,18 @@ struct BodyRef<'a> {
     run: &'a RunCheckpoint,
 }
 
+/// The first fields of the payload: read before the rest, so that a file of another build is
+/// refused (not taken for damaged) even when its state has another shape.
 #[derive(Deserialize)]
-struct Body {
+struct Header {
     format: u32,
     version: String,
     commit: String,
+}
+
+/// The payload of this build (its header already checked by [`decode`]).
+#[derive(Deserialize)]
+struct Body {
     identity: RunIdentity,
     run: RunCheckpoint,
 }
@@ -90,10 +105,10 @@ impl CheckpointFiles {
         self.path.with_extension("prev.gfck")
     }
 
-    /// This process's temporary file (`NAME.gfck.PID.tmp`).
+    /// This process's temporary file (`NAME.gfck.HOST-PID.tmp`).
     fn tmp(&self) -> PathBuf {
         self.path
-            .with_extension(format!("gfck.{}.tmp", std::process::id()))
+            .with_extension(format!("gfck.{}.tmp", granfluid_io::writer_tag()))
     }
 
     /// Whether any checkpoint file exists.
@@ -159,7 +174,8 @@ impl CheckpointFiles {
                 Err(e) => return Err(CampaignError::Io { path, source: e }),
             };
             match decode(&bytes) {
-                Ok(body) => {
+                Ok(Err(header)) => return Err(refusal(&path, &header)),
+                Ok(Ok(body)) => {
                     check(&path, &body, identity)?;
                     let loaded = Loaded {
                         run: body.run,
@@ -186,10 +202,8 @@ impl CheckpointFiles {
                 continue;
             };
             match decode(&bytes) {
-                Ok(b) => {
-                    check_build(&path, &b)?;
-                    return Ok((b.identity, warnings));
-                }
+                Ok(Err(header)) => return Err(refusal(&path, &header)),
+                Ok(Ok(b)) => return Ok((b.identity, warnings)),
                 Err(why) => warnings.push(format!(
                     "ignoring the damaged checkpoint {}: {why}",
                     path.display()
@@ -238,8 +252,9 @@ impl CheckpointFiles {
     }
 }
 
-/// The payload of a checkpoint file, or why the bytes are not one.
-fn decode(bytes: &[u8]) -> Result<Body, String> {
+/// The payload of a checkpoint file: `Ok(Err(header))` when it is intact but of another build
+/// (its header says which), or why the bytes are not a checkpoint.
+fn decode(bytes: &[u8]) -> Result<Result<Body, Header>, String> {
     if bytes.len() < HEADER || &bytes[..8] != MAGIC {
         return Err("not a granfluid checkpoint (no GFCKPT01 header)".into());
     }
@@ -252,37 +267,40 @@ fn decode(bytes: &[u8]) -> Result<Body, String> {
     if crc32fast::hash(body) != crc {
         return Err("its checksum does not match (the file is corrupt)".into());
     }
-    rmp_serde::from_slice(body).map_err(|e| format!("it does not decode: {e}"))
+    let header: Header =
+        rmp_serde::from_slice(body).map_err(|e| format!("its header does not decode: {e}"))?;
+    let (version, commit) = build();
+    if header.format != FORMAT || header.version != version || header.commit != commit {
+        return Ok(Err(header));
+    }
+    rmp_serde::from_slice(body)
+        .map(Ok)
+        .map_err(|e| format!("it does not decode: {e}"))
 }
 
-/// Refuse a checkpoint of another format or build.
-fn check_build(path: &Path, b: &Body) -> Result<(), CampaignError> {
+/// The refusal of a checkpoint of another format or build.
+fn refusal(path: &Path, b: &Header) -> CampaignError {
     let (version, commit) = build();
-    let refuse = |reason: String| {
-        Err(CampaignError::CheckpointRefused {
-            path: path.to_path_buf(),
-            reason,
-        })
-    };
-    if b.format != FORMAT {
-        return refuse(format!(
+    let reason = if b.format != FORMAT {
+        format!(
             "it has format {}, this build reads format {FORMAT}",
             b.format
-        ));
-    }
-    if b.version != version || b.commit != commit {
-        return refuse(format!(
+        )
+    } else {
+        format!(
             "it was written by granfluid {} ({}), this is {version} ({commit}); a run resumes \
              bit-identically only with the build that started it",
             b.version, b.commit
-        ));
+        )
+    };
+    CampaignError::CheckpointRefused {
+        path: path.to_path_buf(),
+        reason,
     }
-    Ok(())
 }
 
-/// Refuse a checkpoint of another build or another run (naming what differs).
+/// Refuse a checkpoint of another run (naming what differs).
 fn check(path: &Path, b: &Body, identity: &RunIdentity) -> Result<(), CampaignError> {
-    check_build(path, b)?;
     if &b.identity != identity {
         let mut diffs = Vec::new();
         let as_json = |x: &RunIdentity| serde_json::to_value(x).unwrap_or_default();
@@ -299,4 +317,64 @@ fn check(path: &Path, b: &Body, identity: &RunIdentity) -> Result<(), CampaignEr
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn identity() -> RunIdentity {
+        RunIdentity {
+            task: crate::campaign::plan::Task {
+                eta: 0.2,
+                eps: 0.9,
+                run: 0,
+                seed: 1,
+                id: 1,
+            },
+            params: crate::sim::SimParams::new(100, 0.2, 0.9, 1),
+            phases: crate::sim::Phases::new(1.0, 1.0, 1.0),
+            observe: None,
+            provenance: Vec::new(),
+        }
+    }
+
+    /// A file with a valid checksum whose header names another build, and whose state has a
+    /// shape this build does not know: refused (not skipped as damaged), and kept.
+    #[derive(Serialize)]
+    struct Foreign {
+        format: u32,
+        version: String,
+        commit: String,
+        state_of_another_shape: Vec<u8>,
+    }
+
+    #[test]
+    fn a_checkpoint_of_another_build_is_refused_not_skipped() {
+        let tmp = tempfile::tempdir().unwrap();
+        let files = CheckpointFiles::new(tmp.path(), "x");
+        for (format, commit) in [(FORMAT, "0000000 exe 00000000"), (FORMAT + 1, "same")] {
+            let body = rmp_serde::to_vec_named(&Foreign {
+                format,
+                version: env!("CARGO_PKG_VERSION").into(),
+                commit: commit.into(),
+                state_of_another_shape: vec![1, 2, 3],
+            })
+            .unwrap();
+            let mut bytes = MAGIC.to_vec();
+            bytes.extend((body.len() as u64).to_le_bytes());
+            bytes.extend(crc32fast::hash(&body).to_le_bytes());
+            bytes.extend(&body);
+            std::fs::write(&files.path, &bytes).unwrap();
+            let e = files.load(&identity()).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                matches!(e, CampaignError::CheckpointRefused { .. })
+                    && (msg.contains("written by granfluid") || msg.contains("format")),
+                "{msg}"
+            );
+            assert!(files.read_identity().is_err());
+            assert!(files.path.exists(), "kept");
+        }
+    }
 }

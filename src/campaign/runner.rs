@@ -155,8 +155,11 @@ pub struct CheckpointStats {
     pub written: u64,
     /// Size of the last one [bytes].
     pub bytes: u64,
-    /// Wall seconds of the longest write (state, encoding, file, renames).
+    /// Wall seconds of the longest checkpoint, from the pause to the renamed file (the state and
+    /// the observers' accumulators collected, encoded, written, flushed to disk).
     pub write_s_max: f64,
+    /// Wall seconds of all writes.
+    pub write_s_total: f64,
 }
 
 /// What one run produced.
@@ -266,34 +269,42 @@ pub fn execute_run(
             .as_ref()
             .is_some_and(|f| f.load(Ordering::Relaxed))
     };
+    // When the last pause began (ns since `clock`), for the cost of a checkpoint.
+    let clock = Instant::now();
+    let paused_at = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut save = |ck: &RunCheckpoint| -> Result<(), SimError> {
         let c = checkpoints.expect("save only with checkpoints");
-        let t0 = Instant::now();
         let bytes = c
             .files
             .write(&id, ck)
             .map_err(|e| SimError::Checkpoint(super::error::chain(&e)))?;
         ck_stats.written += 1;
         ck_stats.bytes = bytes;
-        ck_stats.write_s_max = ck_stats.write_s_max.max(t0.elapsed().as_secs_f64());
+        let since = paused_at.load(Ordering::Relaxed) as f64 * 1e-9;
+        let dt = clock.elapsed().as_secs_f64() - since;
+        ck_stats.write_s_max = ck_stats.write_s_max.max(dt);
+        ck_stats.write_s_total += dt;
         Ok(())
     };
     let control = checkpoints.map(|c| {
         let flag = c.stop.clone();
         let every = c.every;
         let mut last = Instant::now();
+        let paused_at = paused_at.clone();
         Control {
             pause: Box::new(move || {
-                if flag.load(Ordering::Relaxed) {
-                    return true;
+                let due = flag.load(Ordering::Relaxed)
+                    || match every {
+                        Some(d) if last.elapsed() >= d => {
+                            last = Instant::now();
+                            true
+                        }
+                        _ => false,
+                    };
+                if due {
+                    paused_at.store(clock.elapsed().as_nanos() as u64, Ordering::Relaxed);
                 }
-                match every {
-                    Some(d) if last.elapsed() >= d => {
-                        last = Instant::now();
-                        true
-                    }
-                    _ => false,
-                }
+                due
             }),
             stop: &stop,
             // A trajectory dump is a file being appended to: such a run only stops.

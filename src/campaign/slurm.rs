@@ -155,11 +155,15 @@ pub fn script(
 # SIGUSR1 (from Slurm 120 s before the time limit, or `scancel --signal=USR1 --batch`) is
 # passed on to granfluid: its runs in progress checkpoint and stop, it exits with 0, and the
 # task requeues itself; the next start continues from the checkpoints.
+usr1=0
+pid=
+# Trapped before granfluid starts, so that an early signal cannot end this shell.
+trap 'usr1=1; if [ -n "$pid" ]; then kill -USR1 "$pid" 2>/dev/null || true; fi' USR1
 "$GRANFLUID" campaign run "$CAMPAIGN" --results "$RESULTS" \
     --shard "$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT" --jobs "${SLURM_CPUS_PER_TASK:-1}" --progress never &
 pid=$!
-usr1=0
-trap 'usr1=1; kill -USR1 "$pid" 2>/dev/null || true' USR1
+# A signal that came before granfluid had started: pass it on now.
+if [ "$usr1" = 1 ]; then kill -USR1 "$pid" 2>/dev/null || true; fi
 status=0
 while true; do
     # A trapped signal ends `wait` early: wait again until granfluid itself has exited.

@@ -162,10 +162,13 @@ pub struct RunFile {
     pub meta: Vec<(String, String)>,
 }
 
-/// Delete the temporary files in `dir` that a process which no longer runs left behind (a
-/// kill during a write): `NAME.PID.K.tmp` of [`granfluid_io::write_atomic`] and
-/// `NAME.gfck.PID.tmp` of the checkpoints. A file whose process still runs is in use and stays.
+/// Delete the temporary files in `dir` that a process of this host which no longer runs left
+/// behind (a kill during a write): `NAME.HOST-PID.K.tmp` of [`granfluid_io::write_atomic`] and
+/// `NAME.gfck.HOST-PID.tmp` of the checkpoints. A file whose process still runs is in use, and
+/// one written on another host (nodes sharing the folder) cannot be judged here: both stay.
 fn clear_stale_tmp(dir: &Path) {
+    let here = granfluid_io::writer_tag();
+    let host = here.rsplit_once('-').map_or("", |h| h.0).to_string();
     let Ok(entries) = fs::read_dir(dir) else {
         return;
     };
@@ -175,12 +178,16 @@ fn clear_stale_tmp(dir: &Path) {
         if parts.len() < 4 || parts[parts.len() - 1] != "tmp" {
             continue;
         }
-        let pid = if parts[parts.len() - 3] == "gfck" {
+        let tag = if parts[parts.len() - 3] == "gfck" {
             parts[parts.len() - 2]
         } else {
             parts[parts.len() - 3]
         };
-        if let Ok(pid) = pid.parse::<i32>()
+        let Some((h, pid)) = tag.rsplit_once('-') else {
+            continue;
+        };
+        if h == host
+            && let Ok(pid) = pid.parse::<i32>()
             && !process_alive(pid)
         {
             let _ = fs::remove_file(e.path());

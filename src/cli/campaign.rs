@@ -284,9 +284,9 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
         return Ok(());
     }
     let rep = rep.with_context(|| format!("campaign {}", camp.name))?;
-    if super::signals::stopped(&stop) {
+    if super::signals::stopped(&stop) && !super::signals::checkpoint_requested() {
         // The signal came after the last run had started: every run is complete, but the user
-        // asked to stop, so the exit code says so.
+        // asked to stop, so the exit code says so (SIGUSR1 alone asked for a clean stop: 0).
         return Err(CampaignError::Interrupted { done: rep.ran }.into());
     }
     println!(

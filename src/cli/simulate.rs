@@ -21,8 +21,8 @@ use granfluid::theory;
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
     /// Number of spheres N: even when driven, and enough for the cubic box of side
-    /// L = (πN/6η)^(1/3) to hold at least 3 cells of side (1+δ)a, i.e. N ≥ 162(1+δ)³η/π ≈ 51.6η
-    /// (N ≥ 6 at η = 0.1, 11 at η = 0.2, 21 at η = 0.4; with the default δ).
+    /// L = (πN/6η)^(1/3) to hold at least 4 cells of side (1+δ)a, i.e. N ≥ 384(1+δ)³η/π ≈ 122η
+    /// (N ≥ 13 at η = 0.1, 25 at η = 0.2, 49 at η = 0.4; with the default δ).
     #[arg(long, required_unless_present = "resume", default_value_t = 0)]
     pub n: usize,
     /// Volume fraction η, 0 < η < 0.545 (melting; above freezing, 0.494, a warning unless
@@ -216,6 +216,15 @@ fn prepare_out_dir(dir: &std::path::Path, force: bool) -> Result<Option<std::pat
             dir.display(),
             entries.len(),
             entries[0].file_name().to_string_lossy()
+        );
+    }
+    if let Ok(f) = std::fs::File::open(dir)
+        && let Err(std::fs::TryLockError::WouldBlock) = f.try_lock()
+    {
+        bail!(
+            "invalid --out = {} with --force: another granfluid process is running the run in \
+             this folder (it is locked)",
+            dir.display()
         );
     }
     let abs = std::fs::canonicalize(dir).with_context(|| format!("--out {}", dir.display()))?;
@@ -479,11 +488,16 @@ impl RunFolder {
         // One process per run folder: a second `--resume` of the same folder is refused.
         let lock =
             std::fs::File::open(dir).with_context(|| format!("opening {}", dir.display()))?;
-        if let Err(std::fs::TryLockError::WouldBlock) = lock.try_lock() {
-            bail!(
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => bail!(
                 "{}: another granfluid process is running this run (the folder is locked)",
                 dir.display()
-            );
+            ),
+            Err(std::fs::TryLockError::Error(e)) => eprintln!(
+                "warning: {}: the folder cannot be locked ({e}); do not run a second process on it",
+                dir.display()
+            ),
         }
         let warn = |w: &str| eprintln!("warning: {w}");
         let note = |w: &str| note!("{w}");
@@ -578,9 +592,10 @@ impl RunFolder {
         let ck = &out.checkpoints;
         if ck.written > 0 {
             detail!(
-                "checkpoints: {} written, the last {:.1} MiB, the slowest in {:.3} s",
+                "checkpoints: {} written, the last {:.1} MiB, {:.3} s each on average, the slowest in {:.3} s",
                 ck.written,
                 ck.bytes as f64 / 1048576.0,
+                ck.write_s_total / ck.written as f64,
                 ck.write_s_max
             );
         }
@@ -613,7 +628,8 @@ impl RunFolder {
 /// A signal that came after the last synchronisation point: the run and its output are
 /// complete, and the exit code still says that the user asked to stop (130).
 fn stopped_after_run(stop: &std::sync::atomic::AtomicBool) -> Result<()> {
-    if super::signals::stopped(stop) {
+    // SIGUSR1 alone asked for a clean stop, and the run is complete: exit code 0.
+    if super::signals::stopped(stop) && !super::signals::checkpoint_requested() {
         return Err(anyhow::Error::new(granfluid::sim::SimError::Interrupted)
             .context("stop signal after the run had finished (its output is complete)"));
     }

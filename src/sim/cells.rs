@@ -2,7 +2,7 @@
 //!
 //! The box of side L is cut into M³ cubic cells of side s = L/M ≥ s_min ≥ (1+δ)a
 //! ([`SimParams::cell_side_value`]), so that every pair closer than the hull diameter sits in
-//! neighbouring cells. Each cell stores its particles in `cap` slots (a multiple of 8, fixed for
+//! neighbouring cells, with M ≥ 4 per axis ([`MIN_CELLS`]). Each cell stores its particles in `cap` slots (a multiple of 8, fixed for
 //! the run), so gathering a cell of up to 8 spheres is one fixed-size copy with no branch; an
 //! empty cell is copied from a shared empty block, so a dilute box does not stream its (mostly
 //! empty) slot array through the cache. The capacity is 8 whenever s < 2a/√3, because such a
@@ -16,6 +16,15 @@ use super::params::SimParams;
 
 /// Number of slots copied per gather step.
 pub const CHUNK: usize = 8;
+
+/// Fewest cells per axis. With three, a neighbour in an adjacent cell can lie up to 2s away
+/// along an axis, more than L/2 = 1.5s, so its nearest image is the one through the other side
+/// of the box: the pair prediction made when the cells became adjacent follows that image, and
+/// when the separation later crosses L/2 (no cell crossing marks the moment) the approaching
+/// image is never predicted and the spheres overlap (found by `tests/engine_property.rs`: most
+/// seeds of N = 11–20 at η = 0.19 overlapped within 10⁴ events). With four or more, adjacent
+/// cells are always nearer than L/2, so the nearest image is the one that can collide.
+pub const MIN_CELLS: u32 = 4;
 
 /// Pack cell coordinates into one word.
 #[inline(always)]
@@ -32,7 +41,7 @@ pub fn unpack(c: u32) -> (u32, u32, u32) {
 /// The cell list.
 #[derive(Debug, Clone)]
 pub struct CellList {
-    /// Cells per axis, M ≥ 3.
+    /// Cells per axis, M ≥ [`MIN_CELLS`].
     pub m: u32,
     /// Cell side s = L/M.
     pub side: f64,
@@ -55,28 +64,30 @@ impl CellList {
         let l = params.box_side();
         let hull = 1.0 + params.delta;
         let side = params.cell_side_value();
-        // A requested side that leaves fewer than three cells falls back to the largest that fits.
-        let side = if l / side >= 3.0 {
+        // A requested side that leaves fewer than MIN_CELLS cells falls back to the largest that
+        // fits.
+        let m_min = MIN_CELLS as f64;
+        let side = if l / side >= m_min {
             side
         } else {
-            (l / 3.0).max(hull)
+            (l / m_min).max(hull)
         };
         CellList::new(l, side).ok_or_else(|| {
             SimError::Infeasible(format!(
-                "box side L = {l:.4} (n = {}, eta = {}) must hold between 3 and 1023 cells of side (1+delta)a = {hull}: \
+                "box side L = {l:.4} (n = {}, eta = {}) must hold between {MIN_CELLS} and 1023 cells of side (1+delta)a = {hull}: \
                  use n ≥ {} at this eta",
                 params.n,
                 params.eta,
-                (params.eta * 6.0 / std::f64::consts::PI * (3.0 * hull).powi(3)).ceil() as u64
+                (params.eta * 6.0 / std::f64::consts::PI * (m_min * hull).powi(3)).ceil() as u64
             ))
         })
     }
 
-    /// A list for a box of side `l` with minimum cell side `min_side`; `None` if fewer than three
-    /// cells fit per axis or more than 1023 would.
+    /// A list for a box of side `l` with minimum cell side `min_side`; `None` if fewer than
+    /// [`MIN_CELLS`] cells fit per axis or more than 1023 would.
     pub fn new(l: f64, min_side: f64) -> Option<CellList> {
         let m = (l / min_side).floor();
-        if !(3.0..=1023.0).contains(&m) {
+        if !(MIN_CELLS as f64..=1023.0).contains(&m) {
             return None;
         }
         let m = m as u32;
@@ -327,7 +338,10 @@ mod tests {
     #[test]
     fn tiny_boxes_are_refused_and_small_boxes_get_room() {
         assert!(CellList::new(2.5, 1.0001).is_none());
-        let cl = CellList::new(3.6, 1.0001).unwrap();
+        // Three cells per axis are refused (MIN_CELLS), four of side 1.2 get more slots.
+        assert!(CellList::new(3.6, 1.0001).is_none());
+        let cl = CellList::new(4.8, 1.0001).unwrap();
+        assert_eq!(cl.m, 4);
         assert!(cl.cap > 8);
         let cl = CellList::new(20.0, 1.0001).unwrap();
         assert_eq!(cl.cap, 8);

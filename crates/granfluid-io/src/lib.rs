@@ -2,7 +2,7 @@
 //!
 //! A [`Table`] is a list of named, typed, equally long columns (long/"tidy" format: one row per
 //! observation, e.g. (eta, eps, run, q, n_vectors, t, value)). Files are written atomically:
-//! to a unique `NAME.PID.K.tmp` first, closed (which writes the Parquet footer), flushed to disk and renamed, so
+//! to a unique `NAME.HOST-PID.K.tmp` first, closed (which writes the Parquet footer), flushed to disk and renamed, so
 //! a file under its final name is always complete. Key–value metadata (provenance, conventions)
 //! goes into the Parquet footer.
 //!
@@ -231,15 +231,39 @@ fn fs_err(path: &Path) -> impl FnOnce(std::io::Error) -> IoError + '_ {
     }
 }
 
-/// A temporary name beside `path`, unique per process and call, so that concurrent writers of
-/// the same file (e.g. two Slurm array tasks creating a campaign folder) never share one.
+/// This process as `HOST-PID` (the host name with every character other than a letter, digit
+/// or `-` replaced by `-`): unique across the nodes that share a results folder, and what
+/// temporary names carry so that a clean-up can tell a dead writer on this host from a live one
+/// elsewhere.
+pub fn writer_tag() -> String {
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "host".into());
+    let host: String = host
+        .trim()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    format!("{host}-{}", std::process::id())
+}
+
+/// A temporary name beside `path` (`NAME.HOST-PID.K.tmp`), unique per host, process and call, so
+/// that concurrent writers of the same file (e.g. two Slurm array tasks creating a campaign
+/// folder) never share one.
 fn tmp_path(path: &Path) -> PathBuf {
     use std::sync::atomic::{AtomicU64, Ordering};
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let mut s = path.as_os_str().to_owned();
     s.push(format!(
         ".{}.{}.tmp",
-        std::process::id(),
+        writer_tag(),
         COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
     PathBuf::from(s)
