@@ -117,6 +117,18 @@ pub fn num(x: f64, decimals: usize) -> String {
     }
 }
 
+/// `x` with `digits` significant digits (at most 12 decimals), `–` when it is not finite.
+pub fn sig(x: f64, digits: usize) -> String {
+    if !x.is_finite() {
+        return "–".into();
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let d = (digits as i32 - 1 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{x:.d$}")
+}
+
 /// `value ± error` rounded to the error's two significant digits (`1.2346 ± 0.0052`,
 /// `12.3 ± 1.4`), `value` alone (4 decimals) without a finite error, `–` without a value: no
 /// error prints as `± 0.00`.

@@ -9,6 +9,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+
 fn toml(name: &str, n: usize, eta: &str, eps: &str, runs: u32, t_run: f64) -> String {
     format!(
         r#"
@@ -190,7 +192,6 @@ fn sigkill_at_disk_chosen_moments_and_resume_give_the_uninterrupted_result() {
     let f = write_campaign(tmp.path(), &text);
     let reference = tmp.path().join("ref");
     run_lib(&f, &reference, 2);
-    let exe = env!("CARGO_BIN_EXE_granfluid");
     let res = tmp.path().join("res");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(16);
     let (mut landed, mut with_checkpoint) = (0, 0);
@@ -203,11 +204,7 @@ fn sigkill_at_disk_chosen_moments_and_resume_give_the_uninterrupted_result() {
             1 => KillAt::Checkpoints(rng.random_range(1..=20)),
             _ => KillAt::Writing,
         };
-        let mut child = Command::new(exe)
-            .args(["campaign", "run"])
-            .arg(&f)
-            .arg("--results")
-            .arg(&res)
+        let mut child = common::campaign_command("run", &f, &res)
             .args([
                 "--jobs",
                 "2",
@@ -256,20 +253,12 @@ fn sigkill_at_disk_chosen_moments_and_resume_give_the_uninterrupted_result() {
         with_checkpoint >= 3,
         "only {with_checkpoint} kills left a checkpoint to resume from"
     );
-    let st = Command::new(exe)
-        .args(["campaign", "run"])
-        .arg(&f)
-        .arg("--results")
-        .arg(&res)
+    let st = common::campaign_command("run", &f, &res)
         .args(["--progress", "never"])
         .status()
         .unwrap();
     assert!(st.success());
-    let st = Command::new(exe)
-        .args(["campaign", "tables"])
-        .arg(&f)
-        .arg("--results")
-        .arg(&res)
+    let st = common::campaign_command("tables", &f, &res)
         .status()
         .unwrap();
     assert!(st.success());
@@ -314,14 +303,9 @@ fn two_concurrent_campaign_runs_neither_corrupt_nor_duplicate() {
     let f = write_campaign(tmp.path(), &toml("lock", 1000, "[0.2]", "[0.9]", 8, 30.0));
     let reference = tmp.path().join("ref");
     run_lib(&f, &reference, 1);
-    let exe = env!("CARGO_BIN_EXE_granfluid");
     let res = tmp.path().join("res");
     let spawn = || {
-        Command::new(exe)
-            .args(["campaign", "run"])
-            .arg(&f)
-            .arg("--results")
-            .arg(&res)
+        common::campaign_command("run", &f, &res)
             .args(["--jobs", "1", "--progress", "never"])
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped())
@@ -344,19 +328,11 @@ fn two_concurrent_campaign_runs_neither_corrupt_nor_duplicate() {
         ran += r;
     }
     assert_eq!(ran, 8, "runs made by the two processes together");
-    let st = Command::new(exe)
-        .args(["campaign", "tables"])
-        .arg(&f)
-        .arg("--results")
-        .arg(&res)
+    let st = common::campaign_command("tables", &f, &res)
         .status()
         .unwrap();
     assert!(st.success());
-    let reduce_ref = Command::new(exe)
-        .args(["campaign", "tables"])
-        .arg(&f)
-        .arg("--results")
-        .arg(&reference)
+    let reduce_ref = common::campaign_command("tables", &f, &reference)
         .status()
         .unwrap();
     assert!(reduce_ref.success());
@@ -541,7 +517,7 @@ fn reported_errors_agree_with_sub_ensemble_scatter() {
     run_lib(&f, &res, 2);
     let c = Campaign::load(&f).unwrap();
     let store = granfluid::campaign::store::Store::new(&res, &c);
-    let runs = granfluid::campaign::reduce::complete_runs(&store, &c, 0.2, 0.8);
+    let runs = granfluid::campaign::reduce::complete_runs(&store, &c, 0.2, 0.8).unwrap();
     let (ens, _) = granfluid_io::read_parquet(&res.join("sem/ensemble/scalars.parquet")).unwrap();
     let granfluid_io::ColumnData::Str(names) = ens.column("quantity").unwrap() else {
         panic!()

@@ -200,20 +200,49 @@ pub fn derive_point(
     eps: f64,
 ) -> Result<Vec<DerivedRow>, CampaignError> {
     let store = Store::new(results, c);
+    let runs = complete_runs(&store, c, eta, eps)?;
+    derive_runs(&store, eta, eps, &runs, None)
+}
+
+/// The observable (per-run table stem) each derived quantity is computed from.
+pub fn source_of(quantity: &str) -> Option<&'static str> {
+    Some(match quantity {
+        "D" | "D_secant" => "msd",
+        "D_GK" | "psi_alpha" | "psi_A" => "vacf",
+        "C_T0" | "nu_T" => "ct",
+        "tau" => "fs",
+        "omega_max" | "c" => "clw",
+        "omega_max_fit" | "c_q" | "c_fit" | "c_peak_fit" => "cl",
+        "D_T_time" | "nu_l_time" => "fqt",
+        "D_T" | "nu_l" => "sqw",
+        _ => return None,
+    })
+}
+
+/// The derived quantities of one state point from the given complete runs (empty with fewer
+/// than two). With `only`, just the observables those quantities come from are read and fitted
+/// ([`source_of`]): what an accuracy target needs after each batch ([`super::target`]).
+pub fn derive_runs(
+    store: &Store,
+    eta: f64,
+    eps: f64,
+    runs: &[(super::plan::Task, super::store::RunRecord)],
+    only: Option<&[&str]>,
+) -> Result<Vec<DerivedRow>, CampaignError> {
     let mut rows = Vec::new();
     {
         {
-            let runs = complete_runs(&store, c, eta, eps);
             let n = runs.len();
             if n < 2 {
                 return Ok(rows);
             }
             let has = |stem: &str| {
-                runs[0]
-                    .1
-                    .files
-                    .iter()
-                    .any(|f| f.name == format!("{stem}.parquet"))
+                only.is_none_or(|q| q.iter().any(|&x| source_of(x) == Some(stem)))
+                    && runs[0]
+                        .1
+                        .files
+                        .iter()
+                        .any(|f| f.name == format!("{stem}.parquet"))
             };
             let paths = |stem: &str| -> Vec<PathBuf> {
                 runs.iter()

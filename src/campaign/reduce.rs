@@ -20,13 +20,21 @@ use granfluid_io::{ColumnData, Table};
 use crate::analysis::mean_sem;
 use crate::observe::Observable;
 
-/// Complete runs of one state point, in run order.
-pub fn complete_runs(store: &Store, c: &Campaign, eta: f64, eps: f64) -> Vec<(Task, RunRecord)> {
-    tasks(c)
+/// Complete runs of one state point, in run order: every complete run of a point without
+/// targets; at a point with accuracy targets the runs that count, those of its batches
+/// evaluated so far ([`super::target::progress`]), whatever else is on disk.
+pub fn complete_runs(
+    store: &Store,
+    c: &Campaign,
+    eta: f64,
+    eps: f64,
+) -> Result<Vec<(Task, RunRecord)>, CampaignError> {
+    let counted = super::target::progress(c, store, eta, eps)?.map(|p| p.counted());
+    Ok(tasks(c)
         .into_iter()
-        .filter(|t| t.eta == eta && t.eps == eps)
+        .filter(|t| t.eta == eta && t.eps == eps && counted.is_none_or(|n| t.run < n))
         .filter_map(|t| store.complete_record(&t).map(|r| (t, r)))
-        .collect()
+        .collect())
 }
 
 /// What `reduce` wrote.
@@ -57,7 +65,7 @@ pub fn reduce(c: &Campaign, results: &std::path::Path) -> Result<ReduceReport, C
     let mut others: Vec<(String, Table)> = Vec::new();
     for &eta in &c.eta {
         for &eps in &c.eps {
-            let runs = complete_runs(&store, c, eta, eps);
+            let runs = complete_runs(&store, c, eta, eps)?;
             report.points.push((eta, eps, runs.len()));
             if runs.is_empty() {
                 continue;

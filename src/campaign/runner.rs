@@ -11,7 +11,7 @@
 
 use super::checkpoint::CheckpointFiles;
 use super::error::{CampaignError, io_err};
-use super::plan::{Shard, Task, tasks};
+use super::plan::{Shard, Task};
 use super::spec::Campaign;
 use super::store::{RunFile, Store};
 use crate::observe::{Correlators, ObserveConfig, RunMeta, Timed};
@@ -19,12 +19,11 @@ use crate::sim::{
     Control, Phase, Phases, RunCheckpoint, RunSummary, SimError, SimParams, run_phases_controlled,
 };
 use granfluid_io::Table;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fs::{File, TryLockError};
 use std::path::Path;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use std::time::Instant;
 
@@ -45,6 +44,9 @@ pub trait Progress: Sync {
     }
     /// A note about `task` (it continues from a checkpoint); silent by default.
     fn note(&self, _worker: usize, _task: &Task, _msg: &str) {}
+    /// A batch of a point with accuracy targets was evaluated ([`super::target`]); silent by
+    /// default.
+    fn targets(&self, _point: &super::target::PointProgress) {}
 }
 
 /// No progress output.
@@ -55,19 +57,6 @@ impl Progress for NoProgress {
     fn task_begin(&self, _: usize, _: &Task) {}
     fn task_update(&self, _: usize, _: &Task, _: Phase, _: f64, _: f64) {}
     fn task_end(&self, _: usize, _: &Task, _: Option<&RunSummary>) {}
-}
-
-/// What a `campaign run` did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct RunReport {
-    /// Tasks in scope (after sharding).
-    pub total: usize,
-    /// Tasks found complete and skipped.
-    pub skipped: usize,
-    /// Tasks run now.
-    pub ran: usize,
-    /// Tasks left to another process holding their lock.
-    pub busy: usize,
 }
 
 /// One run to execute, inside a campaign or not: its identity, physics and observation.
@@ -486,10 +475,295 @@ pub struct RunControl {
     pub stop: Arc<AtomicBool>,
     /// Wall time between two checkpoints of a run (`None`: only when stopped).
     pub checkpoint_every: Option<Duration>,
+    /// Make only the runs with index below this at every point and decide nothing about
+    /// targets (the pilot of `campaign plan`, [`super::pilot`]).
+    pub runs_below: Option<u32>,
+}
+
+/// What a `campaign run` did.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunReport {
+    /// Tasks in scope (after sharding): every run of a point without targets, the runs of the
+    /// batches so far of a point with targets.
+    pub total: usize,
+    /// Tasks found complete and skipped.
+    pub skipped: usize,
+    /// Tasks run now.
+    pub ran: usize,
+    /// Tasks left to another process holding their lock.
+    pub busy: usize,
+    /// The points with accuracy targets, as they stand at the end.
+    pub targets: Vec<super::target::PointProgress>,
+    /// Why `max_cpu_hours` stopped the campaign or points of it, if it did.
+    pub limited: Vec<String>,
+}
+
+/// How often the CPU budget and the stop flag are looked at while runs are in progress.
+const MONITOR_INTERVAL: Duration = Duration::from_millis(200);
+
+/// A run in progress: its point, its start, its own stop flag.
+struct Running {
+    point: usize,
+    started: Instant,
+    stop: Arc<AtomicBool>,
+}
+
+/// The state a `campaign run` shares between its workers.
+struct Shared<'a> {
+    c: &'a Campaign,
+    store: &'a Store,
+    shard: Option<Shard>,
+    progress: &'a dyn Progress,
+    control: &'a RunControl,
+    /// (η, ε) of every point, in campaign order.
+    points: Vec<(f64, f64)>,
+    /// Per targeted point: its progress (None: no targets).
+    targets: Vec<Option<Mutex<super::target::PointProgress>>>,
+    /// CPU seconds of the complete runs per point (all on disk, counted or not).
+    cpu_done: Mutex<Vec<f64>>,
+    running: Mutex<Vec<Running>>,
+    /// Points stopped by their `max_cpu_hours`, and the campaign's.
+    limited_points: Mutex<Vec<bool>>,
+    limited_all: AtomicBool,
+    limited: Mutex<Vec<String>>,
+    /// Ids of every task handed to the pool, over all rounds.
+    scheduled: &'a Mutex<std::collections::HashSet<u64>>,
+    ran: AtomicUsize,
+    busy: AtomicUsize,
+    failed: AtomicBool,
+    errors: Mutex<Vec<CampaignError>>,
+}
+
+impl Shared<'_> {
+    fn point_of(&self, t: &Task) -> usize {
+        self.points
+            .iter()
+            .position(|&(e, p)| e == t.eta && p == t.eps)
+            .expect("task of the campaign")
+    }
+
+    fn in_scope(&self, t: &Task) -> bool {
+        self.shard.is_none_or(|s| s.contains(t))
+            && self.control.runs_below.is_none_or(|n| t.run < n)
+    }
+
+    /// The CPU hours limits, checked against the runs done and in progress; sets the stop
+    /// flags of the runs they stop and says why, once.
+    fn check_budget(&self) {
+        let done = self.cpu_done.lock().expect("lock").clone();
+        let running = self.running.lock().expect("lock");
+        let mut used = done;
+        for r in running.iter() {
+            used[r.point] += r.started.elapsed().as_secs_f64();
+        }
+        if self.control.stop.load(Ordering::Relaxed) {
+            running
+                .iter()
+                .for_each(|r| r.stop.store(true, Ordering::Relaxed));
+        }
+        if let Some(h) = self.c.max_cpu_hours()
+            && used.iter().sum::<f64>() >= h * 3600.0
+            && !self.limited_all.swap(true, Ordering::Relaxed)
+        {
+            running
+                .iter()
+                .for_each(|r| r.stop.store(true, Ordering::Relaxed));
+            let used_h = used.iter().sum::<f64>() / 3600.0;
+            if let Err(e) = write_cpu_limit(self.store, h, used_h) {
+                self.fail(e);
+            }
+            self.limited.lock().expect("lock").push(format!(
+                "campaign {}: stopped by max_cpu_hours = {h}: {used_h:.4} CPU hours ({:.1} s) used; runs in progress wrote checkpoints, and a `campaign run` with a larger limit continues to the same result",
+                self.c.name,
+                used_h * 3600.0
+            ));
+        }
+        let mut lp = self.limited_points.lock().expect("lock");
+        for (k, &(eta, eps)) in self.points.iter().enumerate() {
+            let Some(h) = self.c.targets_at(eta, eps).and_then(|t| t.max_cpu_hours) else {
+                continue;
+            };
+            if used[k] >= h * 3600.0 && !lp[k] {
+                lp[k] = true;
+                running
+                    .iter()
+                    .filter(|r| r.point == k)
+                    .for_each(|r| r.stop.store(true, Ordering::Relaxed));
+                self.limited.lock().expect("lock").push(format!(
+                    "eta = {eta}, eps = {eps}: stopped by its max_cpu_hours = {h}: {:.4} CPU hours ({:.1} s) used",
+                    used[k] / 3600.0,
+                    used[k]
+                ));
+            }
+        }
+    }
+
+    fn may_start(&self, point: usize) -> bool {
+        !(self.control.stop.load(Ordering::Relaxed)
+            || self.failed.load(Ordering::Relaxed)
+            || self.limited_all.load(Ordering::Relaxed)
+            || self.limited_points.lock().expect("lock")[point])
+    }
+
+    /// Run `t` on the pool; when it completes a batch of a targeted point, evaluate the batch
+    /// and spawn the next one.
+    fn spawn<'s>(&'s self, scope: &rayon::Scope<'s>, t: Task) {
+        self.scheduled.lock().expect("lock").insert(t.id);
+        scope.spawn(move |scope| {
+            let point = self.point_of(&t);
+            self.check_budget();
+            if !self.may_start(point) {
+                return;
+            }
+            let stop = Arc::new(AtomicBool::new(false));
+            self.running.lock().expect("lock").push(Running {
+                point,
+                started: Instant::now(),
+                stop: stop.clone(),
+            });
+            let worker = rayon::current_thread_index().unwrap_or(0);
+            let out = run_one(
+                self.c,
+                self.store,
+                &t,
+                worker,
+                self.progress,
+                self.control,
+                stop.clone(),
+            );
+            {
+                // Remove this run's entry (found by its flag: others may have left meanwhile).
+                let mut r = self.running.lock().expect("lock");
+                if let Some(k) = r.iter().position(|x| Arc::ptr_eq(&x.stop, &stop)) {
+                    r.remove(k);
+                }
+            }
+            match out {
+                Ok((Outcome::Ran, cpu)) => {
+                    self.ran.fetch_add(1, Ordering::Relaxed);
+                    self.cpu_done.lock().expect("lock")[point] += cpu;
+                    if self.control.runs_below.is_none()
+                        && let Err(e) = self.advance(scope, point)
+                    {
+                        self.fail(e);
+                    }
+                }
+                Ok((Outcome::Busy, _)) => {
+                    self.busy.fetch_add(1, Ordering::Relaxed);
+                }
+                Ok((Outcome::Stopped, _)) => {}
+                Err(e) => self.fail(e),
+            }
+        });
+    }
+
+    fn fail(&self, e: CampaignError) {
+        self.failed.store(true, Ordering::Relaxed);
+        self.errors.lock().expect("lock").push(e);
+    }
+
+    /// After a run of targeted point `point` completed: if its batch is now complete on disk,
+    /// evaluate it, and start the next batch unless the targets are met or max_runs reached.
+    fn advance<'s>(&'s self, scope: &rayon::Scope<'s>, point: usize) -> Result<(), CampaignError> {
+        let Some(m) = &self.targets[point] else {
+            return Ok(());
+        };
+        let mut p = m.lock().expect("lock");
+        let super::target::PointOutcome::Running { batch_end } = p.outcome else {
+            return Ok(());
+        };
+        let (eta, eps) = self.points[point];
+        let mut runs = Vec::with_capacity(batch_end as usize);
+        for r in 0..batch_end {
+            let t = Task::new(self.c.seed, eta, eps, r);
+            match self.store.complete_record(&t) {
+                Some(rec) => runs.push((t, rec)),
+                None => return Ok(()),
+            }
+        }
+        let ev = super::target::evaluate(self.store, eta, eps, &p.targets, &runs)?;
+        let met = ev.met();
+        p.evals.push(ev);
+        p.outcome = if met {
+            super::target::PointOutcome::Met { n_runs: batch_end }
+        } else if batch_end >= p.targets.max_runs {
+            super::target::PointOutcome::MaxRuns { n_runs: batch_end }
+        } else {
+            let k = p.evals.len() as u32 + 1;
+            super::target::PointOutcome::Running {
+                batch_end: p.targets.batch_end(k),
+            }
+        };
+        self.progress.targets(&p);
+        if let super::target::PointOutcome::Running { batch_end: next } = p.outcome {
+            for r in batch_end..next {
+                let t = Task::new(self.c.seed, eta, eps, r);
+                if self.in_scope(&t) {
+                    self.spawn(scope, t);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The record a campaign stopped by its `max_cpu_hours` leaves: `RESULTS/NAME/cpu-limit.json`.
+#[derive(Debug, Serialize, Deserialize)]
+struct CpuLimit {
+    max_cpu_hours: f64,
+    used_cpu_hours: f64,
+}
+
+fn cpu_limit_path(store: &Store) -> std::path::PathBuf {
+    store.root.join("cpu-limit.json")
+}
+
+fn write_cpu_limit(
+    store: &Store,
+    max_cpu_hours: f64,
+    used_cpu_hours: f64,
+) -> Result<(), CampaignError> {
+    let v = CpuLimit {
+        max_cpu_hours,
+        used_cpu_hours,
+    };
+    let text = serde_json::to_string_pretty(&v).expect("serialises");
+    Ok(granfluid_io::write_atomic(
+        &cpu_limit_path(store),
+        text.as_bytes(),
+    )?)
+}
+
+/// Whether the campaign's `max_cpu_hours` was reached by an earlier `campaign run` at a limit
+/// no smaller than today's (then it says so); with `clear`, a raised or removed limit deletes
+/// the record.
+pub fn cpu_limit_reached(
+    c: &Campaign,
+    store: &Store,
+    clear: bool,
+) -> Result<Option<String>, CampaignError> {
+    let path = cpu_limit_path(store);
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(None);
+    };
+    let rec: Option<CpuLimit> = serde_json::from_str(&text).ok();
+    match (rec, c.max_cpu_hours()) {
+        (Some(r), Some(h)) if h <= r.max_cpu_hours => Ok(Some(format!(
+            "campaign {}: stopped by max_cpu_hours = {h}: the limit was reached before ({:.4} CPU hours used at max_cpu_hours = {}); raise it to continue",
+            c.name, r.used_cpu_hours, r.max_cpu_hours
+        ))),
+        _ if clear => {
+            std::fs::remove_file(&path).map_err(io_err(&path))?;
+            Ok(None)
+        }
+        _ => Ok(None),
+    }
 }
 
 /// Run the campaign's missing tasks (those of `shard`, if given) with `jobs` workers; a task
-/// with a checkpoint continues from it.
+/// with a checkpoint continues from it. A point with accuracy targets runs batch by batch
+/// ([`super::target`]): each batch's runs, its evaluation once all are complete (by whichever
+/// process completes it), then the next batch, until the targets are met or `max_runs`.
 pub fn run_campaign(
     c: &Campaign,
     results: &Path,
@@ -498,7 +772,6 @@ pub fn run_campaign(
     progress: &dyn Progress,
     control: &RunControl,
 ) -> Result<RunReport, CampaignError> {
-    let stop: &AtomicBool = &control.stop;
     if jobs == 0 {
         return Err(CampaignError::Option {
             name: "--jobs".into(),
@@ -508,25 +781,6 @@ pub fn run_campaign(
     }
     let store = Store::new(results, c);
     store.prepare(c)?;
-    let all: Vec<Task> = tasks(c)
-        .into_iter()
-        .filter(|t| shard.is_none_or(|s| s.contains(t)))
-        .collect();
-    let mut pending = Vec::new();
-    for t in &all {
-        if store.complete_record(t).is_none() {
-            pending.push(*t);
-        } else {
-            // A kill between writing a run and deleting its checkpoints leaves them behind.
-            store.checkpoint_files(t).remove()?;
-        }
-    }
-    let mut report = RunReport {
-        total: all.len(),
-        skipped: all.len() - pending.len(),
-        ..Default::default()
-    };
-    progress.start(all.len(), report.skipped);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
@@ -535,38 +789,128 @@ pub fn run_campaign(
             value: jobs.to_string(),
             range: e.to_string(),
         })?;
-    let ran = AtomicUsize::new(0);
-    let busy = AtomicUsize::new(0);
-    let failed = AtomicBool::new(false);
-    let results: Vec<Result<(), CampaignError>> = pool.install(|| {
-        pending
-            .par_iter()
-            .map(|t| {
-                if stop.load(Ordering::Relaxed) || failed.load(Ordering::Relaxed) {
-                    return Ok(());
-                }
-                let worker = rayon::current_thread_index().unwrap_or(0);
-                let r = run_one(c, &store, t, worker, progress, control);
-                match &r {
-                    Ok(Outcome::Ran) => {
-                        ran.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Ok(Outcome::Busy) => {
-                        busy.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Ok(Outcome::Stopped) => {}
-                    Err(_) => failed.store(true, Ordering::Relaxed),
-                }
-                r.map(|_| ())
-            })
-            .collect()
-    });
-    report.ran = ran.load(Ordering::Relaxed);
-    report.busy = busy.load(Ordering::Relaxed);
-    if let Some(e) = results.into_iter().find_map(Result::err) {
-        return Err(e);
+    let points: Vec<(f64, f64)> = c
+        .eta
+        .iter()
+        .flat_map(|&e| c.eps.iter().map(move |&p| (e, p)))
+        .collect();
+    let mut report = RunReport::default();
+    // A campaign stopped by its max_cpu_hours stays stopped until the limit is raised.
+    if let Some(msg) = cpu_limit_reached(c, &store, true)? {
+        report.limited.push(msg);
+        return Ok(report);
     }
-    if stop.load(Ordering::Relaxed) && report.ran + report.skipped + report.busy < report.total {
+    let mut first = true;
+    let mut complete_ids = std::collections::HashSet::new();
+    let scheduled = Mutex::new(std::collections::HashSet::new());
+    loop {
+        // What is to be done, from disk: every run of a point without targets; the current
+        // batch of a point with targets (all of it, before the first batch is complete).
+        let mut pending = Vec::new();
+        let mut targets = Vec::new();
+        let mut cpu_done = vec![0.0; points.len()];
+        for (k, &(eta, eps)) in points.iter().enumerate() {
+            let prog = if control.runs_below.is_some() {
+                None
+            } else {
+                super::target::progress(c, &store, eta, eps)?
+            };
+            let upto = match &prog {
+                None => c.runs_at(eta, eps),
+                Some(p) => match p.outcome {
+                    super::target::PointOutcome::Running { batch_end } => batch_end,
+                    _ => p.counted(),
+                },
+            };
+            let upto = control.runs_below.map_or(upto, |n| upto.min(n));
+            for r in 0..c.runs_at(eta, eps) {
+                let t = Task::new(c.seed, eta, eps, r);
+                let rec = store.complete_record(&t);
+                if let Some(rec) = &rec {
+                    cpu_done[k] += rec.summary.wall_total_s;
+                }
+                if r >= upto || !shard.is_none_or(|s| s.contains(&t)) {
+                    continue;
+                }
+                if rec.is_none() {
+                    pending.push(t);
+                } else {
+                    // A kill between writing a run and deleting its checkpoints leaves them.
+                    store.checkpoint_files(&t).remove()?;
+                    if first {
+                        complete_ids.insert(t.id);
+                    }
+                }
+            }
+            targets.push(prog.map(Mutex::new));
+        }
+        if first {
+            report.skipped = complete_ids.len();
+            progress.start(report.skipped + pending.len(), report.skipped);
+            first = false;
+        }
+        let sh = Shared {
+            c,
+            store: &store,
+            shard,
+            progress,
+            control,
+            points: points.clone(),
+            targets,
+            cpu_done: Mutex::new(cpu_done),
+            running: Mutex::new(Vec::new()),
+            limited_points: Mutex::new(vec![false; points.len()]),
+            limited_all: AtomicBool::new(false),
+            limited: Mutex::new(Vec::new()),
+            scheduled: &scheduled,
+            ran: AtomicUsize::new(0),
+            busy: AtomicUsize::new(0),
+            failed: AtomicBool::new(false),
+            errors: Mutex::new(Vec::new()),
+        };
+        sh.check_budget();
+        let nothing_to_do = pending.is_empty();
+        if !nothing_to_do {
+            let done = AtomicBool::new(false);
+            std::thread::scope(|ts| {
+                ts.spawn(|| {
+                    while !done.load(Ordering::Relaxed) {
+                        std::thread::sleep(MONITOR_INTERVAL);
+                        sh.check_budget();
+                    }
+                });
+                pool.scope(|scope| {
+                    for t in &pending {
+                        sh.spawn(scope, *t);
+                    }
+                });
+                done.store(true, Ordering::Relaxed);
+            });
+        }
+        let ran = sh.ran.load(Ordering::Relaxed);
+        report.ran += ran;
+        report.busy = sh.busy.load(Ordering::Relaxed);
+        report.total = report.skipped + sh.scheduled.lock().expect("lock").len();
+        report.limited = sh.limited.into_inner().expect("lock");
+        report.targets = sh
+            .targets
+            .into_iter()
+            .flatten()
+            .map(|m| m.into_inner().expect("lock"))
+            .collect();
+        if let Some(e) = sh.errors.into_inner().expect("lock").into_iter().next() {
+            return Err(e);
+        }
+        let stopped = control.stop.load(Ordering::Relaxed) || !report.limited.is_empty();
+        // Another round only when this one ran something (a batch another process completed
+        // meanwhile is then evaluated from disk).
+        if nothing_to_do || ran == 0 || stopped || control.runs_below.is_some() {
+            break;
+        }
+    }
+    if control.stop.load(Ordering::Relaxed)
+        && report.ran + report.skipped + report.busy < report.total
+    {
         return Err(CampaignError::Interrupted { done: report.ran });
     }
     Ok(report)
@@ -578,6 +922,7 @@ enum Outcome {
     Stopped,
 }
 
+/// Run one task under its lock; returns what happened and the run's CPU seconds.
 fn run_one(
     c: &Campaign,
     store: &Store,
@@ -585,12 +930,13 @@ fn run_one(
     worker: usize,
     progress: &dyn Progress,
     control: &RunControl,
-) -> Result<Outcome, CampaignError> {
+    stop: Arc<AtomicBool>,
+) -> Result<(Outcome, f64), CampaignError> {
     let lock_path = store.lock_path(t);
     let lock = File::create(&lock_path).map_err(io_err(&lock_path))?;
     match lock.try_lock() {
         Ok(()) => {}
-        Err(TryLockError::WouldBlock) => return Ok(Outcome::Busy),
+        Err(TryLockError::WouldBlock) => return Ok((Outcome::Busy, 0.0)),
         Err(TryLockError::Error(e)) => {
             return Err(CampaignError::Io {
                 path: lock_path,
@@ -600,7 +946,7 @@ fn run_one(
     }
     // Another process may have finished it between our scan and the lock.
     if store.complete_record(t).is_some() {
-        return Ok(Outcome::Busy);
+        return Ok((Outcome::Busy, 0.0));
     }
     progress.task_begin(worker, t);
     // A stop is the engine's to make: it checkpoints at its next synchronisation point first.
@@ -613,7 +959,7 @@ fn run_one(
     let checkpoints = Checkpoints {
         files: store.checkpoint_files(t),
         every: control.checkpoint_every,
-        stop: control.stop.clone(),
+        stop,
         warn: &warn,
         note: &note,
     };
@@ -624,14 +970,14 @@ fn run_one(
             // The run is complete on disk: its checkpoints have served.
             checkpoints.files.remove()?;
             progress.task_end(worker, t, Some(&summary));
-            Ok(Outcome::Ran)
+            Ok((Outcome::Ran, summary.wall_total_s))
         }
         Err(CampaignError::Sim {
             source: SimError::Interrupted | SimError::Checkpointed,
             ..
         }) => {
             progress.task_end(worker, t, None);
-            Ok(Outcome::Stopped)
+            Ok((Outcome::Stopped, 0.0))
         }
         Err(e) => Err(e),
     }

@@ -29,6 +29,43 @@ pub struct SlurmOptions {
     pub time: String,
     /// Partition, if any.
     pub partition: Option<String>,
+    /// With accuracy targets: the most rounds (array + reduce) the script submits, each
+    /// running the current batches (0: a campaign without targets, one round).
+    pub rounds: u32,
+    /// The rounds `campaign plan` predicts (`RESULTS/NAME/plan.json`), if it has run.
+    pub predicted_rounds: Option<u32>,
+}
+
+impl SlurmOptions {
+    /// Rounds for campaign `c`: one per batch up to the largest `max_runs`, plus one (a
+    /// round whose array found its batch already done by a killed and resubmitted one);
+    /// 0 without targets.
+    pub fn rounds_for(c: &Campaign) -> u32 {
+        let mut r = 0;
+        for &eta in &c.eta {
+            for &eps in &c.eps {
+                if let Some(t) = c.targets_at(eta, eps) {
+                    r = r.max(t.max_runs.div_ceil(t.batch) + 1);
+                }
+            }
+        }
+        r
+    }
+
+    /// Array size for campaign `c` with targets: one task per `cpus_per_task` runs of one
+    /// batch of every point with targets (each array task runs its shard of the batches).
+    pub fn array_size_for(c: &Campaign, cpus_per_task: u32) -> u64 {
+        let mut runs = 0u64;
+        for &eta in &c.eta {
+            for &eps in &c.eps {
+                runs += match c.targets_at(eta, eps) {
+                    Some(t) => t.batch as u64,
+                    None => c.runs_at(eta, eps) as u64,
+                };
+            }
+        }
+        runs.div_ceil(cpus_per_task.max(1) as u64).clamp(1, 100_000)
+    }
 }
 
 /// Whether `s` is a Slurm time limit of the form [D-]HH:MM:SS.
@@ -99,6 +136,27 @@ pub fn script(
         s,
         "# After the array: `granfluid campaign reduce` and `campaign tables` (job chained with afterok)."
     );
+    if opts.rounds > 0 {
+        let _ = writeln!(
+            s,
+            "# Accuracy targets: each round's array runs the current batch of every point (runs 0 … k·batch − 1);"
+        );
+        let _ = writeln!(
+            s,
+            "# the chained job then reduces and, while `campaign status --runs-left` is above 0 (targets not yet"
+        );
+        let _ = writeln!(
+            s,
+            "# met, no limit reached), submits the next round (at most {} rounds).",
+            opts.rounds
+        );
+        if let Some(r) = opts.predicted_rounds {
+            let _ = writeln!(
+                s,
+                "# `campaign plan` predicts {r} round(s): its predicted runs per point over the batch, the largest point's."
+            );
+        }
+    }
     let _ = writeln!(
         s,
         "# Progress: granfluid campaign status FILE --results RESULTS --shards {k}"
@@ -120,11 +178,31 @@ pub fn script(
     let _ = writeln!(s, "GRANFLUID={}", quote(exe));
     let _ = writeln!(s, "CAMPAIGN={}", quote(file));
     let _ = writeln!(s, "RESULTS={}", quote(results));
-    let _ = writeln!(s, "if [ -z \"${{SLURM_JOB_ID:-}}\" ]; then");
-    let _ = writeln!(
-        s,
-        "    # Outside Slurm: submit the array, then the reduce job that depends on all its tasks."
-    );
+    let targets = opts.rounds > 0;
+    if targets {
+        let _ = writeln!(
+            s,
+            "# Accuracy targets: round ${{GRANFLUID_ROUND:-1}} of at most {}.",
+            opts.rounds
+        );
+        let _ = writeln!(s, "ROUND=${{GRANFLUID_ROUND:-1}}");
+        let _ = writeln!(
+            s,
+            "if [ -z \"${{SLURM_JOB_ID:-}}\" ] || [ -n \"${{GRANFLUID_SUBMIT:-}}\" ]; then"
+        );
+        let _ = writeln!(
+            s,
+            "    # Submit (by hand, or by the previous round's reduce job): the array, then the job that\n    # reduces and, if the targets are not yet met, submits the next round."
+        );
+        let _ = writeln!(s, "    unset GRANFLUID_SUBMIT");
+        let _ = writeln!(s, "    self=$(readlink -f \"$0\")");
+    } else {
+        let _ = writeln!(s, "if [ -z \"${{SLURM_JOB_ID:-}}\" ]; then");
+        let _ = writeln!(
+            s,
+            "    # Outside Slurm: submit the array, then the reduce job that depends on all its tasks."
+        );
+    }
     let _ = writeln!(s, "    mkdir -p {}", quote(&logs));
     let _ = writeln!(s, "    array=$(sbatch --parsable \"$0\")");
     let _ = writeln!(s, "    array=${{array%%;*}}");
@@ -138,9 +216,20 @@ pub fn script(
         .as_ref()
         .map(|p| format!(" --partition={p}"))
         .unwrap_or_default();
+    // With targets the chained job also submits the next round while runs are left in the
+    // current batches (`campaign status --runs-left`: 0 once every point is met, at max_runs,
+    // or the campaign's max_cpu_hours is spent), at most `rounds` rounds.
+    let next = if targets {
+        format!(
+            " && left=\\$('$GRANFLUID' campaign status '$CAMPAIGN' --results '$RESULTS' --runs-left) && echo \\\"round $ROUND: \\$left runs left in the current batches\\\" && if [ \\\"\\$left\\\" -gt 0 ] && [ $ROUND -lt {} ]; then GRANFLUID_SUBMIT=1 GRANFLUID_ROUND=$((ROUND + 1)) bash '$self'; fi",
+            opts.rounds
+        )
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         s,
-        "    reduce=$(sbatch --parsable \"${{wait_opt[@]}}\" --dependency=afterok:\"$array\" --kill-on-invalid-dep=yes \\\n        --job-name=granfluid-{name}-reduce --ntasks=1 --cpus-per-task=1 --time={}{part} \\\n        --output={}/%x-%j.out \\\n        --wrap=\"'$GRANFLUID' campaign reduce '$CAMPAIGN' --results '$RESULTS' && '$GRANFLUID' campaign tables '$CAMPAIGN' --results '$RESULTS'\")",
+        "    reduce=$(sbatch --parsable \"${{wait_opt[@]}}\" --dependency=afterok:\"$array\" --kill-on-invalid-dep=yes \\\n        --job-name=granfluid-{name}-reduce --ntasks=1 --cpus-per-task=1 --time={}{part} \\\n        --output={}/%x-%j.out \\\n        --wrap=\"'$GRANFLUID' campaign reduce '$CAMPAIGN' --results '$RESULTS' && '$GRANFLUID' campaign tables '$CAMPAIGN' --results '$RESULTS'{next}\")",
         opts.time,
         logs.display()
     );

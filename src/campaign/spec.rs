@@ -4,6 +4,7 @@
 //! naming the key, the value, the allowed range and the line.
 
 use super::error::CampaignError;
+use super::target::{ErrorTarget, TargetSpec, Tolerance};
 use crate::limits::{self, Limit};
 use crate::observe::{Correlators, ObserveSettings, RunMeta};
 use crate::sim::params::{DEFAULT_DELTA, DEFAULT_SYNC_DT, DEFAULT_TC_TIME};
@@ -30,9 +31,13 @@ struct RawCampaign {
     #[serde(default)]
     engine: RawEngine,
     observe: Option<ObserveSettings>,
+    target: Option<RawTarget>,
     #[serde(default)]
     point: Vec<RawPoint>,
 }
+
+/// A `[target]` table as written: quantity = tolerance, and the limits.
+type RawTarget = std::collections::BTreeMap<String, Spanned<toml::Value>>;
 
 /// A `[[point]]` table: other phase lengths or run counts for one η (optionally one ε).
 #[derive(Debug, Deserialize)]
@@ -44,6 +49,7 @@ struct RawPoint {
     t_eq: Option<Spanned<f64>>,
     t_relax: Option<Spanned<f64>>,
     t_run: Option<Spanned<f64>>,
+    target: Option<RawTarget>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -134,6 +140,11 @@ pub struct Campaign {
     /// Per-state-point overrides (`[[point]]` tables), in file order; a later table wins.
     #[serde(default)]
     pub points: Vec<PointOverride>,
+    /// Accuracy targets (`[target]`, [`super::target`]): the errors to reach and the limits.
+    /// Left out of the serialised form when absent, so campaigns without targets keep their
+    /// identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<TargetSpec>,
 }
 
 /// Other phase lengths or run counts at one η or every η, and one ε or every ε:
@@ -154,10 +165,13 @@ pub struct PointOverride {
     pub t_relax: Option<f64>,
     /// Production.
     pub t_run: Option<f64>,
+    /// Accuracy targets at this point (its `target` table).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<TargetSpec>,
 }
 
 impl PointOverride {
-    fn applies(&self, eta: f64, eps: f64) -> bool {
+    pub(crate) fn applies(&self, eta: f64, eps: f64) -> bool {
         self.eta.is_none_or(|x| x == eta) && self.eps.is_none_or(|e| e == eps)
     }
 }
@@ -237,6 +251,164 @@ impl Checker<'_> {
         } else {
             Err(self.err(key, v, &limit.range()))
         }
+    }
+
+    /// A `[target]` table (`key` is its path: `target` or `point[k].target`): every entry a
+    /// quantity the observables derive, with a positive tolerance, or one of the limits.
+    fn target(
+        &self,
+        key: &str,
+        raw: &RawTarget,
+        observe: Option<&ObserveSettings>,
+    ) -> Result<TargetSpec, CampaignError> {
+        use super::derived::{QUANTITIES, SOUND_Q_MAX, source_of};
+        use toml::Value;
+        let mut spec = TargetSpec::default();
+        let observed: Vec<&str> = observe
+            .and_then(|o| crate::observe::Observable::parse_list(&o.observables.join(",")).ok())
+            .unwrap_or_default()
+            .into_iter()
+            .map(|o| o.name())
+            .collect();
+        let qs: Vec<f64> = observe.map(|o| o.q.clone()).unwrap_or_default();
+        let positive_int = |k: &str, v: &Spanned<Value>, lo: i64| match v.get_ref() {
+            Value::Integer(x) if (lo..=1_000_000).contains(x) => Ok(*x as u32),
+            _ => Err(self.err(
+                &format!("{key}.{k}"),
+                v,
+                &format!("an integer {lo} ≤ {k} ≤ 1000000"),
+            )),
+        };
+        for (name, v) in raw {
+            let path = format!("{key}.{name}");
+            match name.as_str() {
+                "batch" => spec.batch = Some(positive_int("batch", v, 2)?),
+                "max_runs" => spec.max_runs = Some(positive_int("max_runs", v, 2)?),
+                "max_cpu_hours" => {
+                    let x = match v.get_ref() {
+                        Value::Float(x) => *x,
+                        Value::Integer(x) => *x as f64,
+                        _ => f64::NAN,
+                    };
+                    if !(x.is_finite() && x > 0.0) {
+                        return Err(self.err(&path, v, "a number of hours > 0"));
+                    }
+                    spec.max_cpu_hours = Some(x);
+                }
+                q if QUANTITIES.contains(&q) => {
+                    let source = source_of(q).expect("every quantity has a source");
+                    if !observed.contains(&source) {
+                        return Err(self.err(
+                            &path,
+                            v,
+                            &format!("a target on {q} needs the observable \"{source}\" in [observe] observables"),
+                        ));
+                    }
+                    let per_q = !matches!(
+                        q,
+                        "D" | "D_secant"
+                            | "D_GK"
+                            | "psi_alpha"
+                            | "psi_A"
+                            | "c"
+                            | "c_fit"
+                            | "c_peak_fit"
+                    );
+                    let forms = match v.get_ref() {
+                        Value::Array(a) => a.clone(),
+                        other => vec![other.clone()],
+                    };
+                    let form_help = if per_q {
+                        format!(
+                            "{{ q = Q, rel = R }} or {{ q = Q, abs = A }} (or a list of them) with Q one of [observe] q = {qs:?}{}, R, A > 0",
+                            if matches!(q, "D_T_time" | "nu_l_time" | "nu_T") {
+                                format!(" and Q ≤ {SOUND_Q_MAX}")
+                            } else {
+                                String::new()
+                            }
+                        )
+                    } else {
+                        "an absolute error A > 0, a relative one \"R%\", or { rel = R } / { abs = A }".to_string()
+                    };
+                    let bad = || self.err(&path, v, &form_help);
+                    for f in forms {
+                        let pos = |x: &Value| match x {
+                            Value::Float(x) if x.is_finite() && *x > 0.0 => Some(*x),
+                            Value::Integer(x) if *x > 0 => Some(*x as f64),
+                            _ => None,
+                        };
+                        let (tq, tol) = match &f {
+                            Value::String(s) if !per_q => {
+                                let r = s
+                                    .trim()
+                                    .strip_suffix('%')
+                                    .and_then(|x| x.trim().parse::<f64>().ok())
+                                    .filter(|x| x.is_finite() && *x > 0.0)
+                                    .ok_or_else(bad)?;
+                                (None, Tolerance::Rel(r / 100.0))
+                            }
+                            x if !per_q && pos(x).is_some() => {
+                                (None, Tolerance::Abs(pos(x).expect("checked")))
+                            }
+                            Value::Table(t) => {
+                                if t.keys().any(|k| !["q", "rel", "abs"].contains(&k.as_str())) {
+                                    return Err(bad());
+                                }
+                                let tol = match (t.get("rel").map(pos), t.get("abs").map(pos)) {
+                                    (Some(Some(r)), None) => Tolerance::Rel(r),
+                                    (None, Some(Some(a))) => Tolerance::Abs(a),
+                                    _ => return Err(bad()),
+                                };
+                                let tq = match t.get("q") {
+                                    None if !per_q => None,
+                                    Some(x) if per_q => {
+                                        let qv = pos(x).ok_or_else(bad)?;
+                                        let time_limited =
+                                            matches!(q, "D_T_time" | "nu_l_time" | "nu_T");
+                                        if !qs.contains(&qv) || (time_limited && qv > SOUND_Q_MAX) {
+                                            return Err(bad());
+                                        }
+                                        Some(qv)
+                                    }
+                                    _ => return Err(bad()),
+                                };
+                                (tq, tol)
+                            }
+                            _ => return Err(bad()),
+                        };
+                        if spec.errors.iter().any(|e| e.quantity == q && e.q == tq) {
+                            return Err(self.err(&path, v, "each (quantity, q) at most once"));
+                        }
+                        spec.errors.push(ErrorTarget {
+                            quantity: q.to_string(),
+                            q: tq,
+                            tolerance: tol,
+                        });
+                    }
+                }
+                _ => {
+                    return Err(self.err(
+                        &path,
+                        v,
+                        &format!(
+                            "a key of [target]: batch, max_runs, max_cpu_hours, or a derived quantity ({})",
+                            QUANTITIES.join(", ")
+                        ),
+                    ));
+                }
+            }
+        }
+        if let (Some(b), Some(m)) = (spec.batch, spec.max_runs)
+            && m < b
+        {
+            let v = &raw["max_runs"];
+            return Err(self.err(
+                &format!("{key}.max_runs"),
+                v,
+                &format!("max_runs ≥ batch = {b}"),
+            ));
+        }
+        Ok(spec)
     }
 
     /// An integer against its limit in the validation table.
@@ -361,6 +533,11 @@ impl Campaign {
                 t_eq: optional(&key("t_eq"), &pt.t_eq, &limits::T_EQ)?,
                 t_relax: optional(&key("t_relax"), &pt.t_relax, &limits::T_RELAX)?,
                 t_run: optional(&key("t_run"), &pt.t_run, &limits::T_RUN)?,
+                target: pt
+                    .target
+                    .as_ref()
+                    .map(|t| ck.target(&key("target"), t, raw.observe.as_ref()))
+                    .transpose()?,
             });
         }
         let c = Campaign {
@@ -385,6 +562,11 @@ impl Campaign {
                 sync_dt,
                 cell_side,
             },
+            target: raw
+                .target
+                .as_ref()
+                .map(|t| ck.target("target", t, raw.observe.as_ref()))
+                .transpose()?,
             observe: raw.observe,
             points,
         };
@@ -426,12 +608,22 @@ impl Campaign {
 
     /// Key–value metadata of the campaign's reduced files (ensemble, tables): its name and the
     /// normalised campaign (`campaign.json`, compact) they were reduced from.
+    /// The CPU limits (`max_cpu_hours`) are left out: they stop a campaign but never change
+    /// its result, so raising one keeps the reduced files' bytes.
     pub fn provenance(&self) -> Vec<(String, String)> {
+        let mut spec = self.clone();
+        for t in spec
+            .target
+            .iter_mut()
+            .chain(spec.points.iter_mut().filter_map(|p| p.target.as_mut()))
+        {
+            t.max_cpu_hours = None;
+        }
         vec![
             ("granfluid.campaign".into(), self.name.clone()),
             (
                 "granfluid.campaign_spec".into(),
-                serde_json::to_string(self).expect("campaign serialises"),
+                serde_json::to_string(&spec).expect("campaign serialises"),
             ),
         ]
     }
@@ -467,8 +659,19 @@ impl Campaign {
         p
     }
 
-    /// Independent runs at (η, ε): `runs` with the `[[point]]` overrides applied in order.
+    /// Runs the campaign may make at (η, ε): [`Self::base_runs_at`], or `max_runs` at a point
+    /// with accuracy targets (of which only the batches up to the first that meets them count,
+    /// [`super::target`]).
     pub fn runs_at(&self, eta: f64, eps: f64) -> u32 {
+        match self.targets_at(eta, eps) {
+            Some(t) => t.max_runs,
+            None => self.base_runs_at(eta, eps),
+        }
+    }
+
+    /// Independent runs at (η, ε): `runs` with the `[[point]]` overrides applied in order
+    /// (the batch size at a point with targets).
+    pub fn base_runs_at(&self, eta: f64, eps: f64) -> u32 {
         let mut r = self.runs;
         for o in self.points.iter().filter(|o| o.applies(eta, eps)) {
             r = o.runs.unwrap_or(r);
@@ -510,8 +713,16 @@ impl Campaign {
         let settings = |c: &Campaign| {
             let mut v = serde_json::to_value(c).expect("campaign serialises");
             if let serde_json::Value::Object(m) = &mut v {
-                for grows in ["eta", "eps", "runs", "above_freezing"] {
+                for grows in ["eta", "eps", "runs", "above_freezing", "target"] {
                     m.remove(grows);
+                }
+                // Targets and limits decide how many runs count, never what a run is.
+                if let Some(serde_json::Value::Array(points)) = m.get_mut("points") {
+                    for p in points {
+                        if let serde_json::Value::Object(p) = p {
+                            p.remove("target");
+                        }
+                    }
                 }
             }
             v

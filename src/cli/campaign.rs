@@ -23,8 +23,13 @@ pub struct CampaignArgs {
 enum CampaignCommand {
     /// Run every missing run of the campaign (resumes an interrupted campaign).
     Run(RunArgs),
-    /// Runs done / total, CPU time used and estimated time left, per (η, ε) and per shard.
+    /// Runs done / total, CPU time used and estimated time left, per (η, ε) and per shard; with
+    /// accuracy targets, each error against its target and the CPU time predicted to reach it.
     Status(StatusArgs),
+    /// Predict the runs, production length and CPU hours each accuracy target (`[target]`)
+    /// needs, from a short pilot: P runs at t_run (the campaign's own first runs, reused by
+    /// `campaign run`) and P at t_run/2 per point. Writes RESULTS/NAME/plan.md and plan.json.
+    Plan(PlanArgs),
     /// Ensemble means and standard errors of every scalar and table into results/NAME/ensemble/.
     Reduce(CommonArgs),
     /// Scalar tables per (η, ε) into results/NAME/tables/ (Parquet and Markdown); reduces first.
@@ -38,9 +43,10 @@ enum CampaignCommand {
 struct SlurmArgs {
     #[command(flatten)]
     common: CommonArgs,
-    /// Number of array tasks K (each runs shard I/K).
-    #[arg(long = "array-size", default_value_t = 4)]
-    array_size: u64,
+    /// Number of array tasks K (each runs shard I/K). Default: 4; with accuracy targets, one
+    /// task per CPUS-PER-TASK runs of one batch of every point.
+    #[arg(long = "array-size")]
+    array_size: Option<u64>,
     /// CPUs per array task (= worker threads per task).
     #[arg(long = "cpus-per-task", default_value_t = 1)]
     cpus_per_task: u32,
@@ -94,6 +100,19 @@ pub(super) fn checkpoint_interval(s: f64) -> Result<Option<std::time::Duration>>
 }
 
 #[derive(Debug, Args)]
+struct PlanArgs {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Pilot runs per point at each of the two lengths (default: the batch, at most 8; at
+    /// least 4).
+    #[arg(long = "pilot-runs")]
+    pilot_runs: Option<u32>,
+    /// Worker threads for the pilot; default: all cores.
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+#[derive(Debug, Args)]
 struct StatusArgs {
     #[command(flatten)]
     common: CommonArgs,
@@ -106,6 +125,12 @@ struct StatusArgs {
     /// Print one JSON object (points and shards) instead of the tables.
     #[arg(long)]
     json: bool,
+    /// Print only the number of runs still to make: every missing run of a point without
+    /// targets, the missing runs of the current batch of a point with targets (0 once its
+    /// targets are met or max_runs is reached), 0 once the campaign's max_cpu_hours is spent.
+    /// The Slurm script's test for another round.
+    #[arg(long = "runs-left")]
+    runs_left: bool,
 }
 
 impl CampaignArgs {
@@ -120,6 +145,7 @@ pub fn run(a: &CampaignArgs) -> Result<()> {
     match &a.command {
         CampaignCommand::Run(r) => cmd_run(r),
         CampaignCommand::Status(s) => cmd_status(s),
+        CampaignCommand::Plan(p) => cmd_plan(p),
         CampaignCommand::Reduce(c) => cmd_reduce(c),
         CampaignCommand::Slurm(s) => cmd_slurm(s),
         CampaignCommand::Tables(c) => {
@@ -207,6 +233,17 @@ impl Progress for Bars {
         }
     }
 
+    fn targets(&self, p: &granfluid::campaign::target::PointProgress) {
+        if !super::quiet() {
+            let lines = granfluid::campaign::target::describe(p);
+            self.overall.suspend(|| {
+                for l in &lines {
+                    eprintln!("batch of {} runs: {l}", p.counted());
+                }
+            });
+        }
+    }
+
     fn warn(&self, _worker: usize, task: &Task, msg: &str) {
         self.overall
             .suspend(|| eprintln!("warning: run {}: {msg}", task.rel_dir()));
@@ -265,6 +302,7 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
     let control = granfluid::campaign::RunControl {
         stop: stop.clone(),
         checkpoint_every: checkpoint_interval(r.checkpoint_every)?,
+        ..Default::default()
     };
     let t0 = std::time::Instant::now();
     let rep = run_campaign(&camp, &r.common.results, jobs, shard, &bars, &control);
@@ -289,6 +327,25 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
         // asked to stop, so the exit code says so (SIGUSR1 alone asked for a clean stop: 0).
         return Err(CampaignError::Interrupted { done: rep.ran }.into());
     }
+    for p in &rep.targets {
+        use granfluid::campaign::target::{PointOutcome, describe};
+        let state = match p.outcome {
+            PointOutcome::Met { n_runs } => format!("targets met with {n_runs} runs"),
+            PointOutcome::MaxRuns { n_runs } => {
+                format!("stopped at max_runs = {n_runs} with targets unmet")
+            }
+            PointOutcome::Running { batch_end } => format!(
+                "batch of runs 0..{batch_end} not complete (other shards, processes, or a limit)"
+            ),
+        };
+        println!("eta = {}, eps = {}: {state}", p.eta, p.eps);
+        for l in describe(p) {
+            println!("  {l}");
+        }
+    }
+    for l in &rep.limited {
+        println!("{l}");
+    }
     println!(
         "campaign {}: {} runs in scope, {} already complete, {} run now, {} left to another process ({:.1} s, {} workers)",
         camp.name,
@@ -305,7 +362,18 @@ fn cmd_run(r: &RunArgs) -> Result<()> {
 fn cmd_status(s: &StatusArgs) -> Result<()> {
     let camp = load(&s.common.file)?;
     let jobs = s.jobs.unwrap_or_else(cores) as f64;
-    let (pts, shards) = status(&camp, &s.common.results, s.shards);
+    let (pts, shards) = status(&camp, &s.common.results, s.shards)?;
+    if s.runs_left {
+        let store = granfluid::campaign::store::Store::new(&s.common.results, &camp);
+        let spent = granfluid::campaign::runner::cpu_limit_reached(&camp, &store, false)?.is_some();
+        let left: usize = if spent {
+            0
+        } else {
+            pts.iter().map(|p| p.total - p.done).sum()
+        };
+        println!("{left}");
+        return Ok(());
+    }
     if s.json {
         // Unknown estimates (no run of the point finished yet) are null.
         let finite = |x: f64| x.is_finite().then_some(x);
@@ -321,6 +389,8 @@ fn cmd_status(s: &StatusArgs) -> Result<()> {
                 "cpu_used_s": p.cpu_s,
                 "cpu_left_s": finite(p.cpu_left_s),
                 "wall_left_s": finite(p.cpu_left_s / jobs),
+                "runs_predicted": p.runs_predicted.and_then(finite),
+                "targets": p.targets.as_ref().map(target_json),
             })).collect::<Vec<_>>(),
             "shards": shards.iter().enumerate().map(|(k, (d, t))| serde_json::json!({
                 "shard": k, "of": s.shards, "runs_done": d, "runs_total": t,
@@ -352,11 +422,110 @@ fn cmd_status(s: &StatusArgs) -> Result<()> {
             num(p.cpu_left_s / jobs, 1)
         );
     }
+    let targeted: Vec<_> = pts
+        .iter()
+        .filter_map(|p| p.targets.as_ref().map(|t| (p, t)))
+        .collect();
+    if !targeted.is_empty() {
+        use granfluid::campaign::target::{Exponent, PointOutcome};
+        use granfluid::render::{num, pm_sig, sig};
+        println!();
+        println!(
+            "Accuracy targets (jackknife errors of the runs that count; exponent a of err ∝ runs^a from the batches):"
+        );
+        println!(
+            "| eta | eps | target | runs | value ± error | error | target | a | state | runs predicted | CPU left [s] |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|");
+        for (p, t) in targeted {
+            let state = match t.outcome {
+                PointOutcome::Met { .. } => "met".to_string(),
+                PointOutcome::MaxRuns { .. } => "stopped at max_runs".to_string(),
+                PointOutcome::Running { batch_end } => format!("running batch to {batch_end}"),
+            };
+            for (k, e) in t.targets.errors.iter().enumerate() {
+                let (vals, err, met) = match t.evals.last() {
+                    Some(b) => {
+                        let ch = &b.checks[k];
+                        (
+                            pm_sig(ch.value, ch.error),
+                            format!("{}%", sig(100.0 * ch.error / ch.value.abs(), 2)),
+                            if ch.met { " (met)" } else { "" },
+                        )
+                    }
+                    None => ("–".into(), "–".into(), ""),
+                };
+                let a = t.scaling(k).unwrap_or(Exponent::ASSUMED);
+                let unmet = met.is_empty();
+                let a = if a.stalled() && unmet {
+                    format!("{} (stalls)", a.show())
+                } else {
+                    a.show()
+                };
+                println!(
+                    "| {} | {} | {} | {} | {vals} | {err}{met} | {} | {a} | {state} | {} | {} |",
+                    p.eta,
+                    p.eps,
+                    e.label(),
+                    t.counted(),
+                    e.tolerance,
+                    num(p.runs_predicted.unwrap_or(f64::NAN), 0),
+                    num(p.cpu_left_s, 1)
+                );
+            }
+        }
+    }
     if s.shards > 1 {
         println!("| shard | runs done |\n|---|---|");
         for (k, (d, t)) in shards.iter().enumerate() {
             println!("| {k}/{} | {d}/{t} |", s.shards);
         }
+    }
+    Ok(())
+}
+
+/// A targeted point's progress as JSON (`campaign status --json`).
+fn target_json(t: &granfluid::campaign::target::PointProgress) -> serde_json::Value {
+    let finite = |x: f64| x.is_finite().then_some(x);
+    serde_json::json!({
+        "outcome": t.outcome,
+        "runs_counted": t.counted(),
+        "batch": t.targets.batch,
+        "max_runs": t.targets.max_runs,
+        "errors": t.targets.errors.iter().enumerate().map(|(k, e)| {
+            let last = t.evals.last().map(|b| &b.checks[k]);
+            let a = t.scaling(k);
+            serde_json::json!({
+                "quantity": e.quantity,
+                "q": e.q,
+                "tolerance": e.tolerance,
+                "value": last.and_then(|c| finite(c.value)),
+                "error": last.and_then(|c| finite(c.error)),
+                "allowed": last.and_then(|c| finite(c.allowed)),
+                "met": last.is_some_and(|c| c.met),
+                "exponent": a.map(|a| a.a),
+                "exponent_sigma": a.and_then(|a| finite(a.sigma)),
+                "stalled": a.is_some_and(|a| a.stalled()),
+            })
+        }).collect::<Vec<_>>(),
+    })
+}
+
+fn cmd_plan(p: &PlanArgs) -> Result<()> {
+    use granfluid::campaign::pilot::{plan, plan_md, write_plan};
+    let camp = load(&p.common.file)?;
+    let jobs = p.jobs.unwrap_or_else(cores);
+    let plans = plan(
+        &camp,
+        &p.common.results,
+        p.pilot_runs,
+        jobs,
+        &granfluid::campaign::NoProgress,
+    )
+    .with_context(|| format!("campaign {}: pilot", camp.name))?;
+    print!("{}", plan_md(&camp, &plans));
+    for f in write_plan(&camp, &p.common.results, &plans)? {
+        info!("wrote {}", f.display());
     }
     Ok(())
 }
@@ -381,19 +550,29 @@ fn cmd_slurm(a: &SlurmArgs) -> Result<()> {
         value,
         range: range.into(),
     };
-    if !(1..=100_000).contains(&a.array_size) {
-        return Err(bad("--array-size", a.array_size.to_string(), "1 ≤ K ≤ 100000").into());
-    }
     if a.cpus_per_task == 0 {
         return Err(bad("--cpus-per-task", "0".into(), "≥ 1").into());
+    }
+    let array_size = a.array_size.unwrap_or_else(|| {
+        if camp.has_targets() {
+            SlurmOptions::array_size_for(&camp, a.cpus_per_task)
+        } else {
+            4
+        }
+    });
+    if !(1..=100_000).contains(&array_size) {
+        return Err(bad("--array-size", array_size.to_string(), "1 ≤ K ≤ 100000").into());
     }
     if !valid_time(&a.time) {
         return Err(bad("--time", a.time.clone(), "[D-]HH:MM:SS").into());
     }
     let abs = |p: &Path| std::path::absolute(p).with_context(|| format!("{}", p.display()));
     let exe = std::env::current_exe().context("locating the granfluid binary")?;
+    let predicted_rounds = granfluid::campaign::pilot::predicted_rounds(&camp, &a.common.results);
     let opts = SlurmOptions {
-        array_size: a.array_size,
+        rounds: SlurmOptions::rounds_for(&camp),
+        predicted_rounds,
+        array_size,
         cpus_per_task: a.cpus_per_task,
         time: a.time.clone(),
         partition: a.partition.clone(),

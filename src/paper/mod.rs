@@ -109,9 +109,10 @@ pub fn load_part(c: &Campaign, results: &Path) -> Result<Part, PaperError> {
     })
 }
 
-/// Total CPU seconds and runs of a campaign's complete runs.
+/// Total CPU seconds and runs of a campaign's complete runs (none when its status cannot be
+/// read: the paper's campaigns have no accuracy targets, so only those evaluate runs).
 pub fn cost(c: &Campaign, results: &Path) -> (usize, f64) {
-    let (pts, _) = status(c, results, 1);
+    let pts = status(c, results, 1).map(|(p, _)| p).unwrap_or_default();
     (
         pts.iter().map(|p| p.done).sum(),
         pts.iter().map(|p| p.cpu_s).sum(),

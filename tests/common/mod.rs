@@ -59,3 +59,17 @@ pub fn welch_dof(s1: f64, n1: usize, s2: f64, n2: usize) -> f64 {
     let (a, b) = (s1 * s1, s2 * s2);
     (a + b).powi(2) / (a * a / (n1 as f64 - 1.0) + b * b / (n2 as f64 - 1.0))
 }
+
+/// `granfluid campaign VERB FILE --results RESULTS` (the binary under test).
+pub fn campaign_command(
+    verb: &str,
+    file: &std::path::Path,
+    results: &std::path::Path,
+) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_granfluid"));
+    c.args(["campaign", verb])
+        .arg(file)
+        .arg("--results")
+        .arg(results);
+    c
+}

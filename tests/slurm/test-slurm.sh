@@ -106,8 +106,8 @@ done
 [ "$state" = "idle" ] || { echo "node never became idle (state '$state')"; exit 1; }
 log "slurm is up: node $HOST idle with $CPUS CPUs"
 
-compare() { # compare the reduced files of two results folders
-    local a="$1/slurm-test" b="$2/slurm-test"
+compare() { # compare the reduced files of two results folders (campaign name: $3, default slurm-test)
+    local a="$1/${3:-slurm-test}" b="$2/${3:-slurm-test}"
     local n=0
     for f in "$a"/ensemble/*.parquet "$a"/tables/*; do
         cmp "$f" "$b/${f#"$a"/}" || { echo "differs: ${f#"$a"/}"; return 1; }
@@ -211,5 +211,31 @@ reduce_state=$(scontrol show job "$reduce" 2>/dev/null | sed -n 's/.*JobState=\(
 grep -q "continuing from the checkpoint" "$log2" || { echo "the requeued task did not continue from a checkpoint:"; cat "$log2"; exit 1; }
 [ -z "$(ls -A "$ck" 2>/dev/null)" ] || { echo "checkpoints left: $(ls "$ck")"; exit 1; }
 compare "$WORK/results-local" "$WORK/results-usr1"
+
+# Step 4: accuracy targets. The script runs the current batch as an array, and each round's
+# reduce job submits the next round until `campaign status --runs-left` is 0: the same runs,
+# and the same reduced bytes, as a local `campaign run`.
+log "accuracy targets: rounds of array + reduce until the target is met"
+TARGET="$ROOT/tests/slurm/target.toml"
+"$BIN" campaign run "$TARGET" --results "$WORK/results-target-local" --jobs 2 --progress never
+"$BIN" campaign tables "$TARGET" --results "$WORK/results-target-local" >/dev/null
+"$BIN" campaign slurm "$TARGET" --results "$WORK/results-target" --cpus-per-task 1 \
+    --time 00:10:00 --partition test --output "$WORK/submit-target.sh"
+grep -q '^#SBATCH --array=0-3$' "$WORK/submit-target.sh" || { echo "array not sized from the batch"; exit 1; }
+bash "$WORK/submit-target.sh" --wait
+# Later rounds are submitted by each round's reduce job before it ends: wait for none queued.
+for _ in $(seq 1 600); do
+    n=$(squeue -h -n granfluid-slurm-target,granfluid-slurm-target-reduce 2>/dev/null | wc -l)
+    [ "$n" -eq 0 ] && break
+    sleep 0.5
+done
+[ "$n" -eq 0 ] || { echo "target rounds still queued"; squeue; exit 1; }
+left=$("$BIN" campaign status "$TARGET" --results "$WORK/results-target" --runs-left)
+[ "$left" = 0 ] || { echo "$left runs left after the rounds"; exit 1; }
+rounds=$(cat "$WORK"/results-target/slurm-target/slurm/granfluid-slurm-target-reduce-*.out | grep -c "runs left in the current batches")
+[ "$rounds" -eq 4 ] || { echo "expected 4 rounds, got $rounds"; cat "$WORK"/results-target/slurm-target/slurm/*reduce*.out; exit 1; }
+log "4 rounds of batches, targets met"
+"$BIN" campaign status "$TARGET" --results "$WORK/results-target"
+compare "$WORK/results-target-local" "$WORK/results-target" slurm-target
 log "passed"
-echo "test-slurm: 3 passed, 0 failed"
+echo "test-slurm: 4 passed, 0 failed"
