@@ -346,3 +346,33 @@ fn bad_targets_are_refused_with_key_value_and_range() {
     assert_ne!(c.targets_at(0.2, 0.9), other.targets_at(0.2, 0.9));
     assert!(c.extends(&other).is_ok() && other.extends(&c).is_ok());
 }
+
+/// `campaign plan` makes P runs at t_run (the campaign's own, reused by `campaign run`) and P
+/// at t_run/2 under `pilot/`, and predicts the target's runs from them; CPU limits are not
+/// part of the reduced files' provenance.
+#[test]
+fn plan_runs_its_pilot_and_the_campaign_reuses_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = Campaign::load(&write(tmp.path(), &campaign(D_TARGET))).unwrap();
+    let plans = granfluid::campaign::pilot::plan(&c, tmp.path(), Some(4), 2, &NoProgress).unwrap();
+    assert_eq!((plans.len(), plans[0].pilot_runs), (1, 4));
+    assert_eq!(runs_on_disk(&tmp.path().join("tg")), vec![0, 1, 2, 3]);
+    assert_eq!(
+        runs_on_disk(&tmp.path().join("tg/pilot/tg")),
+        vec![0, 1, 2, 3]
+    );
+    let t = &plans[0].targets[0];
+    assert_eq!(t.target, "D");
+    // 4 runs give an error above 0.8 %: the plan predicts more runs, in whole batches.
+    assert!(
+        t.error > t.allowed && t.runs >= 8.0 && t.runs % 4.0 == 0.0,
+        "{t:?}"
+    );
+    let md = granfluid::campaign::pilot::plan_md(&c, &plans);
+    assert!(md.contains("| 0.2 | 0.9 | D to 0.8% |"), "{md}");
+    let rep = run(&c, tmp.path(), 2);
+    assert_eq!(rep.skipped, 4, "{rep:?}");
+    let limited = Campaign::from_toml(&campaign("max_cpu_hours = 1"), "t.toml").unwrap();
+    let free = Campaign::from_toml(&campaign(""), "t.toml").unwrap();
+    assert_eq!(limited.provenance(), free.provenance());
+}

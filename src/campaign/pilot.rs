@@ -212,9 +212,14 @@ pub fn plan(
             range: format!("pilot runs ≥ {MIN_PILOT_RUNS}"),
         });
     }
-    // The full-length pilot is the campaign's own first runs.
+    // The full-length pilot is the campaign's own first runs, at the targeted points only.
     let control = RunControl {
-        runs_below: Some(p_max),
+        pilot: Some(
+            targeted
+                .iter()
+                .map(|(e, p, t)| (*e, *p, p_runs(t)))
+                .collect(),
+        ),
         ..Default::default()
     };
     run_campaign(c, results, jobs, None, progress, &control)?;
@@ -238,6 +243,17 @@ pub fn plan(
         let cpu = |r: &[(Task, RunRecord)]| {
             r.iter().map(|(_, x)| x.summary.wall_total_s).sum::<f64>() / r.len().max(1) as f64
         };
+        if full.len() < p as usize || short.len() < p as usize {
+            return Err(CampaignError::Option {
+                name: "pilot".into(),
+                value: format!(
+                    "eta = {eta}, eps = {eps}: {} of {p} runs at t_run and {} of {p} at t_run/2 complete",
+                    full.len(),
+                    short.len()
+                ),
+                range: "every pilot run complete (runs left to another process, or stopped by a signal or a CPU limit: run campaign plan again)".into(),
+            });
+        }
         let (cpu_full, cpu_half) = (cpu(&full), cpu(&short));
         let t_run = c.phases_at(eta, eps).t_run;
         // CPU per run at production length t: linear through the two pilots.

@@ -475,9 +475,9 @@ pub struct RunControl {
     pub stop: Arc<AtomicBool>,
     /// Wall time between two checkpoints of a run (`None`: only when stopped).
     pub checkpoint_every: Option<Duration>,
-    /// Make only the runs with index below this at every point and decide nothing about
-    /// targets (the pilot of `campaign plan`, [`super::pilot`]).
-    pub runs_below: Option<u32>,
+    /// Make only the runs (η, ε, run < P) of these points, none of the others, and decide
+    /// nothing about targets (the pilot of `campaign plan`, [`super::pilot`]).
+    pub pilot: Option<Vec<(f64, f64, u32)>>,
 }
 
 /// What a `campaign run` did.
@@ -544,7 +544,10 @@ impl Shared<'_> {
 
     fn in_scope(&self, t: &Task) -> bool {
         self.shard.is_none_or(|s| s.contains(t))
-            && self.control.runs_below.is_none_or(|n| t.run < n)
+            && self.control.pilot.as_ref().is_none_or(|v| {
+                v.iter()
+                    .any(|x| x.0 == t.eta && x.1 == t.eps && t.run < x.2)
+            })
     }
 
     /// The CPU hours limits, checked against the runs done and in progress; sets the stop
@@ -557,6 +560,12 @@ impl Shared<'_> {
             used[r.point] += r.started.elapsed().as_secs_f64();
         }
         if self.control.stop.load(Ordering::Relaxed) {
+            running
+                .iter()
+                .for_each(|r| r.stop.store(true, Ordering::Relaxed));
+        }
+        if self.limited_all.load(Ordering::Relaxed) {
+            // While a limit holds, every tick stops whatever run has started meanwhile.
             running
                 .iter()
                 .for_each(|r| r.stop.store(true, Ordering::Relaxed));
@@ -583,7 +592,20 @@ impl Shared<'_> {
             let Some(h) = self.c.targets_at(eta, eps).and_then(|t| t.max_cpu_hours) else {
                 continue;
             };
-            if used[k] >= h * 3600.0 && !lp[k] {
+            if lp[k] {
+                running
+                    .iter()
+                    .filter(|r| r.point == k)
+                    .for_each(|r| r.stop.store(true, Ordering::Relaxed));
+                continue;
+            }
+            // A point that needs no more runs is not stopped by its limit (a point being
+            // evaluated right now is looked at on the next tick).
+            let finished = self.targets[k]
+                .as_ref()
+                .and_then(|m| m.try_lock().ok().map(|p| p.finished()))
+                .unwrap_or(true);
+            if used[k] >= h * 3600.0 && !finished {
                 lp[k] = true;
                 running
                     .iter()
@@ -642,7 +664,7 @@ impl Shared<'_> {
                 Ok((Outcome::Ran, cpu)) => {
                     self.ran.fetch_add(1, Ordering::Relaxed);
                     self.cpu_done.lock().expect("lock")[point] += cpu;
-                    if self.control.runs_below.is_none()
+                    if self.control.pilot.is_none()
                         && let Err(e) = self.advance(scope, point)
                     {
                         self.fail(e);
@@ -753,8 +775,11 @@ pub fn cpu_limit_reached(
             c.name, r.used_cpu_hours, r.max_cpu_hours
         ))),
         _ if clear => {
-            std::fs::remove_file(&path).map_err(io_err(&path))?;
-            Ok(None)
+            // Several shards may clear it at once: one that finds it gone is fine.
+            match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io_err(&path)(e)),
+                _ => Ok(None),
+            }
         }
         _ => Ok(None),
     }
@@ -800,6 +825,11 @@ pub fn run_campaign(
         report.limited.push(msg);
         return Ok(report);
     }
+    let has_limits = c.max_cpu_hours().is_some()
+        || points.iter().any(|&(e, p)| {
+            c.targets_at(e, p)
+                .is_some_and(|t| t.max_cpu_hours.is_some())
+        });
     let mut first = true;
     let mut complete_ids = std::collections::HashSet::new();
     let scheduled = Mutex::new(std::collections::HashSet::new());
@@ -810,7 +840,7 @@ pub fn run_campaign(
         let mut targets = Vec::new();
         let mut cpu_done = vec![0.0; points.len()];
         for (k, &(eta, eps)) in points.iter().enumerate() {
-            let prog = if control.runs_below.is_some() {
+            let prog = if control.pilot.is_some() {
                 None
             } else {
                 super::target::progress(c, &store, eta, eps)?
@@ -822,14 +852,25 @@ pub fn run_campaign(
                     _ => p.counted(),
                 },
             };
-            let upto = control.runs_below.map_or(upto, |n| upto.min(n));
+            let upto = match &control.pilot {
+                None => upto,
+                Some(v) => v
+                    .iter()
+                    .find(|x| x.0 == eta && x.1 == eps)
+                    .map_or(0, |x| upto.min(x.2)),
+            };
+            let in_scope = |t: &Task| t.run < upto && shard.is_none_or(|s| s.contains(t));
             for r in 0..c.runs_at(eta, eps) {
                 let t = Task::new(c.seed, eta, eps, r);
+                // CPU limits count every complete run of the campaign, in any shard.
+                if !(in_scope(&t) || has_limits) {
+                    continue;
+                }
                 let rec = store.complete_record(&t);
                 if let Some(rec) = &rec {
                     cpu_done[k] += rec.summary.wall_total_s;
                 }
-                if r >= upto || !shard.is_none_or(|s| s.contains(&t)) {
+                if !in_scope(&t) {
                     continue;
                 }
                 if rec.is_none() {
@@ -868,10 +909,17 @@ pub fn run_campaign(
             failed: AtomicBool::new(false),
             errors: Mutex::new(Vec::new()),
         };
-        sh.check_budget();
         let nothing_to_do = pending.is_empty();
         if !nothing_to_do {
+            sh.check_budget();
             let done = AtomicBool::new(false);
+            // Ends the monitor even when a run panics (the panic then propagates).
+            struct Done<'a>(&'a AtomicBool);
+            impl Drop for Done<'_> {
+                fn drop(&mut self) {
+                    self.0.store(true, Ordering::Relaxed);
+                }
+            }
             std::thread::scope(|ts| {
                 ts.spawn(|| {
                     while !done.load(Ordering::Relaxed) {
@@ -879,12 +927,12 @@ pub fn run_campaign(
                         sh.check_budget();
                     }
                 });
+                let _done = Done(&done);
                 pool.scope(|scope| {
                     for t in &pending {
                         sh.spawn(scope, *t);
                     }
                 });
-                done.store(true, Ordering::Relaxed);
             });
         }
         let ran = sh.ran.load(Ordering::Relaxed);
@@ -904,7 +952,7 @@ pub fn run_campaign(
         let stopped = control.stop.load(Ordering::Relaxed) || !report.limited.is_empty();
         // Another round only when this one ran something (a batch another process completed
         // meanwhile is then evaluated from disk).
-        if nothing_to_do || ran == 0 || stopped || control.runs_below.is_some() {
+        if nothing_to_do || ran == 0 || stopped || control.pilot.is_some() || !c.has_targets() {
             break;
         }
     }

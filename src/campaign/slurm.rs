@@ -150,6 +150,10 @@ pub fn script(
             "# met, no limit reached), submits the next round (at most {} rounds).",
             opts.rounds
         );
+        let _ = writeln!(
+            s,
+            "# `--wait` waits for the first round's reduce job; later rounds run on after it."
+        );
         if let Some(r) = opts.predicted_rounds {
             let _ = writeln!(
                 s,

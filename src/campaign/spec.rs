@@ -612,12 +612,17 @@ impl Campaign {
     /// its result, so raising one keeps the reduced files' bytes.
     pub fn provenance(&self) -> Vec<(String, String)> {
         let mut spec = self.clone();
-        for t in spec
-            .target
-            .iter_mut()
-            .chain(spec.points.iter_mut().filter_map(|p| p.target.as_mut()))
-        {
-            t.max_cpu_hours = None;
+        let strip = |t: &mut Option<TargetSpec>| {
+            if let Some(x) = t {
+                x.max_cpu_hours = None;
+                if x == &TargetSpec::default() {
+                    *t = None;
+                }
+            }
+        };
+        strip(&mut spec.target);
+        for p in &mut spec.points {
+            strip(&mut p.target);
         }
         vec![
             ("granfluid.campaign".into(), self.name.clone()),

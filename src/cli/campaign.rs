@@ -369,7 +369,15 @@ fn cmd_status(s: &StatusArgs) -> Result<()> {
         let left: usize = if spent {
             0
         } else {
-            pts.iter().map(|p| p.total - p.done).sum()
+            // A point at its own max_cpu_hours (complete runs) needs no further round.
+            pts.iter()
+                .filter(|p| {
+                    camp.targets_at(p.eta, p.eps)
+                        .and_then(|t| t.max_cpu_hours)
+                        .is_none_or(|h| p.cpu_s < h * 3600.0)
+                })
+                .map(|p| p.total - p.done)
+                .sum()
         };
         println!("{left}");
         return Ok(());
@@ -381,17 +389,23 @@ fn cmd_status(s: &StatusArgs) -> Result<()> {
             "campaign": camp.name,
             "results": s.common.results.join(&camp.name),
             "jobs": jobs as usize,
-            "points": pts.iter().map(|p| serde_json::json!({
-                "eta": p.eta,
-                "eps": p.eps,
-                "runs_done": p.done,
-                "runs_total": p.total,
-                "cpu_used_s": p.cpu_s,
-                "cpu_left_s": finite(p.cpu_left_s),
-                "wall_left_s": finite(p.cpu_left_s / jobs),
-                "runs_predicted": p.runs_predicted.and_then(finite),
-                "targets": p.targets.as_ref().map(target_json),
-            })).collect::<Vec<_>>(),
+            "points": pts.iter().map(|p| {
+                let mut v = serde_json::json!({
+                    "eta": p.eta,
+                    "eps": p.eps,
+                    "runs_done": p.done,
+                    "runs_total": p.total,
+                    "cpu_used_s": p.cpu_s,
+                    "cpu_left_s": finite(p.cpu_left_s),
+                    "wall_left_s": finite(p.cpu_left_s / jobs),
+                });
+                // Only points with accuracy targets carry these keys.
+                if let Some(t) = &p.targets {
+                    v["runs_predicted"] = serde_json::json!(p.runs_predicted.and_then(finite));
+                    v["targets"] = target_json(t);
+                }
+                v
+            }).collect::<Vec<_>>(),
             "shards": shards.iter().enumerate().map(|(k, (d, t))| serde_json::json!({
                 "shard": k, "of": s.shards, "runs_done": d, "runs_total": t,
             })).collect::<Vec<_>>(),
