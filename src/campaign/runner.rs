@@ -704,18 +704,7 @@ impl Shared<'_> {
             }
         }
         let ev = super::target::evaluate(self.store, eta, eps, &p.targets, &runs)?;
-        let met = ev.met();
-        p.evals.push(ev);
-        p.outcome = if met {
-            super::target::PointOutcome::Met { n_runs: batch_end }
-        } else if batch_end >= p.targets.max_runs {
-            super::target::PointOutcome::MaxRuns { n_runs: batch_end }
-        } else {
-            let k = p.evals.len() as u32 + 1;
-            super::target::PointOutcome::Running {
-                batch_end: p.targets.batch_end(k),
-            }
-        };
+        p.record(ev);
         self.progress.targets(&p);
         if let super::target::PointOutcome::Running { batch_end: next } = p.outcome {
             for r in batch_end..next {
@@ -845,13 +834,9 @@ pub fn run_campaign(
             } else {
                 super::target::progress(c, &store, eta, eps)?
             };
-            let upto = match &prog {
-                None => c.runs_at(eta, eps),
-                Some(p) => match p.outcome {
-                    super::target::PointOutcome::Running { batch_end } => batch_end,
-                    _ => p.counted(),
-                },
-            };
+            let upto = prog
+                .as_ref()
+                .map_or_else(|| c.runs_at(eta, eps), |p| p.runs_in_scope());
             let upto = match &control.pilot {
                 None => upto,
                 Some(v) => v

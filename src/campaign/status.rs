@@ -42,10 +42,7 @@ pub fn status(c: &Campaign, results: &Path, shards: u64) -> Result<Status, super
         for &eps in &c.eps {
             let prog = super::target::progress(c, &store, eta, eps)?;
             // At a point with targets the runs in scope are its batches so far.
-            let upto = prog.as_ref().map(|p| match p.outcome {
-                super::target::PointOutcome::Running { batch_end } => batch_end,
-                _ => p.counted(),
-            });
+            let upto = prog.as_ref().map(|p| p.runs_in_scope());
             let ts: Vec<_> = tasks(c)
                 .into_iter()
                 .filter(|t| t.eta == eta && t.eps == eps && upto.is_none_or(|n| t.run < n))

@@ -257,6 +257,31 @@ pub struct PointProgress {
 }
 
 impl PointProgress {
+    /// Record the evaluation of the current batch and decide: every target met, `max_runs`
+    /// reached, or the next batch (the one rule of [`progress`] and `campaign run`).
+    pub fn record(&mut self, ev: BatchEval) {
+        let end = ev.n_runs;
+        let met = ev.met();
+        self.evals.push(ev);
+        self.outcome = if met {
+            PointOutcome::Met { n_runs: end }
+        } else if end >= self.targets.max_runs {
+            PointOutcome::MaxRuns { n_runs: end }
+        } else {
+            PointOutcome::Running {
+                batch_end: self.targets.batch_end(self.evals.len() as u32 + 1),
+            }
+        };
+    }
+
+    /// Runs in scope: those of the current batch while it runs, else those that count.
+    pub fn runs_in_scope(&self) -> u32 {
+        match self.outcome {
+            PointOutcome::Running { batch_end } => batch_end,
+            _ => self.counted(),
+        }
+    }
+
     /// Runs that count: those of the last evaluated batch (0 before the first is complete).
     pub fn counted(&self) -> u32 {
         self.evals.last().map_or(0, |e| e.n_runs)
@@ -431,39 +456,28 @@ pub fn progress(
     let Some(targets) = c.targets_at(eta, eps) else {
         return Ok(None);
     };
+    let mut p = PointProgress {
+        eta,
+        eps,
+        outcome: PointOutcome::Running {
+            batch_end: targets.batch_end(1),
+        },
+        targets,
+        evals: Vec::new(),
+    };
     let mut runs: Vec<(Task, RunRecord)> = Vec::new();
-    let mut evals = Vec::new();
-    let mut k = 1;
-    let outcome = loop {
-        let end = targets.batch_end(k);
-        while (runs.len() as u32) < end {
+    while let PointOutcome::Running { batch_end } = p.outcome {
+        while (runs.len() as u32) < batch_end {
             let t = Task::new(c.seed, eta, eps, runs.len() as u32);
             match store.complete_record(&t) {
                 Some(r) => runs.push((t, r)),
-                None => break,
+                None => return Ok(Some(p)),
             }
         }
-        if (runs.len() as u32) < end {
-            break PointOutcome::Running { batch_end: end };
-        }
-        let ev = evaluate(store, eta, eps, &targets, &runs)?;
-        let met = ev.met();
-        evals.push(ev);
-        if met {
-            break PointOutcome::Met { n_runs: end };
-        }
-        if end >= targets.max_runs {
-            break PointOutcome::MaxRuns { n_runs: end };
-        }
-        k += 1;
-    };
-    Ok(Some(PointProgress {
-        eta,
-        eps,
-        targets,
-        evals,
-        outcome,
-    }))
+        let ev = evaluate(store, eta, eps, &p.targets, &runs)?;
+        p.record(ev);
+    }
+    Ok(Some(p))
 }
 
 /// One line per target of a point's last batch: value ± error against the target, met or
