@@ -1,5 +1,20 @@
 //! The periodic cube: minimum-image separations, folding into the box, unwrapping.
 
+/// 1.5·2⁵²: adding it to |y| < 2⁵¹ leaves a sum whose unit in the last place is 1.
+const ROUND_SHIFT: f64 = 6755399441055744.0;
+
+/// y rounded to the nearest integer, ties to even, for |y| < 2⁵¹ (here always |y| ≤ 2: a
+/// separation over the box side): `(y + 1.5·2⁵²) − 1.5·2⁵²`, whose sum the processor rounds to
+/// an integer in the current (nearest-even) mode, and the subtraction is exact. The same value
+/// as [`f64::round_ties_even`] (up to the sign of a zero result, which a minimum-image
+/// subtraction x − L·0 does not see), but two additions everywhere, where a build without
+/// SSE4.1 (the portable `make build`) would otherwise call the C library's `rint` three times
+/// per candidate. Tested against `round_ties_even` on ties and random values.
+#[inline(always)]
+pub fn round_even(y: f64) -> f64 {
+    (y + ROUND_SHIFT) - ROUND_SHIFT
+}
+
 /// A cubic box of side L with periodic boundaries, lengths in units of the diameter a.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeriodicBox {
@@ -30,7 +45,7 @@ impl PeriodicBox {
         let mut d = [0.0; 3];
         for k in 0..3 {
             let x = ri[k] - rj[k];
-            d[k] = x - self.side * (x * self.inv_side).round_ties_even();
+            d[k] = x - self.side * round_even(x * self.inv_side);
         }
         d
     }
@@ -46,5 +61,43 @@ impl PeriodicBox {
     #[inline(always)]
     pub fn unwrap(&self, x: f64, image: i32) -> f64 {
         x + image as f64 * self.side
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn round_even_is_round_ties_even() {
+        let ties = [
+            0.5,
+            1.5,
+            2.5,
+            -0.5,
+            -1.5,
+            -2.5,
+            0.49999999999999994,
+            1.0,
+            -1.0,
+            3.0,
+        ];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let random = (0..100_000).map(|_| rng.random_range(-4.0..4.0));
+        for y in ties.into_iter().chain(random) {
+            // Equal as numbers (−0.0 == 0.0); the sign of a zero is not used.
+            assert_eq!(round_even(y), y.round_ties_even(), "y = {y:e}");
+        }
+        let b = PeriodicBox::new(10.0);
+        let (ri, rj) = ([9.9, 0.1, 5.0], [0.1, 9.9, 0.0]);
+        let d = b.separation(ri, rj);
+        for k in 0..3 {
+            let x: f64 = ri[k] - rj[k];
+            assert_eq!(
+                d[k].to_bits(),
+                (x - 10.0 * (x * 0.1).round_ties_even()).to_bits()
+            );
+        }
     }
 }

@@ -13,7 +13,7 @@
 //! choice of kernel never changes a trajectory.
 
 use super::error::SimError;
-use super::geometry::PeriodicBox;
+use super::geometry::{PeriodicBox, round_even};
 use super::params::KernelKind;
 use super::particle::Particle;
 
@@ -179,9 +179,9 @@ pub fn scan_scalar(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox
         let mut dx = ri[0] - (q.r[0] + q.v[0] * dtj);
         let mut dy = ri[1] - (q.r[1] + q.v[1] * dtj);
         let mut dz = ri[2] - (q.r[2] + q.v[2] * dtj);
-        dx -= l * (dx * inv_l).round_ties_even();
-        dy -= l * (dy * inv_l).round_ties_even();
-        dz -= l * (dz * inv_l).round_ties_even();
+        dx -= l * round_even(dx * inv_l);
+        dy -= l * round_even(dy * inv_l);
+        dz -= l * round_even(dz * inv_l);
         let gx = vi[0] - q.v[0];
         let gy = vi[1] - q.v[1];
         let gz = vi[2] - q.v[2];
