@@ -216,9 +216,12 @@ fn overhead_run(n: usize, eta: f64, seed: u64) -> Result<(f64, f64, f64)> {
 }
 
 /// The goal of issue 12 for ρ_q + j_l: ≥ 4× faster than the double-precision kernel it replaced
-/// (1.23 ns per particle·vector·sample, median of 7, on the project's 2-vCPU Intel Xeon test
-/// machine with AVX-512 at 2.6 GHz, commit 3d4a7f3).
-const GOAL_RHO_J_NS: f64 = 1.23 / 4.0;
+/// (commit 3d4a7f3, `target-cpu=native`), on the same machine. That kernel's time in ns per
+/// particle·vector·sample (median of 7) on the two machines it was measured on: (name, ns).
+const REFERENCE_RHO_J_NS: [(&str, f64); 2] = [
+    ("2-vCPU Intel Xeon, AVX-512, 2.6 GHz", 1.23),
+    ("2-vCPU AMD EPYC, Zen 2 class, AVX2", 1.44),
+];
 
 /// Time the phase kernel: ns per particle per vector per sample, ρ only and ρ + j, against one
 /// sin_cos per particle per vector, and its largest deviation from that reference.
@@ -315,7 +318,10 @@ pub fn bench(a: &BenchObserveArgs) -> Result<()> {
         kern.path().name()
     );
     println!(
-        "phase sums, rho + j_l : {both:.3} ns per particle·vector·sample (median; fastest {both_min:.3}); goal ≤ {GOAL_RHO_J_NS:.3} (4× the f64 kernel on the 2-vCPU Intel Xeon test machine)"
+        "phase sums, rho + j_l : {both:.3} ns per particle·vector·sample (median; fastest {both_min:.3}); goal: 4× the f64 kernel of commit 3d4a7f3 on the same machine, {}",
+        REFERENCE_RHO_J_NS
+            .map(|(m, ns)| format!("≤ {:.3} on the {m}", ns / 4.0))
+            .join(", ")
     );
     println!(
         "phase sums, rho only  : {dens:.3} ns per particle·vector·sample (median; fastest {dens_min:.3})"

@@ -377,6 +377,13 @@ type Acc = [[f64; W]; 4];
 /// ones (each f32 lane then holds ≤ CH·FLUSH unit-modulus terms).
 pub const FLUSH: usize = 32;
 
+/// `Job::sums` on the portable loops.
+const PORTABLE: u8 = 0;
+/// `Job::sums` with the member loop in 256-bit intrinsics ([`avx2`]).
+const AVX2: u8 = 1;
+/// `Job::sums` with the powers and the member loop in 512-bit intrinsics ([`avx512`]).
+const AVX512: u8 = 2;
+
 /// One call of [`PhaseKernel::accumulate`], compiled once per [`SimdPath`].
 struct Job<'a> {
     k: &'a PhaseKernel,
@@ -440,16 +447,20 @@ impl Job<'_> {
     #[target_feature(enable = "avx512f")]
     fn run_avx512(&self) -> (Vec<Acc>, Vec<Acc>) {
         match (self.vel.is_some(), self.trans) {
-            (true, true) => self.sums::<true, true, true>(),
-            (true, false) => self.sums::<true, false, true>(),
-            _ => self.sums::<false, false, true>(),
+            (true, true) => self.sums::<true, true, AVX512>(),
+            (true, false) => self.sums::<true, false, AVX512>(),
+            _ => self.sums::<false, false, AVX512>(),
         }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn run_avx2(&self) -> (Vec<Acc>, Vec<Acc>) {
-        self.run()
+        match (self.vel.is_some(), self.trans) {
+            (true, true) => self.sums::<true, true, AVX2>(),
+            (true, false) => self.sums::<true, false, AVX2>(),
+            _ => self.sums::<false, false, AVX2>(),
+        }
     }
 
     /// The double-precision partial sums per active member (portable loops): ρ and j, and
@@ -457,17 +468,18 @@ impl Job<'_> {
     #[inline(always)]
     fn run(&self) -> (Vec<Acc>, Vec<Acc>) {
         match (self.vel.is_some(), self.trans) {
-            (true, true) => self.sums::<true, true, false>(),
-            (true, false) => self.sums::<true, false, false>(),
-            _ => self.sums::<false, false, false>(),
+            (true, true) => self.sums::<true, true, PORTABLE>(),
+            (true, false) => self.sums::<true, false, PORTABLE>(),
+            _ => self.sums::<false, false, PORTABLE>(),
         }
     }
 
-    /// With `WIDE` the block's powers and members use the 512-bit forms ([`avx512`]); only
-    /// [`Job::run_avx512`] instantiates it. With `TR` (which needs `CUR`) also the transverse
+    /// With `ISA` = [`AVX512`] the block's powers and members use the 512-bit forms
+    /// ([`avx512`]), only instantiated by [`Job::run_avx512`]; with [`AVX2`] the members use the
+    /// 256-bit forms ([`avx2`]), only instantiated by [`Job::run_avx2`]. With `TR` (which needs `CUR`) also the transverse
     /// currents, by the same portable loops on every path ([`block_transverse`]).
     #[inline(always)]
-    fn sums<const CUR: bool, const TR: bool, const WIDE: bool>(&self) -> (Vec<Acc>, Vec<Acc>) {
+    fn sums<const CUR: bool, const TR: bool, const ISA: u8>(&self) -> (Vec<Acc>, Vec<Acc>) {
         let np = self.np;
         let mut t = Tables::new(np);
         let mut acc: Vec<Acc> = vec![[[0.0; W]; 4]; self.on.len()];
@@ -480,7 +492,7 @@ impl Job<'_> {
         for b in 0..blocks {
             let start = b * BLOCK;
             let nb = BLOCK.min(n - start);
-            self.powers::<WIDE>(&mut t, start, nb);
+            self.powers::<ISA>(&mut t, start, nb);
             if CUR {
                 let vel = self.vel.expect("CUR implies velocities");
                 for (a, va) in t.v.iter_mut().enumerate() {
@@ -496,15 +508,21 @@ impl Job<'_> {
                 }
             }
             #[cfg(target_arch = "x86_64")]
-            if WIDE {
-                // SAFETY: WIDE is only instantiated by run_avx512, i.e. with AVX-512F.
+            if ISA == AVX2 && TR {
+                // SAFETY: AVX2 is only instantiated by run_avx2, i.e. with AVX2 and FMA.
+                unsafe { avx2::block_members_transverse(self, &t, &mut acc32, &mut acc32_t) }
+            } else if ISA == AVX512 {
+                // SAFETY: AVX512 is only instantiated by run_avx512, i.e. with AVX-512F.
                 unsafe { avx512::block_members::<CUR>(self, &t, &mut acc32) }
+            } else if ISA == AVX2 {
+                // SAFETY: AVX2 is only instantiated by run_avx2, i.e. with AVX2 and FMA.
+                unsafe { avx2::block_members::<CUR>(self, &t, &mut acc32) }
             } else {
                 block_members::<CUR>(self, &t, &mut acc32)
             }
             #[cfg(not(target_arch = "x86_64"))]
             block_members::<CUR>(self, &t, &mut acc32);
-            if TR {
+            if TR && ISA != AVX2 {
                 block_transverse(self, &t, &mut acc32_t);
             }
             if (b + 1) % FLUSH == 0 || b + 1 == blocks {
@@ -526,15 +544,15 @@ impl Job<'_> {
 
     /// X, Y, Z of the block's particles and their powers (padding lanes are 0).
     #[inline(always)]
-    fn powers<const WIDE: bool>(&self, t: &mut Tables, start: usize, nb: usize) {
+    fn powers<const ISA: u8>(&self, t: &mut Tables, start: usize, nb: usize) {
         for a in 0..3 {
             let mut u = Aligned([0.0f64; BLOCK]);
             for l in 0..nb {
                 u[l] = self.pos[start + l][a] * self.inv_l;
             }
             #[cfg(target_arch = "x86_64")]
-            if WIDE {
-                // SAFETY: WIDE is only instantiated by run_avx512, i.e. with AVX-512F.
+            if ISA == AVX512 {
+                // SAFETY: AVX512 is only instantiated by run_avx512, i.e. with AVX-512F.
                 unsafe { avx512::axis_powers(t, self.np, a, &u, nb) }
             } else {
                 axis_powers(t, self.np, a, &u, nb)
@@ -877,6 +895,224 @@ mod avx512 {
             if CUR {
                 st1(&mut acc[i][2], jr[i]);
                 st1(&mut acc[i][3], ji[i]);
+            }
+        }
+    }
+}
+
+/// [`block_members`] in explicit 256-bit vectors (eight lanes, so a block of [`BLOCK`] is eight
+/// of them and each of the [`W`] = 16 accumulator lanes is two halves), lane for lane the same
+/// IEEE-754 operations in the same order, so the results are bit-identical. Written with
+/// intrinsics for the same reason as [`avx512`]: the portable loops write each member's phase
+/// factors to memory and read them back, while here up to [`avx2::BATCH`] members of a group
+/// keep their partial sums in registers while the group product streams past.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Acc32, BLOCK, CH, Group, Job, L32, Member, PhaseKernel, Tables, W};
+    use std::arch::x86_64::*;
+
+    /// Lanes per 256-bit vector of f32.
+    const H: usize = 8;
+    /// Members of one group summed together (their 4·2·`BATCH` partial sums stay in registers).
+    pub(super) const BATCH: usize = 2;
+
+    const _: () = assert!(BLOCK == CH * W && W == 2 * H);
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn ld(x: &L32, i: usize) -> __m256 {
+        // SAFETY: `x` holds BLOCK f32 and i + 8 ≤ BLOCK (i = 16 c + 8 h, c < CH, h < 2).
+        unsafe { _mm256_loadu_ps(x.as_ptr().add(i)) }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn ld_half(x: &[f32; W], h: usize) -> __m256 {
+        // SAFETY: `x` holds W = 16 f32 and h < 2.
+        unsafe { _mm256_loadu_ps(x.as_ptr().add(h * H)) }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn st_half(x: &mut [f32; W], h: usize, v: __m256) {
+        // SAFETY: `x` holds W = 16 f32 and h < 2.
+        unsafe { _mm256_storeu_ps(x.as_mut_ptr().add(h * H), v) }
+    }
+
+    /// See [`super::block_members`]: the members of a group in batches of up to [`BATCH`].
+    ///
+    /// # Safety
+    /// The processor must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn block_members<const CUR: bool>(
+        job: &Job,
+        t: &Tables,
+        acc32: &mut [Acc32],
+    ) {
+        let (k, np, on) = (job.k, job.np, job.on);
+        for &(gi, m0, m1) in job.runs {
+            let g = k.groups[gi];
+            let mut m = m0;
+            while m < m1 {
+                let nb = (m1 - m).min(BATCH);
+                let (on, acc) = (&on[m..m + nb], &mut acc32[m..m + nb]);
+                match nb {
+                    1 => batch::<CUR, 1>(k, t, np, g, on, acc),
+                    _ => batch::<CUR, BATCH>(k, t, np, g, on, acc),
+                }
+                m += nb;
+            }
+        }
+    }
+
+    /// [`block_members`] with velocities and [`super::block_transverse`] in one pass: each
+    /// member's phase factor is formed once and feeds ρ, j and both transverse currents (the
+    /// portable path forms it twice). One member at a time (its 16 partial sums per half fill
+    /// the registers); the same operations in the same order as the two portable loops.
+    ///
+    /// # Safety
+    /// The processor must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn block_members_transverse(
+        job: &Job,
+        t: &Tables,
+        acc32: &mut [Acc32],
+        acc32_t: &mut [Acc32],
+    ) {
+        let (k, np, on) = (job.k, job.np, job.on);
+        let zero = _mm256_setzero_ps();
+        let sign = _mm256_set1_ps(-0.0);
+        for &(gi, m0, m1) in job.runs {
+            let g = k.groups[gi];
+            let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
+            let (yr, ya, yb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
+            let vxp = &t.vxp[g.nx];
+            let ny = _mm256_set1_ps(g.ny as f32);
+            let along_z = g.nx == 0 && g.ny == 0;
+            let (nxf, nyf) = (g.nx as f32, g.ny as f32);
+            let (nxv, nyv) = (_mm256_set1_ps(nxf), _mm256_set1_ps(nyf));
+            let sv = _mm256_set1_ps(nxf * nxf + nyf * nyf);
+            for (mi, (a, at)) in on[m0..m1]
+                .iter()
+                .zip(acc32[m0..m1].iter_mut().zip(acc32_t[m0..m1].iter_mut()))
+            {
+                let m = &k.members[*mi];
+                let (zr, fa, fb) = t.z_factors(np, m);
+                let (nz, tb) = (_mm256_set1_ps(m.nz), _mm256_set1_ps(m.tb));
+                for h in 0..2 {
+                    let [mut r, mut im, mut jr, mut ji] =
+                        std::array::from_fn(|q| ld_half(&a[q], h));
+                    let [mut ar, mut ai, mut br, mut bi] =
+                        std::array::from_fn(|q| ld_half(&at[q], h));
+                    for c in 0..CH {
+                        let o = c * W + h * H;
+                        // As super::group_product.
+                        let k0 = _mm256_mul_ps(ld(yr, o), ld(xs, o));
+                        let tr = _mm256_fmadd_ps(ld(xi, o), ld(ya, o), k0);
+                        let ti = _mm256_fmadd_ps(ld(xr, o), ld(yb, o), k0);
+                        let ts = _mm256_add_ps(tr, ti);
+                        let (vx, vy, vz) = (ld(&t.v[0], o), ld(&t.v[1], o), ld(&t.v[2], o));
+                        let wxy = _mm256_fmadd_ps(ny, vy, ld(vxp, o));
+                        // e₁·v, u and s·v_z as super::block_transverse.
+                        let (w1, u, svz) = if along_z {
+                            (vx, vy, zero)
+                        } else {
+                            let p = _mm256_xor_ps(_mm256_mul_ps(nyv, vx), sign);
+                            (_mm256_fmadd_ps(nxv, vy, p), wxy, _mm256_mul_ps(sv, vz))
+                        };
+                        // As super::gauss, super::add_member and super::block_transverse.
+                        let k1 = _mm256_mul_ps(ld(zr, o), ts);
+                        let er = _mm256_fmadd_ps(ti, ld(fa, o), k1);
+                        let ei = _mm256_fmadd_ps(tr, ld(fb, o), k1);
+                        r = _mm256_add_ps(r, er);
+                        im = _mm256_add_ps(im, ei);
+                        let w = _mm256_fmadd_ps(nz, vz, wxy);
+                        jr = _mm256_fmadd_ps(w, er, jr);
+                        ji = _mm256_fmadd_ps(w, ei, ji);
+                        let w2 = _mm256_fmadd_ps(tb, u, svz);
+                        ar = _mm256_fmadd_ps(w1, er, ar);
+                        ai = _mm256_fmadd_ps(w1, ei, ai);
+                        br = _mm256_fmadd_ps(w2, er, br);
+                        bi = _mm256_fmadd_ps(w2, ei, bi);
+                    }
+                    for (q, v) in [r, im, jr, ji].into_iter().enumerate() {
+                        st_half(&mut a[q], h, v);
+                    }
+                    for (q, v) in [ar, ai, br, bi].into_iter().enumerate() {
+                        st_half(&mut at[q], h, v);
+                    }
+                }
+            }
+        }
+    }
+
+    /// M members of group `g` over one block: for each half h of the accumulator lanes, the
+    /// block's chunks 16 c + 8 h, c = 0 … CH − 1, in order (as the portable loop adds them).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn batch<const CUR: bool, const M: usize>(
+        k: &PhaseKernel,
+        t: &Tables,
+        np: usize,
+        g: Group,
+        on: &[usize],
+        acc: &mut [Acc32],
+    ) {
+        let mem: [&Member; M] = std::array::from_fn(|i| &k.members[on[i]]);
+        let fac: [(&L32, &L32, &L32); M] = std::array::from_fn(|i| t.z_factors(np, mem[i]));
+        let nz: [__m256; M] = std::array::from_fn(|i| _mm256_set1_ps(mem[i].nz));
+        let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
+        let (yr, ya, yb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
+        let vxp = &t.vxp[g.nx];
+        let ny = _mm256_set1_ps(g.ny as f32);
+        let zero = _mm256_setzero_ps();
+        for h in 0..2 {
+            let (mut r, mut im, mut jr, mut ji) = ([zero; M], [zero; M], [zero; M], [zero; M]);
+            for i in 0..M {
+                r[i] = ld_half(&acc[i][0], h);
+                im[i] = ld_half(&acc[i][1], h);
+                if CUR {
+                    jr[i] = ld_half(&acc[i][2], h);
+                    ji[i] = ld_half(&acc[i][3], h);
+                }
+            }
+            for c in 0..CH {
+                let o = c * W + h * H;
+                // T = X^{n_x} Y^{n_y} of this chunk, as super::group_product.
+                let k0 = _mm256_mul_ps(ld(yr, o), ld(xs, o));
+                let tr = _mm256_fmadd_ps(ld(xi, o), ld(ya, o), k0);
+                let ti = _mm256_fmadd_ps(ld(xr, o), ld(yb, o), k0);
+                let ts = _mm256_add_ps(tr, ti);
+                let (wxy, vz) = if CUR {
+                    (
+                        _mm256_fmadd_ps(ny, ld(&t.v[1], o), ld(vxp, o)),
+                        ld(&t.v[2], o),
+                    )
+                } else {
+                    (zero, zero)
+                };
+                for i in 0..M {
+                    // As super::gauss and super::add_member.
+                    let (zr, fa, fb) = fac[i];
+                    let k1 = _mm256_mul_ps(ld(zr, o), ts);
+                    let er = _mm256_fmadd_ps(ti, ld(fa, o), k1);
+                    let ei = _mm256_fmadd_ps(tr, ld(fb, o), k1);
+                    r[i] = _mm256_add_ps(r[i], er);
+                    im[i] = _mm256_add_ps(im[i], ei);
+                    if CUR {
+                        let w = _mm256_fmadd_ps(nz[i], vz, wxy);
+                        jr[i] = _mm256_fmadd_ps(w, er, jr[i]);
+                        ji[i] = _mm256_fmadd_ps(w, ei, ji[i]);
+                    }
+                }
+            }
+            for i in 0..M {
+                st_half(&mut acc[i][0], h, r[i]);
+                st_half(&mut acc[i][1], h, im[i]);
+                if CUR {
+                    st_half(&mut acc[i][2], h, jr[i]);
+                    st_half(&mut acc[i][3], h, ji[i]);
+                }
             }
         }
     }
@@ -1300,7 +1536,9 @@ mod tests {
                 "{}: transverse mode moved ρ or j",
                 p.name()
             );
-            (rho, cur, tr)
+            let mut rho_only = vec![[0.0; 2]; k.n_vectors()];
+            k.accumulate(&pos, None, l, &[true], &mut rho_only, &mut cur2);
+            (rho, cur, tr, rho_only)
         };
         let first = sums(paths[0]);
         for &p in &paths[1..] {
