@@ -320,6 +320,43 @@ fn bad_targets_are_refused_with_key_value_and_range() {
             .to_string();
         assert!(e.contains(key) && e.contains(range), "{body}: {e}");
     }
+    // Limits as the tables that apply to a point combine them: never silently raised or
+    // ignored (the campaign has runs = 4 at its one point, eta = 0.2, eps = 0.9).
+    let point = |top: &str, pt: &str| campaign(top) + &format!("[[point]]\neta = 0.2\n{pt}\n");
+    let combined = [
+        (
+            campaign("D = 0.1\nmax_runs = 3"),
+            "target.max_runs = 3",
+            "max_runs ≥ batch = 4 (the point's runs) at eta = 0.2, eps = 0.9",
+        ),
+        (
+            point("D = 0.1\nmax_runs = 5", "target = { batch = 6 }"),
+            "target.max_runs = 5",
+            "max_runs ≥ batch = 6 (point[0].target.batch)",
+        ),
+        (
+            campaign("batch = 4"),
+            "target.batch = 4",
+            "none applies at eta = 0.2, eps = 0.9",
+        ),
+        (
+            point("max_cpu_hours = 1", "target = { max_cpu_hours = 0.5 }"),
+            "point[0].target.max_cpu_hours = 0.5",
+            "none applies",
+        ),
+    ];
+    for (text, key, range) in &combined {
+        let e = Campaign::from_toml(text, "t.toml").unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains(range), "{text}: {e}");
+    }
+    // The same limits where they do apply are accepted.
+    assert!(Campaign::from_toml(&campaign("D = 0.1\nmax_runs = 4"), "t.toml").is_ok());
+    assert!(Campaign::from_toml(&campaign("max_cpu_hours = 1"), "t.toml").is_ok());
+    let ok = point(
+        "max_cpu_hours = 1",
+        "target = { D = 0.1, max_cpu_hours = 0.5 }",
+    );
+    assert!(Campaign::from_toml(&ok, "t.toml").is_ok());
     // A per-q quantity needs q, one of [observe] q.
     let with_fs = campaign("tau = { q = 2.0, rel = 0.1 }").replace(
         "observables = [\"msd\"]",

@@ -411,6 +411,68 @@ impl Checker<'_> {
         Ok(spec)
     }
 
+    /// The limits `batch` and `max_runs` at state point (η, ε) as the `tables` that apply to it
+    /// combine them ((path, table) in the order of [`Campaign::targets_at`]): refused where
+    /// they would be ignored (no error target applies to the point) or where `max_runs` falls
+    /// below the batch (an explicit one or the point's `runs`), instead of silently raising it.
+    fn target_limits<'t>(
+        &self,
+        c: &Campaign,
+        tables: impl Iterator<Item = (String, Option<&'t RawTarget>)>,
+        eta: f64,
+        eps: f64,
+    ) -> Result<(), CampaignError> {
+        let mut batch: Option<(String, &Spanned<toml::Value>)> = None;
+        let mut max_runs: Option<(String, &Spanned<toml::Value>)> = None;
+        let mut point_cpu: Option<(String, &Spanned<toml::Value>)> = None;
+        for (path, raw) in tables {
+            let Some(raw) = raw else { continue };
+            // A point's CPU limit is one of its targets' limits; the top-level one is the
+            // whole campaign's and needs no target.
+            if path != "target"
+                && let Some(v) = raw.get("max_cpu_hours")
+            {
+                point_cpu = Some((format!("{path}.max_cpu_hours"), v));
+            }
+            if let Some(v) = raw.get("batch") {
+                batch = Some((format!("{path}.batch"), v));
+            }
+            if let Some(v) = raw.get("max_runs") {
+                max_runs = Some((format!("{path}.max_runs"), v));
+            }
+        }
+        let as_int = |v: &Spanned<toml::Value>| v.get_ref().as_integer().unwrap_or(0);
+        let Some(t) = c.targets_at(eta, eps) else {
+            if let Some((key, v)) = batch.or(max_runs).or(point_cpu) {
+                return Err(self.err(
+                    &key,
+                    v,
+                    &format!(
+                        "a limit of the error targets, but none applies at eta = {eta}, eps = {eps}:                          name a derived quantity in [target] or in this point's target"
+                    ),
+                ));
+            }
+            return Ok(());
+        };
+        if let Some((key, v)) = max_runs
+            && as_int(v) < t.batch as i64
+        {
+            let of = match &batch {
+                Some((k, _)) => k.clone(),
+                None => "the point's runs".to_string(),
+            };
+            return Err(self.err(
+                &key,
+                v,
+                &format!(
+                    "max_runs ≥ batch = {} ({of}) at eta = {eta}, eps = {eps}",
+                    t.batch
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// An integer against its limit in the validation table.
     fn int_limit(&self, key: &str, v: &Spanned<i64>, limit: &Limit) -> Result<i64, CampaignError> {
         let x = *v.get_ref();
@@ -570,6 +632,20 @@ impl Campaign {
             observe: raw.observe,
             points,
         };
+        // The batch limits of every targeted point, once the tables that apply are combined.
+        for &eta in &c.eta {
+            for &eps in &c.eps {
+                let tables = std::iter::once(("target".to_string(), raw.target.as_ref())).chain(
+                    raw.point
+                        .iter()
+                        .zip(&c.points)
+                        .enumerate()
+                        .filter(|(_, (_, o))| o.applies(eta, eps))
+                        .map(|(k, (rp, _))| (format!("point[{k}].target"), rp.target.as_ref())),
+                );
+                ck.target_limits(&c, tables, eta, eps)?;
+            }
+        }
         // Every state point must be realisable (box large enough for the cell list, lattice fits).
         for &eta in &c.eta {
             let p = c.sim_params(eta, c.eps[0], 0);
