@@ -77,6 +77,20 @@ fn a_used_output_folder_is_refused_unless_forced() {
     assert!(out.join("run.json").exists() && out.join("msd.parquet").exists());
     let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
     assert_eq!(left.len(), 1, "the replaced run is deleted: {left:?}");
+    // A run moved aside by a --force run that was killed (SIGKILL: no chance to delete or
+    // restore it) is deleted by the next run that completes in the folder; other hidden
+    // folders are left alone.
+    let stale = tmp.path().join(".out.replaced-4242424");
+    let other = tmp.path().join(".out.replaced-by-hand");
+    for d in [&stale, &other] {
+        std::fs::create_dir(d).unwrap();
+        std::fs::write(d.join("run.json"), b"{}").unwrap();
+    }
+    let o = granfluid(&args, tmp.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stale.exists(), "the stale replaced run is deleted");
+    assert!(other.exists(), "a folder that only looks similar stays");
+    std::fs::remove_dir_all(&other).unwrap();
 
     // --force replaces only run folders, and never the current folder.
     let other = tmp.path().join("notes");

@@ -16,6 +16,7 @@ use granfluid::sim::{
     run_phases, run_phases_from,
 };
 use granfluid::theory;
+use std::path::{Path, PathBuf};
 
 /// Options of `granfluid simulate`. Units: m = a = T = 1, times in a√(m/T).
 #[derive(Debug, Args)]
@@ -245,15 +246,54 @@ fn prepare_out_dir(dir: &std::path::Path, force: bool) -> Result<Option<std::pat
             dir.display()
         );
     }
-    let name = abs.file_name().map(|n| n.to_string_lossy().into_owned());
-    let backup = abs.with_file_name(format!(
-        ".{}.replaced-{}",
-        name.unwrap_or_default(),
-        std::process::id()
-    ));
+    let backup = backup_prefix(&abs).map(|p| {
+        p.with_file_name(format!(
+            "{}{}",
+            p.file_name().unwrap_or_default().to_string_lossy(),
+            std::process::id()
+        ))
+    });
+    let backup = backup.context("--force: the folder has no name")?;
     std::fs::rename(&abs, &backup)
         .with_context(|| format!("--force: moving {} aside", dir.display()))?;
     Ok(Some(backup))
+}
+
+/// `PARENT/.NAME.replaced-` for the run folder `PARENT/NAME`: `--force` moves the run it replaces
+/// to this path with its process id appended, until the new run is written.
+fn backup_prefix(abs: &Path) -> Option<PathBuf> {
+    let name = abs.file_name()?.to_string_lossy().into_owned();
+    Some(abs.with_file_name(format!(".{name}.replaced-")))
+}
+
+/// Delete the runs that earlier `--force` runs into `dir` moved aside and could not delete or
+/// restore because they were killed (SIGKILL, power loss): once a run in `dir` is complete, they
+/// are superseded. Only called while this process holds `dir`'s lock, so no other process is
+/// using one of them. Returns their paths.
+fn remove_stale_backups(dir: &Path, own: Option<&Path>) -> Result<Vec<PathBuf>> {
+    let abs = std::fs::canonicalize(dir).with_context(|| format!("{}", dir.display()))?;
+    let Some(prefix) = backup_prefix(&abs) else {
+        return Ok(Vec::new());
+    };
+    let (Some(parent), Some(stem)) = (prefix.parent(), prefix.file_name()) else {
+        return Ok(Vec::new());
+    };
+    let stem = stem.to_string_lossy().into_owned();
+    let mut removed = Vec::new();
+    for entry in std::fs::read_dir(parent).with_context(|| format!("{}", parent.display()))? {
+        let path = entry?.path();
+        let stale = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix(stem.as_str()))
+            .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()));
+        if stale && own != Some(path.as_path()) && path.is_dir() {
+            std::fs::remove_dir_all(&path)
+                .with_context(|| format!("deleting the stale replaced run {}", path.display()))?;
+            removed.push(path);
+        }
+    }
+    Ok(removed)
 }
 
 /// A progress bar of the phases on a terminal (none with `-q`, `--json` or when stderr is not a
@@ -588,6 +628,14 @@ impl RunFolder {
         if let Some(old) = &self.replaced {
             std::fs::remove_dir_all(old)
                 .with_context(|| format!("--force: deleting the replaced run {}", old.display()))?;
+        }
+        for old in remove_stale_backups(dir, self.replaced.as_deref())? {
+            note!(
+                "deleted {}: a run that an earlier --force into {} replaced (that process was \
+                 killed before it could delete it)",
+                old.display(),
+                dir.display()
+            );
         }
         let ck = &out.checkpoints;
         if ck.written > 0 {
