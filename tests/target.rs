@@ -337,7 +337,7 @@ fn bad_targets_are_refused_with_key_value_and_range() {
         (
             campaign("batch = 4"),
             "target.batch = 4",
-            "none applies at eta = 0.2, eps = 0.9",
+            "none applies at eta = 0.2, eps = 0.9: name a derived quantity in [target]",
         ),
         (
             point("max_cpu_hours = 1", "target = { max_cpu_hours = 0.5 }"),

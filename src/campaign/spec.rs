@@ -448,7 +448,8 @@ impl Checker<'_> {
                     &key,
                     v,
                     &format!(
-                        "a limit of the error targets, but none applies at eta = {eta}, eps = {eps}:                          name a derived quantity in [target] or in this point's target"
+                        "a limit of the error targets, but none applies at eta = {eta}, eps = {eps}: \
+                         name a derived quantity in [target] or in this point's target"
                     ),
                 ));
             }
