@@ -2,12 +2,21 @@
 //!
 //! The box of side L is cut into M³ cubic cells of side s = L/M ≥ s_min ≥ (1+δ)a
 //! ([`SimParams::cell_side_value`]), so that every pair closer than the hull diameter sits in
-//! neighbouring cells, with M ≥ 4 per axis ([`MIN_CELLS`]). Each cell stores its particles in `cap` slots (a multiple of 8, fixed for
-//! the run), so gathering a cell of up to 8 spheres is one fixed-size copy with no branch; an
-//! empty cell is copied from a shared empty block, so a dilute box does not stream its (mostly
-//! empty) slot array through the cache. The capacity is 8 whenever s < 2a/√3, because such a
+//! neighbouring cells, with M ≥ 4 per axis ([`MIN_CELLS`]). Each cell stores its particles in
+//! `cap` slots (a multiple of 8, fixed for the run), so gathering a cell of up to 8 spheres is
+//! one fixed-size copy. The capacity is 8 whenever s < 2a/√3, because such a
 //! cube cannot hold more than 8 centres at mutual distance ≥ a; larger cells (a larger
 //! `cell_side`, or tiny boxes) get a packing bound instead.
+//!
+//! Two ways of gathering, chosen once from the mean occupancy and giving the same list in the
+//! same order (so the same trajectories):
+//! * *sparse* (fewer than [`SPARSE_OCCUPANCY`] spheres per cell): a bitmap with one bit per
+//!   cell marks the occupied ones. It is 256 times smaller than the slot array and 8 times
+//!   smaller than the counts (14 KB at N = 10976, η = 0.05, where 90 % of the cells are empty),
+//!   so it stays in L1, and only the occupied cells' counts and slots are read;
+//! * *dense*: every cell is read without a branch, an empty one from a shared block of unused
+//!   slots (most cells are occupied, and the variable trip count of the sparse loop would cost
+//!   more branch misses than it saves).
 //!
 //! Cell coordinates are packed into one `u32` (10 bits per axis), so M ≤ 1023.
 
@@ -16,6 +25,12 @@ use super::params::SimParams;
 
 /// Number of slots copied per gather step.
 pub const CHUNK: usize = 8;
+
+/// Mean number of spheres per cell below which gathers skip empty cells by the bitmap (the
+/// *sparse* mode). Measured (`granfluid bench --driven-eps 1`, N = 10976, elastic, AMD EPYC
+/// Zen 2, 2026-12-18, sparse against dense): +3 % at η = 0.05 (0.10 per cell), +2.5 % at
+/// η = 0.1 (0.20), equal at η = 0.2 (0.41), −6 % at η = 0.3 (0.62), −9 % at η = 0.4 (0.81).
+pub const SPARSE_OCCUPANCY: f64 = 0.3;
 
 /// Fewest cells per axis. With three, a neighbour in an adjacent cell can lie up to 2s away
 /// along an axis, more than L/2 = 1.5s, so its nearest image is the one through the other side
@@ -47,12 +62,16 @@ pub struct CellList {
     pub side: f64,
     /// Slots per cell (multiple of [`CHUNK`]).
     pub cap: usize,
-    /// `cap` slots per cell, then one block of `cap` slots that stays empty ([`u32::MAX`]):
-    /// empty cells are gathered from it, so a dilute box never touches their own slots.
+    /// `cap` slots per cell ([`u32::MAX`] where unused), then one block of `cap` slots that
+    /// stays unused: the dense mode gathers empty cells from it.
     slots: Vec<u32>,
     count: Vec<u8>,
+    /// Bit `ci` of the bitmap (word ci/64, bit ci mod 64) is set iff cell `ci` is occupied.
+    occupied: Vec<u64>,
     /// Start of the always-empty block in `slots`.
     empty: usize,
+    /// Gather in the sparse mode (see the module documentation).
+    sparse: bool,
     /// `wrap[k + 1] = k mod M` for k ∈ [−1, M].
     wrap: Vec<u32>,
 }
@@ -72,7 +91,7 @@ impl CellList {
         } else {
             (l / m_min).max(hull)
         };
-        CellList::new(l, side).ok_or_else(|| {
+        let mut cells = CellList::new(l, side).ok_or_else(|| {
             SimError::Infeasible(format!(
                 "box side L = {l:.4} (n = {}, eta = {}) must hold between {MIN_CELLS} and 1023 cells of side (1+delta)a = {hull}: \
                  use n ≥ {} at this eta",
@@ -80,7 +99,15 @@ impl CellList {
                 params.eta,
                 (params.eta * 6.0 / std::f64::consts::PI * (m_min * hull).powi(3)).ceil() as u64
             ))
-        })
+        })?;
+        let occupancy = params.n as f64 / cells.count.len() as f64;
+        cells.set_sparse(occupancy < SPARSE_OCCUPANCY);
+        Ok(cells)
+    }
+
+    /// Choose the sparse (bitmap) or the dense gathering; the gathered lists are the same.
+    pub fn set_sparse(&mut self, sparse: bool) {
+        self.sparse = sparse;
     }
 
     /// A list for a box of side `l` with minimum cell side `min_side`; `None` if fewer than
@@ -108,7 +135,9 @@ impl CellList {
             cap,
             slots: super::memory::filled((ncell + 1) * cap, u32::MAX),
             count: super::memory::filled(ncell, 0),
+            occupied: vec![0; ncell.div_ceil(64)],
             empty: ncell * cap,
+            sparse: true,
             wrap,
         })
     }
@@ -130,6 +159,12 @@ impl CellList {
         }
         self.slots.copy_from_slice(slots);
         self.count.copy_from_slice(count);
+        self.occupied.iter_mut().for_each(|w| *w = 0);
+        for (ci, &k) in self.count.iter().enumerate() {
+            if k > 0 {
+                self.occupied[ci / 64] |= 1 << (ci % 64);
+            }
+        }
         true
     }
 
@@ -159,6 +194,7 @@ impl CellList {
         );
         self.slots[ci * self.cap + k] = i;
         self.count[ci] += 1;
+        self.occupied[ci / 64] |= 1 << (ci % 64);
     }
 
     /// Remove particle `i` from cell `c` (the last slot moves into the gap).
@@ -174,6 +210,9 @@ impl CellList {
         self.slots[base + pos] = self.slots[base + k - 1];
         self.slots[base + k - 1] = u32::MAX;
         self.count[ci] -= 1;
+        if k == 1 {
+            self.occupied[ci / 64] &= !(1 << (ci % 64));
+        }
     }
 
     /// Neighbour coordinate `k + d` (d ∈ {−1, 0, 1, 2}) with periodic wrap.
@@ -183,25 +222,62 @@ impl CellList {
         self.wrap[(k as i32 + d + 1) as usize]
     }
 
-    /// Append the occupants of one cell (linear index) to `buf` at `cur`; returns the new cursor.
-    /// `buf` must have `cap` free entries after `cur`.
+    /// Whether cell `ci` (linear index) is occupied, from the bitmap.
+    #[inline(always)]
+    fn is_occupied(&self, ci: usize) -> bool {
+        (self.occupied[ci / 64] >> (ci % 64)) & 1 != 0
+    }
+
+    /// The bit mask of the occupied cells among `cells` (bit k for `cells[k]`).
+    #[inline(always)]
+    fn occupied_mask<const K: usize>(&self, cells: &[usize; K]) -> u32 {
+        let mut mask = 0;
+        for (k, &ci) in cells.iter().enumerate() {
+            mask |= (self.is_occupied(ci) as u32) << k;
+        }
+        mask
+    }
+
+    /// Append the occupants of one cell (linear index) to `buf` at `cur`; returns the new
+    /// cursor. `buf` must have `cap` free entries after `cur`.
     ///
-    /// Only the occupied chunks of 8 slots are copied (at least one, so that the common case of
-    /// a cell with at most 8 spheres is one fixed-size copy without a branch), and an empty cell
-    /// is copied from the always-empty block instead of its own slots: in a dilute box most
-    /// cells are empty, and the slot array (32 bytes per cell) no longer fits in cache, while
-    /// the one-byte counts do. The gathered list is the same either way.
+    /// Only the occupied chunks of 8 slots are copied, at least one: an empty cell copies the
+    /// always-empty block without a branch, and the common case of a cell with at most 8
+    /// spheres is one fixed-size copy.
     #[inline(always)]
     fn gather_cell(&self, ci: usize, buf: &mut [u32], cur: usize) -> usize {
         let k = self.count[ci] as usize;
         let base = std::hint::select_unpredictable(k == 0, self.empty, ci * self.cap);
-        let chunks = k.div_ceil(CHUNK).max(1);
-        for c in 0..chunks {
+        for c in 0..k.div_ceil(CHUNK).max(1) {
             let off = c * CHUNK;
             buf[cur + off..cur + off + CHUNK]
                 .copy_from_slice(&self.slots[base + off..base + off + CHUNK]);
         }
         cur + k
+    }
+
+    /// Gather the occupants of `cells` in their order; returns the number gathered. In the
+    /// sparse mode only the cells in `mask` (from [`CellList::occupied_mask`]) are read.
+    #[inline(always)]
+    fn gather_cells<const K: usize>(
+        &self,
+        cells: &[usize; K],
+        mut mask: u32,
+        buf: &mut [u32],
+    ) -> usize {
+        let mut cur = 0;
+        if !self.sparse {
+            for &ci in cells {
+                cur = self.gather_cell(ci, buf, cur);
+            }
+            return cur;
+        }
+        while mask != 0 {
+            let k = mask.trailing_zeros() as usize;
+            cur = self.gather_cell(cells[k], buf, cur);
+            mask &= mask - 1;
+        }
+        cur
     }
 
     /// Gather the occupants of the 27 cells around `c` (itself included) into `buf`; returns
@@ -224,50 +300,77 @@ impl CellList {
             }
         }
         // In large boxes the slots are far out of cache and each cell's slots are read only
-        // after its count: ask for all 27 slot lines at once, so the misses overlap.
-        for &ci in &cells {
-            prefetch(&self.slots[ci * self.cap]);
-        }
-        let mut cur = 0;
-        for &ci in &cells {
-            cur = self.gather_cell(ci, buf, cur);
-        }
-        cur
+        // after its count: ask for the (occupied) cells' slot lines at once, so the misses
+        // overlap.
+        let mask = if self.sparse {
+            let mask = self.occupied_mask(&cells);
+            let mut m = mask;
+            while m != 0 {
+                prefetch(&self.slots[cells[m.trailing_zeros() as usize] * self.cap]);
+                m &= m - 1;
+            }
+            mask
+        } else {
+            for &ci in &cells {
+                prefetch(&self.slots[ci * self.cap]);
+            }
+            0
+        };
+        self.gather_cells(&cells, mask, buf)
     }
 
     /// Gather the occupants of the 9 cells that became adjacent when a particle moved into cell
-    /// `c` along `axis` in direction `sign` (±1): the layer at offset `sign` beyond `c`.
+    /// `c` along `axis` in direction `sign` (±1): the layer at offset `sign` beyond `c`, in
+    /// the order of the two other axes (the higher one outer).
     #[inline]
     pub fn gather9(&self, c: u32, axis: usize, sign: i32, buf: &mut [u32]) -> usize {
         let (x, y, z) = unpack(c);
-        let mut cc = [x, y, z];
-        cc[axis] = self.nb(cc[axis], sign);
-        let (a1, a2) = match axis {
-            0 => (1, 2),
-            1 => (0, 2),
-            _ => (0, 1),
-        };
         let m = self.m as usize;
-        let mut cur = 0;
-        for d2 in -1..=1 {
-            for d1 in -1..=1 {
-                let mut k = cc;
-                k[a1] = self.nb(cc[a1], d1);
-                k[a2] = self.nb(cc[a2], d2);
-                let ci = (k[2] as usize * m + k[1] as usize) * m + k[0] as usize;
-                cur = self.gather_cell(ci, buf, cur);
+        // (coordinate along the axis, the lower other axis, the higher one) and their strides;
+        // no array indexed by `axis`, so nothing goes through memory.
+        let (along, lo, hi, s_along, s_lo, s_hi) = match axis {
+            0 => (x, y, z, 1, m, m * m),
+            1 => (y, x, z, m, 1, m * m),
+            _ => (z, x, y, m * m, 1, m),
+        };
+        let base = self.nb(along, sign) as usize * s_along;
+        let row = |k: u32, s: usize| {
+            [
+                self.nb(k, -1) as usize * s,
+                k as usize * s,
+                self.nb(k, 1) as usize * s,
+            ]
+        };
+        let (los, his) = (row(lo, s_lo), row(hi, s_hi));
+        let mut cells = [0usize; 9];
+        for (j, &h) in his.iter().enumerate() {
+            for (i, &l) in los.iter().enumerate() {
+                cells[3 * j + i] = base + h + l;
             }
         }
-        cur
+        let mask = if self.sparse {
+            self.occupied_mask(&cells)
+        } else {
+            0
+        };
+        self.gather_cells(&cells, mask, buf)
     }
 
     /// Neighbour cell of `c` one step along `axis` in direction `sign`, with periodic wrap.
     #[inline]
     pub fn step(&self, c: u32, axis: usize, sign: i32) -> u32 {
         let (x, y, z) = unpack(c);
-        let mut k = [x, y, z];
-        k[axis] = self.nb(k[axis], sign);
-        pack(k[0], k[1], k[2])
+        match axis {
+            0 => pack(self.nb(x, sign), y, z),
+            1 => pack(x, self.nb(y, sign), z),
+            _ => pack(x, y, self.nb(z, sign)),
+        }
+    }
+
+    /// Coordinate of cell `c` along `axis`.
+    #[inline(always)]
+    pub fn coord(c: u32, axis: usize) -> u32 {
+        (c >> (10 * axis)) & 1023
     }
 
     /// All occupants of cell `c` (for diagnostics).
@@ -329,6 +432,64 @@ mod tests {
         }
         cl.remove(pack(0, 0, 0), 0);
         assert!(cl.occupants(pack(0, 0, 0)).is_empty());
+    }
+
+    /// The sparse (bitmap) and dense gathers give the same lists in the same order, through
+    /// inserts and removals that empty and refill cells.
+    #[test]
+    fn sparse_and_dense_gathers_agree() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut cl = CellList::new(9.0, 1.0).unwrap();
+        let m = cl.m;
+        let cell = |rng: &mut rand_chacha::ChaCha8Rng| {
+            pack(
+                rng.random_range(0..m),
+                rng.random_range(0..m),
+                rng.random_range(0..m),
+            )
+        };
+        let mut place: Vec<u32> = Vec::new();
+        for i in 0..300u32 {
+            let c = cell(&mut rng);
+            if cl.count[cl.index(c)] < 8 {
+                cl.insert(c, i);
+                place.push(c);
+            } else {
+                place.push(u32::MAX);
+            }
+        }
+        let (mut a, mut b) = (vec![0; cl.buffer_len()], vec![0; cl.buffer_len()]);
+        for round in 0..200 {
+            // Move a few particles, emptying some cells and filling others.
+            for _ in 0..5 {
+                let i = rng.random_range(0..place.len());
+                let c = cell(&mut rng);
+                if place[i] != u32::MAX && cl.count[cl.index(c)] < 8 {
+                    cl.remove(place[i], i as u32);
+                    cl.insert(c, i as u32);
+                    place[i] = c;
+                }
+            }
+            let c = cell(&mut rng);
+            cl.set_sparse(true);
+            let na = cl.gather27(c, &mut a);
+            cl.set_sparse(false);
+            let nb = cl.gather27(c, &mut b);
+            assert_eq!(a[..na], b[..nb], "gather27, round {round}");
+            for axis in 0..3 {
+                for sign in [-1, 1] {
+                    cl.set_sparse(true);
+                    let na = cl.gather9(c, axis, sign, &mut a);
+                    cl.set_sparse(false);
+                    let nb = cl.gather9(c, axis, sign, &mut b);
+                    assert_eq!(a[..na], b[..nb], "gather9 {axis} {sign}, round {round}");
+                }
+            }
+        }
+        for ci in 0..cl.count.len() {
+            assert_eq!(cl.is_occupied(ci), cl.count[ci] > 0, "bitmap of cell {ci}");
+        }
     }
 
     fn unpack_linear(i: u32, m: u32) -> (u32, u32, u32) {

@@ -2,7 +2,7 @@
 //! collision or hull exit, if still valid) or a kick; the rules themselves are in
 //! [`super::rules`] and [`super::drive`].
 
-use super::cells::unpack;
+use super::cells::CellList;
 use super::drive::Pairing;
 use super::engine::Engine;
 use super::particle::{PairKind, Scheduled, dot, sub};
@@ -17,7 +17,7 @@ impl Engine {
         let axis = (e.cross_dir & 3) as usize;
         let sign = if e.cross_dir & 4 != 0 { -1 } else { 1 };
         let old = self.particles[i].cell;
-        let coord = [unpack(old).0, unpack(old).1, unpack(old).2][axis];
+        let coord = CellList::coord(old, axis);
         let new = self.cells.step(old, axis, sign);
         if sign > 0 && coord == self.cells.m - 1 {
             self.particles[i].r[axis] -= self.geom.side;
