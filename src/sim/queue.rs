@@ -72,13 +72,12 @@ impl TreeQueue {
 /// ("days") of width w; the buckets of the current "year" hold intrusive doubly linked lists,
 /// later events wait in an overflow list that is re-bucketed once per year. The current day's
 /// bucket is scanned linearly for its earliest entry. O(1) amortised per update.
+///
+/// Each particle's key and links share one 16-byte [`Entry`], so an update or a scan step
+/// touches one cache line per particle instead of one per array.
 #[derive(Debug, Clone)]
 pub struct CalendarQueue {
-    keys: Vec<f64>,
-    next: Vec<u32>,
-    prev: Vec<u32>,
-    /// Bucket of each particle, or `nbuckets` for the overflow list.
-    loc: Vec<u32>,
+    entries: Vec<Entry>,
     head: Vec<u32>,
     nbuckets: usize,
     mask: u64,
@@ -89,15 +88,36 @@ pub struct CalendarQueue {
     year_end: u64,
 }
 
+/// One particle's place in the calendar: its key and its neighbours in its bucket's list.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(16))]
+struct Entry {
+    key: f64,
+    next: u32,
+    /// The previous particle in the list, or [`HEAD`] | bucket for the first one.
+    prev: u32,
+}
+
+/// Marks a `prev` link that names the bucket whose list the entry heads (low bits).
+const HEAD: u32 = 1 << 31;
+
 impl CalendarQueue {
     /// A queue for `n` particles, all keys +∞, with bucket width `width`.
     pub fn new(n: usize, width: f64) -> Self {
         let nbuckets = n.next_power_of_two().max(2);
+        assert!(
+            nbuckets < HEAD as usize,
+            "calendar queue: too many particles"
+        );
         let mut q = CalendarQueue {
-            keys: vec![f64::INFINITY; n],
-            next: vec![NIL; n],
-            prev: vec![NIL; n],
-            loc: vec![0; n],
+            entries: vec![
+                Entry {
+                    key: f64::INFINITY,
+                    next: NIL,
+                    prev: HEAD,
+                };
+                n
+            ],
             head: vec![NIL; nbuckets + 1],
             nbuckets,
             mask: nbuckets as u64 - 1,
@@ -120,32 +140,33 @@ impl CalendarQueue {
         // A key before the current day (possible right after a rebuild, whose current day is
         // that of the earliest key, not of the present) joins the current bucket, which is
         // scanned for its true minimum anyway.
-        let d = self.day(self.keys[i]).max(self.cur);
+        let d = self.day(self.entries[i].key).max(self.cur);
         let b = if d < self.year_end {
             (d & self.mask) as usize
         } else {
             self.nbuckets
         };
         let h = self.head[b];
-        self.next[i] = h;
-        self.prev[i] = NIL;
+        self.entries[i].next = h;
+        self.entries[i].prev = HEAD | b as u32;
         if h != NIL {
-            self.prev[h as usize] = i as u32;
+            self.entries[h as usize].prev = i as u32;
         }
         self.head[b] = i as u32;
-        self.loc[i] = b as u32;
     }
 
     #[inline(always)]
     fn unlink(&mut self, i: usize) {
-        let (p, nx) = (self.prev[i], self.next[i]);
-        if p != NIL {
-            self.next[p as usize] = nx;
+        let Entry {
+            next: nx, prev: p, ..
+        } = self.entries[i];
+        if p & HEAD == 0 {
+            self.entries[p as usize].next = nx;
         } else {
-            self.head[self.loc[i] as usize] = nx;
+            self.head[(p & !HEAD) as usize] = nx;
         }
         if nx != NIL {
-            self.prev[nx as usize] = p;
+            self.entries[nx as usize].prev = p;
         }
     }
 
@@ -155,17 +176,17 @@ impl CalendarQueue {
     #[inline]
     pub fn update(&mut self, i: usize, key: f64) {
         self.unlink(i);
-        self.keys[i] = key;
+        self.entries[i].key = key;
         self.link(i);
     }
 
     /// Replace all keys and choose a new bucket width (O(N)).
     pub fn rebuild_with_width(&mut self, keys: impl Iterator<Item = f64>, width: f64) {
         self.inv_width = 1.0 / width;
-        for (k, v) in self.keys.iter_mut().zip(keys) {
-            *k = v;
+        for (e, v) in self.entries.iter_mut().zip(keys) {
+            e.key = v;
         }
-        let tmin = self.keys.iter().copied().fold(f64::INFINITY, f64::min);
+        let tmin = self.min_key();
         self.cur = if tmin.is_finite() {
             self.day(tmin.max(0.0))
         } else {
@@ -174,17 +195,25 @@ impl CalendarQueue {
         self.year_end = (self.cur & !self.mask) + self.nbuckets as u64;
         self.head.iter_mut().for_each(|h| *h = NIL);
         // Link in reverse so each list is in index order (irrelevant for correctness).
-        for i in (0..self.keys.len()).rev() {
+        for i in (0..self.entries.len()).rev() {
             self.link(i);
         }
+    }
+
+    /// The smallest key of all (O(N)).
+    fn min_key(&self) -> f64 {
+        self.entries
+            .iter()
+            .map(|e| e.key)
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Move overflow entries that fall into the (new) current year into their buckets.
     fn rebucket_overflow(&mut self) {
         let mut i = self.head[self.nbuckets];
         while i != NIL {
-            let nx = self.next[i as usize];
-            if self.day(self.keys[i as usize]) < self.year_end {
+            let nx = self.entries[i as usize].next;
+            if self.day(self.entries[i as usize].key) < self.year_end {
                 self.unlink(i as usize);
                 self.link(i as usize);
             }
@@ -200,30 +229,32 @@ impl CalendarQueue {
             let mut i = self.head[b];
             if i != NIL {
                 let mut best = i as usize;
-                i = self.next[best];
+                let mut kb = self.entries[best].key;
+                i = self.entries[best].next;
                 while i != NIL {
                     let j = i as usize;
-                    let (kj, kb) = (self.keys[j], self.keys[best]);
+                    let kj = self.entries[j].key;
                     if kj < kb || (kj == kb && j < best) {
                         best = j;
+                        kb = kj;
                     }
-                    i = self.next[j];
+                    i = self.entries[j].next;
                 }
-                return (self.keys[best], best);
+                return (kb, best);
             }
             self.cur += 1;
             if self.cur == self.year_end {
                 self.year_end += self.nbuckets as u64;
                 if self.head[self.nbuckets] == NIL {
                     // Nothing anywhere: every key is +∞ (cannot happen in a running simulation).
-                    if self.keys.iter().all(|k| !k.is_finite()) {
+                    if self.entries.iter().all(|e| !e.key.is_finite()) {
                         return (f64::INFINITY, 0);
                     }
                 }
                 self.rebucket_overflow();
                 // Skip empty years quickly: jump to the earliest overflow day.
                 if self.head.iter().take(self.nbuckets).all(|&h| h == NIL) {
-                    let tmin = self.keys.iter().copied().fold(f64::INFINITY, f64::min);
+                    let tmin = self.min_key();
                     if !tmin.is_finite() {
                         return (f64::INFINITY, 0);
                     }
