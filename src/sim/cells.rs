@@ -23,8 +23,11 @@
 use super::error::SimError;
 use super::params::SimParams;
 
-/// Number of slots copied per gather step.
+/// Slots per cell are a multiple of this (two cells of 8 slots share a cache line).
 pub const CHUNK: usize = 8;
+
+/// Slots copied per cell without a branch in a gather (one 16-byte copy).
+const FIRST_COPY: usize = 4;
 
 /// Mean number of spheres per cell below which gathers skip empty cells by the bitmap (the
 /// *sparse* mode). Measured (`granfluid bench --driven-eps 1`, N = 10976, elastic, AMD EPYC
@@ -241,17 +244,18 @@ impl CellList {
     /// Append the occupants of one cell (linear index) to `buf` at `cur`; returns the new
     /// cursor. `buf` must have `cap` free entries after `cur`.
     ///
-    /// Only the occupied chunks of 8 slots are copied, at least one: an empty cell copies the
-    /// always-empty block without a branch, and the common case of a cell with at most 8
-    /// spheres is one fixed-size copy.
+    /// The first [`FIRST_COPY`] slots are always copied (an empty cell's from the always-empty
+    /// block, without a branch), the rest only for a fuller cell, which is rare in cells of
+    /// side ≈ a.
     #[inline(always)]
     fn gather_cell(&self, ci: usize, buf: &mut [u32], cur: usize) -> usize {
         let k = self.count[ci] as usize;
         let base = std::hint::select_unpredictable(k == 0, self.empty, ci * self.cap);
-        for c in 0..k.div_ceil(CHUNK).max(1) {
-            let off = c * CHUNK;
-            buf[cur + off..cur + off + CHUNK]
-                .copy_from_slice(&self.slots[base + off..base + off + CHUNK]);
+        buf[cur..cur + FIRST_COPY].copy_from_slice(&self.slots[base..base + FIRST_COPY]);
+        if k > FIRST_COPY {
+            let end = k.div_ceil(FIRST_COPY) * FIRST_COPY;
+            buf[cur + FIRST_COPY..cur + end]
+                .copy_from_slice(&self.slots[base + FIRST_COPY..base + end]);
         }
         cur + k
     }
@@ -489,6 +493,20 @@ mod tests {
         }
         for ci in 0..cl.count.len() {
             assert_eq!(cl.is_occupied(ci), cl.count[ci] > 0, "bitmap of cell {ci}");
+        }
+        // A full cell (more than the first copy of 4 slots) is gathered whole in both modes.
+        let mut full = CellList::new(9.0, 1.0).unwrap();
+        let c = pack(4, 4, 4);
+        for i in 0..8 {
+            full.insert(c, 1000 + i);
+        }
+        full.insert(pack(5, 4, 4), 7);
+        for sparse in [true, false] {
+            full.set_sparse(sparse);
+            let n = full.gather27(pack(4, 4, 5), &mut a);
+            assert_eq!(a[..n], [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 7]);
+            let n = full.gather9(pack(3, 4, 4), 0, 1, &mut a);
+            assert_eq!(a[..n], [1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007]);
         }
     }
 
