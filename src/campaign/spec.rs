@@ -412,7 +412,7 @@ impl Checker<'_> {
     }
 
     /// The limits `batch` and `max_runs` at state point (η, ε) as the `tables` that apply to it
-    /// combine them ((path, table) in the order of [`Campaign::targets_at`]): refused where
+    /// combine them ((path, table): `[target]`, then [`Campaign::points_at`]): refused where
     /// they would be ignored (no error target applies to the point) or where `max_runs` falls
     /// below the batch (an explicit one or the point's `runs`), instead of silently raising it.
     fn target_limits<'t>(
@@ -636,14 +636,10 @@ impl Campaign {
         // The batch limits of every targeted point, once the tables that apply are combined.
         for &eta in &c.eta {
             for &eps in &c.eps {
-                let tables = std::iter::once(("target".to_string(), raw.target.as_ref())).chain(
-                    raw.point
-                        .iter()
-                        .zip(&c.points)
-                        .enumerate()
-                        .filter(|(_, (_, o))| o.applies(eta, eps))
-                        .map(|(k, (rp, _))| (format!("point[{k}].target"), rp.target.as_ref())),
-                );
+                let tables = std::iter::once(("target".to_string(), raw.target.as_ref()))
+                    .chain(c.points_at(eta, eps).map(|(k, _)| {
+                        (format!("point[{k}].target"), raw.point[k].target.as_ref())
+                    }));
                 ck.target_limits(&c, tables, eta, eps)?;
             }
         }
@@ -730,10 +726,20 @@ impl Campaign {
         Campaign::from_toml(&src, &path.display().to_string())
     }
 
+    /// The `[[point]]` tables that apply at (η, ε), with their indices, in file order (a later
+    /// one wins): the one walk behind every per-point setting (phases, runs, targets, and the
+    /// checks of the targets' limits).
+    pub fn points_at(&self, eta: f64, eps: f64) -> impl Iterator<Item = (usize, &PointOverride)> {
+        self.points
+            .iter()
+            .enumerate()
+            .filter(move |(_, o)| o.applies(eta, eps))
+    }
+
     /// Phase durations at (η, ε): `[phases]` with the `[[point]]` overrides applied in order.
     pub fn phases_at(&self, eta: f64, eps: f64) -> Phases {
         let mut p = self.phases;
-        for o in self.points.iter().filter(|o| o.applies(eta, eps)) {
+        for (_, o) in self.points_at(eta, eps) {
             p.t_eq = o.t_eq.unwrap_or(p.t_eq);
             p.t_relax = o.t_relax.unwrap_or(p.t_relax);
             p.t_run = o.t_run.unwrap_or(p.t_run);
@@ -755,7 +761,7 @@ impl Campaign {
     /// (the batch size at a point with targets).
     pub fn base_runs_at(&self, eta: f64, eps: f64) -> u32 {
         let mut r = self.runs;
-        for o in self.points.iter().filter(|o| o.applies(eta, eps)) {
+        for (_, o) in self.points_at(eta, eps) {
             r = o.runs.unwrap_or(r);
         }
         r

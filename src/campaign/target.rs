@@ -141,10 +141,8 @@ impl Campaign {
         let mut max_runs = None;
         let mut max_cpu_hours = None;
         let specs = self.target.iter().map(|t| (t, false)).chain(
-            self.points
-                .iter()
-                .filter(|o| o.applies(eta, eps))
-                .filter_map(|o| o.target.as_ref().map(|t| (t, true))),
+            self.points_at(eta, eps)
+                .filter_map(|(_, o)| o.target.as_ref().map(|t| (t, true))),
         );
         for (t, is_point) in specs {
             for e in &t.errors {
