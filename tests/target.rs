@@ -108,7 +108,7 @@ fn stops_at_the_first_batch_that_meets_the_target_for_any_worker_count() {
     let batch = p.targets.batch;
     assert_eq!(batch, 4);
     // A target met by the first batch would not test the batching: the settings are chosen
-    // so that it takes several (seed 5: 16 runs).
+    // so that it takes several (seed 5: 24 runs).
     assert!(n_runs > batch, "met by the first batch: {:?}", describe(p));
     // Every batch before the last was evaluated and missed the target; the last met it.
     assert_eq!(p.evals.len() as u32, n_runs / batch);
@@ -160,7 +160,13 @@ fn killed_target_campaign_resumes_to_the_same_runs_and_bytes() {
     let f = write(tmp.path(), &campaign(D_TARGET));
     let c = Campaign::load(&f).unwrap();
     let reference = tmp.path().join("ref");
-    run(&c, &reference, 2);
+    let PointOutcome::Met { n_runs } = run(&c, &reference, 2).targets[0].outcome else {
+        panic!("the reference campaign missed its target");
+    };
+    assert!(
+        n_runs > 13,
+        "the kills below need more than 13 runs, not {n_runs}"
+    );
     let res = tmp.path().join("res");
     let count = |root: &Path| {
         fs::read_dir(root.join("tg/runs/eta0.2/eps0.9"))
@@ -208,7 +214,10 @@ fn killed_target_campaign_resumes_to_the_same_runs_and_bytes() {
         .unwrap();
     assert!(st.status.success(), "{st:?}");
     let out = String::from_utf8_lossy(&st.stdout);
-    assert!(out.contains("targets met with 16 runs"), "{out}");
+    assert!(
+        out.contains(&format!("targets met with {n_runs} runs")),
+        "{out}"
+    );
     reduce(&c, &res).unwrap();
     assert_eq!(
         runs_on_disk(&res.join("tg")),
@@ -254,8 +263,11 @@ fn a_cpu_limit_stops_and_a_larger_limit_continues_to_the_same_result() {
     let tmp = tempfile::tempdir().unwrap();
     let free = Campaign::load(&write(tmp.path(), &campaign(D_TARGET))).unwrap();
     let reference = tmp.path().join("ref");
-    run(&free, &reference, 2);
-    // 0.2 CPU s: a few of the 16 runs (≈ 0.1 s each).
+    let met = run(&free, &reference, 2).targets[0].outcome;
+    let PointOutcome::Met { n_runs } = met else {
+        panic!("the reference campaign missed its target");
+    };
+    // 0.2 CPU s: a few of the reference's runs (≈ 0.1 s each).
     let tight = Campaign::load(&write(
         tmp.path(),
         &campaign(&format!("{D_TARGET}max_cpu_hours = {}\n", 0.2 / 3600.0)),
@@ -270,7 +282,7 @@ fn a_cpu_limit_stops_and_a_larger_limit_continues_to_the_same_result() {
         "{rep:?}"
     );
     assert!(!rep.targets[0].finished(), "{rep:?}");
-    assert!(runs_on_disk(&res.join("tg")).len() < 16);
+    assert!(runs_on_disk(&res.join("tg")).len() < n_runs as usize);
     // The same limit again: it is spent, nothing more runs.
     let again = run_campaign(&tight, &res, 2, None, &NoProgress, &RunControl::default()).unwrap();
     assert_eq!(again.ran, 0, "{again:?}");
@@ -282,7 +294,7 @@ fn a_cpu_limit_stops_and_a_larger_limit_continues_to_the_same_result() {
     .unwrap();
     let rep = run(&larger, &res, 1);
     assert!(rep.limited.is_empty());
-    assert_eq!(rep.targets[0].outcome, PointOutcome::Met { n_runs: 16 });
+    assert_eq!(rep.targets[0].outcome, met);
     assert!(
         files(&res.join("tg")) == files(&reference.join("tg")),
         "bytes differ"

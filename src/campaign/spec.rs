@@ -79,6 +79,7 @@ struct RawEngine {
     tc_time: Option<Spanned<f64>>,
     sync_dt: Option<Spanned<f64>>,
     cell_side: Option<Spanned<f64>>,
+    merge_exits: Option<bool>,
 }
 
 /// Driving settings of a campaign.
@@ -109,6 +110,18 @@ pub struct EngineSettings {
     /// Smallest cell side of the cell list; `None` = the engine's choice.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cell_side: Option<f64>,
+    /// Hull exits executed at their core contact where possible (default true; false: every
+    /// exit an event of its own, [`crate::sim::merge`]).
+    #[serde(default = "merge_default", skip_serializing_if = "is_merge_default")]
+    pub merge_exits: bool,
+}
+
+fn merge_default() -> bool {
+    true
+}
+
+fn is_merge_default(b: &bool) -> bool {
+    *b
 }
 
 /// A validated, normalised campaign (η and ε sorted ascending).
@@ -624,6 +637,7 @@ impl Campaign {
                 tc_time,
                 sync_dt,
                 cell_side,
+                merge_exits: e.merge_exits.unwrap_or(true),
             },
             target: raw
                 .target
@@ -786,6 +800,7 @@ impl Campaign {
         p.tc_time = self.engine.tc_time;
         p.sync_dt = self.engine.sync_dt;
         p.cell_side = self.engine.cell_side;
+        p.merge_exits = self.engine.merge_exits;
         p.drive = self.driving.drive;
         p.f_dr = self.driving.f_dr;
         p.xi0_sq = self.driving.xi0_sq;

@@ -131,6 +131,11 @@ pub struct EngineKinds {
     /// searches partners in the 3×3×3 cells around a particle. 1.5 is ≈ 8 % faster at η = 0.05.
     #[arg(long = "cell-side")]
     pub cell_side: Option<f64>,
+    /// Make every hull exit an event of its own (the reference) instead of executing it at the
+    /// core contact where nothing can reach the pair before the exit (the default, fewer
+    /// predictions per driven collision); trajectories differ at round-off.
+    #[arg(long = "no-merge-exits")]
+    pub no_merge_exits: bool,
 }
 
 impl SimulateArgs {
@@ -180,6 +185,7 @@ impl SimulateArgs {
         p.queue = self.engine.queue;
         p.kernel = self.engine.kernel;
         p.cell_side = self.engine.cell_side;
+        p.merge_exits = !self.engine.no_merge_exits;
         p
     }
 }
@@ -805,6 +811,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
             p.queue = a.engine.queue;
             p.kernel = a.engine.kernel;
             p.cell_side = a.engine.cell_side;
+            p.merge_exits = !a.engine.no_merge_exits;
             p.drive = eps < 1.0;
             let omega = theory::omega_e(eta, 1.0);
             let t_run = a.collisions as f64 / (0.5 * n as f64 * omega);

@@ -98,6 +98,10 @@ pub struct Engine {
     pub(super) last_sync: SyncMark,
     /// Asked at every synchronisation point whether to pause there ([`Engine::set_pause_check`]).
     pub(super) pause_check: Option<PauseCheck>,
+    /// Execute hull exits at their core contact where possible ([`super::merge`]).
+    pub(super) merge_exits: bool,
+    /// What undoes each particle's merged exit while its window is open ([`super::merge`]).
+    pub(super) windows: Vec<super::merge::ExitWindow>,
 }
 
 /// A test asked at every synchronisation point: true pauses the run there ([`RunEnd::Paused`]).
@@ -253,6 +257,8 @@ impl Engine {
             timeline: None,
             last_sync: SyncMark::default(),
             pause_check: None,
+            merge_exits: params.merge_exits,
+            windows: vec![super::merge::ExitWindow::default(); n],
         };
         for i in 0..n {
             let c = e.cells.cell_of(&positions[i]);

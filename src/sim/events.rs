@@ -33,7 +33,12 @@ impl Engine {
         let ri = self.particles[i].position_at(t);
         let vi = self.particles[i].v;
         let ncand = self.cells.gather9(new, axis, sign, &mut self.candidates);
-        let (dt, j) = self.scan_candidates(i, ncand, ri, vi, t);
+        let mut scan = self.scan_candidates(i, ncand, ri, vi, t);
+        // A newly adjacent particle inside a merged exit's window ([`super::merge`]).
+        while scan.future && self.reopen_within_reach(ncand, ri, vi) {
+            scan = self.scan_candidates(i, ncand, ri, vi, t);
+        }
+        let (dt, j) = (scan.dt, scan.partner);
         if t + dt < self.scheduled[i].t_pair {
             let ev = &mut self.scheduled[i];
             ev.t_pair = t + dt;
@@ -56,11 +61,27 @@ impl Engine {
             self.schedule(i);
             return;
         }
+        if self.in_window(i) || self.in_window(j) {
+            // Predicted against a merged exit's post-exit line inside its window: undo that
+            // exit and predict again from the elastic lines ([`super::merge`]).
+            // (Predictions see windows and reopen them first, so this is only a safeguard.)
+            self.stats.invalid += 1;
+            for x in [i, j] {
+                if self.in_window(x) {
+                    self.reopen_window(x);
+                }
+            }
+            self.repredict(&[i, j]);
+            return;
+        }
         self.particles[i].stream_to(t);
         self.particles[j].stream_to(t);
         let (lo, hi) = if i < j { (i, j) } else { (j, i) };
         if e.kind == PairKind::Core {
             self.core_collision(lo, hi, t);
+            if self.merge_exits && self.try_merge_exit(lo, hi, t) {
+                return;
+            }
         } else {
             self.hull_exit(lo, hi, t);
         }
@@ -79,9 +100,20 @@ impl Engine {
         }
     }
 
+    /// Predict and schedule each distinct particle of `list`.
+    fn repredict(&mut self, list: &[usize]) {
+        for (s, &k) in list.iter().enumerate() {
+            if !list[..s].contains(&k) {
+                self.predict_pair(k);
+                self.predict_cross(k);
+                self.schedule(k);
+            }
+        }
+    }
+
     /// The contact of (lo, hi), both streamed to the same time.
     #[inline(always)]
-    fn contact(&self, lo: usize, hi: usize) -> Contact {
+    pub(super) fn contact(&self, lo: usize, hi: usize) -> Contact {
         let (pl, ph) = (&self.particles[lo], &self.particles[hi]);
         Contact::new(self.geom.separation(pl.r, ph.r), pl, ph)
     }
@@ -141,6 +173,8 @@ impl Engine {
             let nc = self
                 .cells
                 .gather27(self.particles[a].cell, &mut self.candidates);
+            // Positions inside merged exit windows are on post-exit lines: reopen them.
+            self.reopen_among(nc);
             let block = self.candidates[..nc].iter().map(|&j| j as usize);
             if let Some(b) = self.nearest(a, t, block) {
                 found = Some((a, b));
@@ -184,6 +218,12 @@ impl Engine {
             Pairing::Local => self.local_pair(t),
         };
         let dv = self.driving.draw_dv();
+        // A kicked particle inside a merged exit's window gets its elastic line back first.
+        for x in [a, b] {
+            if self.in_window(x) {
+                self.reopen_window(x);
+            }
+        }
         self.particles[a].stream_to(t);
         self.particles[b].stream_to(t);
         let g = sub(self.particles[a].v, self.particles[b].v);

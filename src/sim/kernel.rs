@@ -30,6 +30,19 @@ pub struct Probe {
     pub t: f64,
 }
 
+/// What a scan found: the earliest core contact of the probe among the candidates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scan {
+    /// Time from the probe's time to the contact [a√(m/T)] (+∞ if none).
+    pub dt: f64,
+    /// The partner ([`NONE`] if none).
+    pub partner: u32,
+    /// Whether some candidate other than the probe has a local clock after the probe's time (a
+    /// particle inside a merged hull exit's window, [`super::merge`]: its record is its
+    /// post-exit line).
+    pub future: bool,
+}
+
 /// Set (to anything) to make the AVX-512 tests fail instead of skipping on a processor without
 /// AVX-512; see [`Kernel::avx512_testable`].
 pub const REQUIRE_AVX512_ENV: &str = "GRANFLUID_REQUIRE_AVX512";
@@ -149,7 +162,7 @@ impl Kernel {
     /// Earliest core collision of the probe with the candidates `cand` (indices into `p`) in
     /// the box `geom`: (time from now, partner) or (+∞, [`NONE`]).
     #[inline(always)]
-    pub fn scan(self, p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> (f64, u32) {
+    pub fn scan(self, p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> Scan {
         match self {
             Kernel::Scalar => scan_scalar(p, cand, probe, geom),
             // Lists shorter than a vector (dilute systems) are cheaper in the scalar loop; the
@@ -168,13 +181,15 @@ impl Kernel {
 
 /// The scalar kernel.
 #[inline]
-pub fn scan_scalar(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> (f64, u32) {
+pub fn scan_scalar(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> Scan {
     let Probe { i, r: ri, v: vi, t } = probe;
     let (l, inv_l) = (geom.side, geom.inv_side);
     let mut best = f64::INFINITY;
     let mut bj = NONE;
+    let mut future = false;
     for &j in cand {
         let q = &p[j as usize];
+        future |= (q.t > t) & (j != i);
         let dtj = t - q.t;
         let mut dx = ri[0] - (q.r[0] + q.v[0] * dtj);
         let mut dy = ri[1] - (q.r[1] + q.v[1] * dtj);
@@ -196,7 +211,11 @@ pub fn scan_scalar(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox
         best = if better { tc } else { best };
         bj = if better { j } else { bj };
     }
-    (best, bj)
+    Scan {
+        dt: best,
+        partner: bj,
+        future,
+    }
 }
 
 /// The AVX2 kernel: 4 candidates per step. Each candidate's 64-byte record is loaded as two
@@ -208,12 +227,7 @@ pub fn scan_scalar(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox
 /// The processor must support AVX2; every candidate index must be < p.len().
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub unsafe fn scan_avx2(
-    p: &[Particle],
-    cand: &[u32],
-    probe: Probe,
-    geom: PeriodicBox,
-) -> (f64, u32) {
+pub unsafe fn scan_avx2(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> Scan {
     use std::arch::x86_64::*;
     let Probe { i, r: ri, v: vi, t } = probe;
     let (l, inv_l) = (geom.side, geom.inv_side);
@@ -236,6 +250,7 @@ pub unsafe fn scan_avx2(
     let self_idx = _mm256_set1_epi64x(i as i64);
     let mut best = inf;
     let mut bj = _mm256_set1_epi64x(NONE as i64);
+    let mut future = _mm256_setzero_pd();
     let mut k = 0;
     while k < cand.len() {
         // Pad the last group with the probe's own index (never a partner).
@@ -311,6 +326,10 @@ pub unsafe fn scan_avx2(
             _mm256_set1_epi64x(-1),
         ));
         let ok = _mm256_and_pd(ok, not_self);
+        future = _mm256_or_pd(
+            future,
+            _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(qt, vt), not_self),
+        );
         let tc = _mm256_blendv_pd(inf, tc, ok);
         // The scalar loop's running minimum, lane by lane, with its tie rule (the smaller index
         // wins); indices are below 2³² so signed 64-bit comparisons order them.
@@ -345,7 +364,11 @@ pub unsafe fn scan_avx2(
             jbest = j;
         }
     }
-    (tbest, jbest)
+    Scan {
+        dt: tbest,
+        partner: jbest,
+        future: _mm256_movemask_pd(future) != 0,
+    }
 }
 
 /// The AVX-512 kernel: 8 candidates per step; the fields of each candidate's 64-byte record
@@ -356,12 +379,7 @@ pub unsafe fn scan_avx2(
 /// and p.len() < 2²⁸ (gather offsets are 32-bit multiples of 8).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
-pub unsafe fn scan_avx512(
-    p: &[Particle],
-    cand: &[u32],
-    probe: Probe,
-    geom: PeriodicBox,
-) -> (f64, u32) {
+pub unsafe fn scan_avx512(p: &[Particle], cand: &[u32], probe: Probe, geom: PeriodicBox) -> Scan {
     use std::arch::x86_64::*;
     let Probe { i, r: ri, v: vi, t } = probe;
     let (l, inv_l) = (geom.side, geom.inv_side);
@@ -386,6 +404,7 @@ pub unsafe fn scan_avx512(
     let self_idx = _mm256_set1_epi32(i as i32);
     let mut best = inf;
     let mut bj = _mm256_set1_epi32(NONE as i32);
+    let mut future: __mmask8 = 0;
     let mut k = 0;
     while k < cand.len() {
         let rem = cand.len() - k;
@@ -396,7 +415,8 @@ pub unsafe fn scan_avx512(
         // SAFETY: masked-off lanes are not read; valid lanes index records inside `p`.
         let g =
             |field: usize| unsafe { _mm512_mask_i32gather_pd::<8>(zero, m, off, base.add(field)) };
-        let dtj = _mm512_sub_pd(vt, g(3));
+        let qt = g(3);
+        let dtj = _mm512_sub_pd(vt, qt);
         let mut d = [zero; 3];
         let mut gv = [zero; 3];
         for a in 0..3 {
@@ -427,6 +447,8 @@ pub unsafe fn scan_avx512(
         let ok = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, b, zero)
             & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(disc, zero)
             & _mm256_mask_cmpneq_epi32_mask(m, idx, self_idx);
+        future |= _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(m, qt, vt)
+            & _mm256_mask_cmpneq_epi32_mask(m, idx, self_idx);
         let tc = _mm512_mask_blend_pd(ok, inf, tc);
         let better = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(tc, best)
             | (_mm512_cmp_pd_mask::<_CMP_EQ_OQ>(tc, best) & _mm256_cmplt_epu32_mask(idx, bj) & ok);
@@ -448,7 +470,11 @@ pub unsafe fn scan_avx512(
             jbest = bi[lane];
         }
     }
-    (tbest, jbest)
+    Scan {
+        dt: tbest,
+        partner: jbest,
+        future: future != 0,
+    }
 }
 
 #[cfg(test)]
@@ -475,8 +501,11 @@ mod tests {
                 cell: 0,
             })
             .collect();
-        // An exact duplicate of particle 5 makes an exact tie.
+        // An exact duplicate of particle 5 makes an exact tie; 7 and 8 have clocks after the
+        // probe's (merge windows).
         p[6] = p[5];
+        p[7].t = 0.2;
+        p[8].t = 0.06;
         for trial in 0..2000 {
             let len = trial % 40;
             let cand: Vec<u32> = (0..len).map(|_| rng.random_range(0..200u32)).collect();
@@ -498,11 +527,15 @@ mod tests {
                 PeriodicBox::new(l),
             );
             let a = scan_scalar(&p, &cand, probe, geom);
+            assert_eq!(
+                a.future,
+                cand.iter().any(|&j| j != i && p[j as usize].t > t)
+            );
             for &k in &kernels {
                 let b = k.scan(&p, &cand, probe, geom);
                 assert_eq!(
-                    (a.0.to_bits() & !(1 << 63), a.1),
-                    (b.0.to_bits() & !(1 << 63), b.1),
+                    (a.dt.to_bits() & !(1 << 63), a.partner, a.future),
+                    (b.dt.to_bits() & !(1 << 63), b.partner, b.future),
                     "{k:?}, trial {trial}"
                 );
             }

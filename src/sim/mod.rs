@@ -7,6 +7,7 @@
 //! - [`kernel`]: pair prediction (when two spheres meet); [`predict`]: every particle's next
 //!   pair event and cell crossing, and the queue;
 //! - [`rules`]: what happens when they do (restitution, virtual hulls, the TC model);
+//!   [`merge`]: a hull exit executed at its core contact;
 //! - [`drive`]: momentum-conserving pair kicks;
 //! - [`systems`]: synchronisation points, observer samples, energy books, diagnostics;
 //! - [`engine`]: the state and the event loop, which dispatches to [`events`] (crossings, pair
@@ -25,6 +26,7 @@ pub mod geometry;
 pub mod init;
 pub mod kernel;
 pub mod memory;
+pub mod merge;
 pub mod observer;
 pub mod params;
 pub mod particle;

@@ -93,6 +93,19 @@ pub struct SimParams {
     /// local pairing, whose partner search covers the 3×3×3 cells around a particle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cell_side: Option<f64>,
+    /// Execute a pending pair's hull exit at its core contact when nothing can reach the pair
+    /// before the exit ([`super::merge`]; default true). False: every exit is an event of its
+    /// own (the reference; the trajectories of the two differ at round-off).
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub merge_exits: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 impl SimParams {
@@ -114,6 +127,7 @@ impl SimParams {
             queue: QueueKind::Calendar,
             kernel: KernelKind::Auto,
             cell_side: None,
+            merge_exits: true,
         }
     }
 

@@ -5,7 +5,7 @@
 
 use super::cells::unpack;
 use super::engine::Engine;
-use super::kernel::{NONE, Probe};
+use super::kernel::{NONE, Probe, Scan};
 use super::particle::{PairKind, sub};
 use super::rules::hull_exit_time;
 
@@ -39,13 +39,30 @@ impl Engine {
     /// Predict the next pair event of i from the current time: core collisions with everyone
     /// in the 27 surrounding cells and hull exits of pending pairs.
     pub(super) fn predict_pair(&mut self, i: usize) {
-        let t = self.t_now;
+        // A candidate inside a merged exit's window shows its post-exit line: reopen every such
+        // window among the candidates and predict again ([`super::merge`]).
+        while let (ncand, true) = self.predict_pair_at(i, self.t_now) {
+            let q = &self.particles[i];
+            if !self.reopen_within_reach(ncand, q.position_at(self.t_now), q.v) {
+                break;
+            }
+        }
+    }
+
+    /// [`Engine::predict_pair`] from time t ≥ the current time, with i on its line at t (a
+    /// merged hull exit predicts from the exit, [`super::merge`]); returns the number of
+    /// candidates gathered into `candidates` and whether one of them has a clock after t.
+    pub(super) fn predict_pair_at(&mut self, i: usize, t: f64) -> (usize, bool) {
         let ri = self.particles[i].position_at(t);
         let vi = self.particles[i].v;
         let ncand = self
             .cells
             .gather27(self.particles[i].cell, &mut self.candidates);
-        let (dt, j) = self.scan_candidates(i, ncand, ri, vi, t);
+        let Scan {
+            dt,
+            partner: j,
+            future,
+        } = self.scan_candidates(i, ncand, ri, vi, t);
         let mut best = dt;
         let mut partner = j;
         let mut kind = if dt.is_finite() {
@@ -74,10 +91,11 @@ impl Engine {
             e.partner_counter = self.particles[partner as usize].counter;
             e.kind = kind;
         }
+        (ncand, future)
     }
 
     /// Earliest core collision of i (at `ri`, `vi`, time `t`) with the first `ncand` gathered
-    /// candidates: (time from now, partner).
+    /// candidates: time from now, partner, and whether a candidate's clock is after t.
     #[inline(always)]
     pub(super) fn scan_candidates(
         &self,
@@ -86,7 +104,7 @@ impl Engine {
         ri: [f64; 3],
         vi: [f64; 3],
         t: f64,
-    ) -> (f64, u32) {
+    ) -> Scan {
         let probe = Probe {
             i: i as u32,
             r: ri,
@@ -99,6 +117,16 @@ impl Engine {
 
     /// Predict the next cell crossing of i.
     pub(super) fn predict_cross(&mut self, i: usize) {
+        let (best, dir) = self.next_crossing(i);
+        let e = &mut self.scheduled[i];
+        e.t_cross = best.max(self.t_now);
+        e.cross_dir = dir;
+    }
+
+    /// Time and direction (axis in bits 0–1, bit 2 for negative) of i's next cell-wall crossing
+    /// on its present line (+∞ at rest).
+    #[inline(always)]
+    pub(super) fn next_crossing(&self, i: usize) -> (f64, u8) {
         let q = &self.particles[i];
         let (cx, cy, cz) = unpack(q.cell);
         let cc = [cx, cy, cz];
@@ -121,8 +149,6 @@ impl Engine {
                 dir = k as u8 | neg;
             }
         }
-        let e = &mut self.scheduled[i];
-        e.t_cross = best.max(self.t_now);
-        e.cross_dir = dir;
+        (best, dir)
     }
 }

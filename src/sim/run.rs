@@ -32,6 +32,10 @@ mod nan_as_null {
     }
 }
 
+fn is_zero_u64(x: &u64) -> bool {
+    *x == 0
+}
+
 /// Everything a run reports (the `granfluid simulate --json` object; non-finite values are
 /// `null`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -87,6 +91,14 @@ pub struct RunSummary {
     pub events: u64,
     /// Events by kind in production.
     pub hull_exits: u64,
+    /// Hull exits of production executed at their core contact (merged, not popped as events;
+    /// included in `hull_exits`; written only when non-zero).
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
+    pub merged_exits: u64,
+    /// Merged exits of production undone because a kick or another particle's prediction could
+    /// reach the pair inside the window (written only when non-zero).
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
+    pub windows_reopened: u64,
     /// Cell crossings in production.
     pub crossings: u64,
     /// Pair kicks in production.
@@ -393,6 +405,8 @@ pub fn run_phases_controlled(
         collisions: s.collisions,
         events: s.events(),
         hull_exits: s.hull_exits,
+        merged_exits: s.merged_exits,
+        windows_reopened: s.windows_reopened,
         crossings: s.crossings,
         kicks: s.kicks,
         pairing: params.pairing,

@@ -34,6 +34,18 @@ pub struct PhaseStats {
     /// block of 3×3×3 cells.
     #[serde(default, skip_serializing_if = "is_zero_u64")]
     pub kick_redraws: u64,
+    /// Hull exits executed at their core contact (merged, [`super::merge`]; included in
+    /// `hull_exits`, not popped as events).
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
+    pub merged_exits: u64,
+    /// Merges refused because a candidate partner could reach a particle of the pair inside
+    /// the window (or was inside a window of its own).
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
+    pub merge_refused: u64,
+    /// Merged exits undone because a kick or another particle's prediction could reach the
+    /// pair inside its window (the exit then became an event of its own).
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
+    pub windows_reopened: u64,
     /// Popped predictions found stale (partner changed since) and re-predicted.
     pub invalid: u64,
     /// Synchronisation points (rebasing, scalar samples).
@@ -113,10 +125,11 @@ impl PhaseStats {
         ((self.ekin_end - self.ekin_start) - (self.e_kick - self.e_lost)).abs() / self.ekin_start
     }
 
-    /// All events processed (collisions, hull exits, crossings, kicks, stale pops, syncs, samples).
+    /// All events popped from the queue (collisions, hull exits other than merged ones,
+    /// crossings, kicks, stale pops, syncs, samples).
     pub fn events(&self) -> u64 {
         self.collisions
-            + self.hull_exits
+            + (self.hull_exits - self.merged_exits)
             + self.crossings
             + self.kicks
             + self.invalid
