@@ -182,11 +182,21 @@ impl Engine {
             }
             self.stats.kick_redraws += 1;
         }
-        let (a, (d2, b)) = found.unwrap_or_else(|| {
-            let a = self.driving.draw_index(self.n);
-            let b = self.nearest(a, t, 0..self.n).expect("N ≥ 2");
-            (a, b)
-        });
+        let (a, (d2, b)) = match found {
+            Some(f) => f,
+            None => {
+                let a = self.driving.draw_index(self.n);
+                // The search covers every particle: reopen every merge window first (O(N),
+                // like the search itself).
+                for x in 0..self.n {
+                    if self.in_window(x) {
+                        self.reopen_window(x);
+                    }
+                }
+                let b = self.nearest(a, t, 0..self.n).expect("N ≥ 2");
+                (a, b)
+            }
+        };
         self.stats.kick_d2_sum += d2;
         self.stats.kick_d_max = self.stats.kick_d_max.max(d2.sqrt());
         (a, b)

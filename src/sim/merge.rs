@@ -23,16 +23,15 @@
 //! ([`Engine::reopen_window`]): the exit impulse is taken back, the pair is pending again on its
 //! elastic lines streamed to now, and the exit is predicted as an ordinary event. This happens
 //! at a kick of either particle (drawn at its time, as without merging), when a local-pairing
-//! kick searches its block, and when a prediction scan finds a window particle among its
-//! candidates (the kernels flag a candidate whose clock is after the probe's time,
-//! [`super::kernel::Scan::future`]) that it might reach before the exit
-//! ([`Engine::reopen_within_reach`]). So no event is ever computed against a post-exit line
-//! before its exit, and the trajectories are those of the unmerged dynamics up to round-off
-//! (tested to 10⁻¹¹ a after 10⁴ collisions at ε = 0, `tests/engine_merge.rs`); they differ from
-//! them at round-off because predictions are made at other times and events pop in another
-//! order. (One approximation is left: a local-pairing kick in a box so dilute that it searches
-//! every particle for the nearest sees window particles on their post-exit lines.)
-//! `merge_exits = false` ([`super::SimParams`]) keeps every exit an event of its own.
+//! kick searches its block (or, in a box too dilute for blocks, every particle), and when a
+//! prediction scan finds a window particle among its candidates (the kernels flag a candidate
+//! whose clock is after the probe's time, [`super::kernel::Scan::future`]) that it might reach
+//! before the exit ([`Engine::reopen_within_reach`]). So no event is ever computed against a
+//! post-exit line before its exit, and the trajectories are those of the unmerged dynamics up
+//! to round-off (tested to 10⁻¹¹ a after 10⁴ collisions at ε = 0, `tests/engine_merge.rs`);
+//! they differ from them at round-off because predictions are made at other times and events
+//! pop in another order. `merge_exits = false` ([`super::SimParams`]) keeps every exit an event
+//! of its own.
 
 use super::engine::Engine;
 use super::kernel::NONE;

@@ -119,7 +119,9 @@ impl Engine {
     pub(super) fn predict_cross(&mut self, i: usize) {
         let (best, dir) = self.next_crossing(i);
         let e = &mut self.scheduled[i];
-        e.t_cross = best.max(self.t_now);
+        // Never before now, nor before the particle's own clock (a merge window's, whose
+        // position at the exit may sit on a wall by round-off).
+        e.t_cross = best.max(self.t_now).max(self.particles[i].t);
         e.cross_dir = dir;
     }
 
