@@ -501,11 +501,12 @@ mod tests {
                 cell: 0,
             })
             .collect();
-        // An exact duplicate of particle 5 makes an exact tie; 7 and 8 have clocks after the
-        // probe's (merge windows).
+        // An exact duplicate of particle 5 makes an exact tie; every tenth particle from 7 on
+        // has a clock after the probe's (merge windows), the probe itself now and then.
         p[6] = p[5];
-        p[7].t = 0.2;
-        p[8].t = 0.06;
+        for k in (7..200).step_by(10) {
+            p[k].t = 0.05 + 0.2 * rng.random::<f64>();
+        }
         for trial in 0..2000 {
             let len = trial % 40;
             let cand: Vec<u32> = (0..len).map(|_| rng.random_range(0..200u32)).collect();
