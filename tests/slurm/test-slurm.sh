@@ -233,8 +233,12 @@ done
 left=$("$BIN" campaign status "$TARGET" --results "$WORK/results-target" --runs-left)
 [ "$left" = 0 ] || { echo "$left runs left after the rounds"; exit 1; }
 rounds=$(cat "$WORK"/results-target/slurm-target/slurm/granfluid-slurm-target-reduce-*.out | grep -c "runs left in the current batches")
-[ "$rounds" -eq 4 ] || { echo "expected 4 rounds, got $rounds"; cat "$WORK"/results-target/slurm-target/slurm/*reduce*.out; exit 1; }
-log "4 rounds of batches, targets met"
+# One round per batch of 4 (the array size) that the local run needed to meet the target.
+nruns=$(find "$WORK/results-target-local/slurm-target/runs" -name run.json | wc -l)
+expected=$((nruns / 4))
+[ "$expected" -ge 2 ] || { echo "the local run met the target with $nruns runs: too few batches to test rounds"; exit 1; }
+[ "$rounds" -eq "$expected" ] || { echo "expected $expected rounds ($nruns runs), got $rounds"; cat "$WORK"/results-target/slurm-target/slurm/*reduce*.out; exit 1; }
+log "$rounds rounds of batches, targets met"
 "$BIN" campaign status "$TARGET" --results "$WORK/results-target"
 compare "$WORK/results-target-local" "$WORK/results-target" slurm-target
 log "passed"
