@@ -71,7 +71,7 @@ impl Engine {
                     self.reopen_window(x);
                 }
             }
-            self.repredict(&[i, j]);
+            self.repredict_pair(i, j);
             return;
         }
         self.particles[i].stream_to(t);
@@ -97,17 +97,6 @@ impl Engine {
             self.predict_pair(k);
             self.predict_cross(k);
             self.schedule(k);
-        }
-    }
-
-    /// Predict and schedule each distinct particle of `list`.
-    fn repredict(&mut self, list: &[usize]) {
-        for (s, &k) in list.iter().enumerate() {
-            if !list[..s].contains(&k) {
-                self.predict_pair(k);
-                self.predict_cross(k);
-                self.schedule(k);
-            }
         }
     }
 
