@@ -352,9 +352,19 @@ impl CellList {
                 cells[3 * j + i] = base + h + l;
             }
         }
+        // As in gather27: ask for the (occupied) cells' slot lines at once.
         let mask = if self.sparse {
-            self.occupied_mask(&cells)
+            let mask = self.occupied_mask(&cells);
+            let mut m = mask;
+            while m != 0 {
+                prefetch(&self.slots[cells[m.trailing_zeros() as usize] * self.cap]);
+                m &= m - 1;
+            }
+            mask
         } else {
+            for &ci in &cells {
+                prefetch(&self.slots[ci * self.cap]);
+            }
             0
         };
         self.gather_cells(&cells, mask, buf)
@@ -391,7 +401,7 @@ impl CellList {
 
 /// Hint that the cache line holding `x` will be read soon (no effect on results).
 #[inline(always)]
-fn prefetch<T>(x: &T) {
+pub(super) fn prefetch<T>(x: &T) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a prefetch never faults and has no architectural effect.
     unsafe {

@@ -473,6 +473,12 @@ impl Engine {
                 self.update_global();
                 continue;
             }
+            // In large boxes the next event's records are far out of cache: ask for them now,
+            // while this event runs (no effect on results).
+            if let Some(j) = self.queue.likely_next(i).filter(|&j| j < self.n) {
+                super::cells::prefetch(&self.particles[j]);
+                super::cells::prefetch(&self.scheduled[j]);
+            }
             let e = self.scheduled[i];
             if e.t_cross <= e.t_pair {
                 self.cross(i, e);

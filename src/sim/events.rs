@@ -33,6 +33,7 @@ impl Engine {
         let ri = self.particles[i].position_at(t);
         let vi = self.particles[i].v;
         let ncand = self.cells.gather9(new, axis, sign, &mut self.candidates);
+        self.prefetch_candidates(ncand);
         let mut scan = self.scan_candidates(i, ncand, ri, vi, t);
         // A newly adjacent particle inside a merged exit's window ([`super::merge`]).
         while scan.future && self.reopen_within_reach(ncand, ri, vi) {

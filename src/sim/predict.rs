@@ -58,6 +58,7 @@ impl Engine {
         let ncand = self
             .cells
             .gather27(self.particles[i].cell, &mut self.candidates);
+        self.prefetch_candidates(ncand);
         let Scan {
             dt,
             partner: j,
@@ -92,6 +93,15 @@ impl Engine {
             e.kind = kind;
         }
         (ncand, future)
+    }
+
+    /// Ask for the records of the first `ncand` gathered candidates at once, before the kernel
+    /// reads them (in large boxes each is a cache miss; no effect on results).
+    #[inline(always)]
+    pub(super) fn prefetch_candidates(&self, ncand: usize) {
+        for &j in &self.candidates[..ncand] {
+            super::cells::prefetch(&self.particles[j as usize]);
+        }
     }
 
     /// Earliest core collision of i (at `ri`, `vi`, time `t`) with the first `ncand` gathered

@@ -208,6 +208,26 @@ impl CalendarQueue {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// A particle whose event probably comes right after that of `best` (the key just returned
+    /// by [`CalendarQueue::min`]): another entry of the current bucket, else the head of the
+    /// next one. Only a hint for prefetching; `None` if both are empty.
+    #[inline(always)]
+    pub fn likely_next(&self, best: usize) -> Option<usize> {
+        let b = (self.cur & self.mask) as usize;
+        let h = self.head[b];
+        let j = if h as usize != best {
+            h
+        } else {
+            self.entries[best].next
+        };
+        let j = if j == NIL {
+            self.head[((self.cur + 1) & self.mask) as usize]
+        } else {
+            j
+        };
+        (j != NIL).then_some(j as usize)
+    }
+
     /// Move overflow entries that fall into the (new) current year into their buckets.
     fn rebucket_overflow(&mut self) {
         let mut i = self.head[self.nbuckets];
@@ -286,6 +306,16 @@ impl Queue {
         }
     }
 
+    /// A particle whose event probably follows that of `best` (calendar queue only; a hint for
+    /// prefetching, [`CalendarQueue::likely_next`]).
+    #[inline(always)]
+    pub fn likely_next(&self, best: usize) -> Option<usize> {
+        match self {
+            Queue::Tree(_) => None,
+            Queue::Calendar(q) => q.likely_next(best),
+        }
+    }
+
     /// The earliest (key, particle).
     #[inline(always)]
     pub fn min(&mut self) -> (f64, usize) {
@@ -308,6 +338,34 @@ impl Queue {
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
+
+    /// The calendar's guess of the next particle (a prefetch hint) is never the popped one, and
+    /// with about two events per bucket, as the engine files them, it is the particle popped
+    /// next in most steps (0.61 of them here).
+    #[test]
+    fn likely_next_guesses_the_next_pop_mostly() {
+        let n = 4096;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let keys: Vec<f64> = (0..n).map(|_| rng.random::<f64>() * n as f64).collect();
+        // Two events per bucket: the width is twice the mean spacing of the keys.
+        let mut cal = CalendarQueue::new(n, 2.0);
+        cal.rebuild_with_width(keys.iter().copied(), 2.0);
+        let (mut hits, steps) = (0, 20000);
+        let mut guess = None;
+        for _ in 0..steps {
+            let (k, i) = cal.min();
+            hits += (guess == Some(i)) as usize;
+            guess = cal.likely_next(i);
+            assert_ne!(guess, Some(i));
+            // Exponential waiting times with mean n: the steady state of a run.
+            let nk = k - rng.random::<f64>().ln() * n as f64;
+            cal.update(i, nk);
+        }
+        let rate = hits as f64 / steps as f64;
+        assert!(rate > 0.5, "guessed the next pop in {rate:.2} of the steps");
+        let empty = CalendarQueue::new(8, 1.0);
+        assert_eq!(empty.likely_next(0), None);
+    }
 
     /// Both queues pop the same sequence as a plain sort (DynamO's sorter test, event_sorters_test).
     #[test]
