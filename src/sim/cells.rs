@@ -260,6 +260,28 @@ impl CellList {
         cur + k
     }
 
+    /// Ask for the slot lines of `cells` (only the occupied ones in the sparse mode) at once,
+    /// before a gather; returns the occupied mask in the sparse mode (0 otherwise). In large
+    /// boxes the slots are far out of cache and each cell's slots are read only after its
+    /// count, so the misses then overlap (no effect on results).
+    #[inline(always)]
+    fn prefetch_slots<const K: usize>(&self, cells: &[usize; K]) -> u32 {
+        if self.sparse {
+            let mask = self.occupied_mask(cells);
+            let mut m = mask;
+            while m != 0 {
+                prefetch(&self.slots[cells[m.trailing_zeros() as usize] * self.cap]);
+                m &= m - 1;
+            }
+            mask
+        } else {
+            for &ci in cells {
+                prefetch(&self.slots[ci * self.cap]);
+            }
+            0
+        }
+    }
+
     /// Gather the occupants of `cells` in their order; returns the number gathered. In the
     /// sparse mode only the cells in `mask` (from [`CellList::occupied_mask`]) are read.
     #[inline(always)]
@@ -303,23 +325,7 @@ impl CellList {
                 }
             }
         }
-        // In large boxes the slots are far out of cache and each cell's slots are read only
-        // after its count: ask for the (occupied) cells' slot lines at once, so the misses
-        // overlap.
-        let mask = if self.sparse {
-            let mask = self.occupied_mask(&cells);
-            let mut m = mask;
-            while m != 0 {
-                prefetch(&self.slots[cells[m.trailing_zeros() as usize] * self.cap]);
-                m &= m - 1;
-            }
-            mask
-        } else {
-            for &ci in &cells {
-                prefetch(&self.slots[ci * self.cap]);
-            }
-            0
-        };
+        let mask = self.prefetch_slots(&cells);
         self.gather_cells(&cells, mask, buf)
     }
 
@@ -352,21 +358,7 @@ impl CellList {
                 cells[3 * j + i] = base + h + l;
             }
         }
-        // As in gather27: ask for the (occupied) cells' slot lines at once.
-        let mask = if self.sparse {
-            let mask = self.occupied_mask(&cells);
-            let mut m = mask;
-            while m != 0 {
-                prefetch(&self.slots[cells[m.trailing_zeros() as usize] * self.cap]);
-                m &= m - 1;
-            }
-            mask
-        } else {
-            for &ci in &cells {
-                prefetch(&self.slots[ci * self.cap]);
-            }
-            0
-        };
+        let mask = self.prefetch_slots(&cells);
         self.gather_cells(&cells, mask, buf)
     }
 
