@@ -400,19 +400,22 @@ struct Job<'a> {
     trans: bool,
 }
 
-/// Per block: the powers of each axis and the group products, single precision.
+/// Per block: the powers of each axis and the group products, single precision, all in one
+/// buffer (so that a precomputed offset names any table, [`avx2::Plan`]).
 struct Tables {
-    /// Re of X^p (a = 0), Y^p (1), Z^p (2) at a * np + p.
-    pr: Vec<L32>,
-    /// Im X^p.
-    pi: Vec<L32>,
-    /// For the three-multiplication products ([`gauss`]), at a * np + p: Re X^p + Im X^p
-    /// (a = 0) and −(Re + Im) of Y^p, Z^p (a = 1, 2).
-    sum: Vec<L32>,
-    /// Im − Re of Y^p, Z^p at (a − 1) * np + p.
-    diff: Vec<L32>,
-    /// p·v_x per particle, p < np (with `CUR`).
-    vxp: Vec<L32>,
+    /// The tables, one after the other at the offsets below.
+    buf: Vec<L32>,
+    /// Offset of Re X^p (a = 0), Y^p (1), Z^p (2), at pr + a * np + p.
+    pr: usize,
+    /// Offset of Im X^p, at pi + p.
+    pi: usize,
+    /// Offset of the sums for the three-multiplication products ([`gauss`]), at
+    /// sum + a * np + p: Re X^p + Im X^p (a = 0) and −(Re + Im) of Y^p, Z^p (a = 1, 2).
+    sum: usize,
+    /// Offset of Im − Re of Y^p, Z^p, at diff + (a − 1) * np + p.
+    diff: usize,
+    /// Offset of p·v_x per particle, p < np (with `CUR`), at vxp + p.
+    vxp: usize,
     /// Velocities per particle (with `CUR`).
     v: [L32; 3],
 }
@@ -420,25 +423,38 @@ struct Tables {
 impl Tables {
     fn new(np: usize) -> Tables {
         Tables {
-            pr: vec![ZERO32; 3 * np],
-            pi: vec![ZERO32; np],
-            sum: vec![ZERO32; 3 * np],
-            diff: vec![ZERO32; 2 * np],
-            vxp: vec![ZERO32; np],
+            buf: vec![ZERO32; 10 * np],
+            pr: 0,
+            pi: 3 * np,
+            sum: 4 * np,
+            diff: 7 * np,
+            vxp: 9 * np,
             v: [ZERO32; 3],
         }
     }
 
-    /// The factors of a product A·B^n by [`gauss`] for axis `a` (1 or 2) and the signed power
-    /// `n`: Re B^{|n|} and the two tables that make it A·B^{|n|} (n ≥ 0) or A·conj(B^{|n|}).
+    /// The indices in `buf` of the factors of a product A·B^n by [`gauss`] for axis `a` (1 or
+    /// 2) and the signed power `n`: Re B^{|n|} and the two tables that make it A·B^{|n|}
+    /// (n ≥ 0) or A·conj(B^{|n|}).
+    #[inline(always)]
+    fn factor_index(&self, np: usize, a: usize, n_abs: usize, negative: bool) -> [usize; 3] {
+        let r = self.pr + a * np + n_abs;
+        let (s, d) = (self.sum + a * np + n_abs, self.diff + (a - 1) * np + n_abs);
+        if negative { [r, d, s] } else { [r, s, d] }
+    }
+
+    /// The factors of [`Tables::factor_index`] themselves.
     #[inline(always)]
     fn factors(&self, np: usize, a: usize, n_abs: usize, negative: bool) -> (&L32, &L32, &L32) {
-        let (i, j) = (a * np + n_abs, (a - 1) * np + n_abs);
-        if negative {
-            (&self.pr[i], &self.diff[j], &self.sum[i])
-        } else {
-            (&self.pr[i], &self.sum[i], &self.diff[j])
-        }
+        let [r, f, g] = self.factor_index(np, a, n_abs, negative);
+        (&self.buf[r], &self.buf[f], &self.buf[g])
+    }
+
+    /// Re, Im and Re + Im of X^{n_x}.
+    #[inline(always)]
+    fn x_factors(&self, nx: usize) -> (&L32, &L32, &L32) {
+        let b = &self.buf;
+        (&b[self.pr + nx], &b[self.pi + nx], &b[self.sum + nx])
     }
 }
 
@@ -487,6 +503,12 @@ impl Job<'_> {
         let nt = if TR { self.on.len() } else { 0 };
         let mut acc_t: Vec<Acc> = vec![[[0.0; W]; 4]; nt];
         let mut acc32_t: Vec<Acc32> = vec![Aligned([[0.0; W]; 4]); nt];
+        #[cfg(target_arch = "x86_64")]
+        let plans = match (ISA, TR) {
+            (AVX2, false) => avx2::plan(self, &t),
+            (AVX2, true) => avx2::plan_single(self, &t),
+            _ => Vec::new(),
+        };
         let n = self.pos.len();
         let blocks = n.div_ceil(BLOCK);
         for b in 0..blocks {
@@ -501,7 +523,8 @@ impl Job<'_> {
                         va[l] = vel[start + l][a] as f32;
                     }
                 }
-                for (p, vp) in t.vxp.iter_mut().enumerate() {
+                let o = t.vxp;
+                for (p, vp) in t.buf[o..o + np].iter_mut().enumerate() {
                     for l in 0..BLOCK {
                         vp[l] = p as f32 * t.v[0][l];
                     }
@@ -510,13 +533,14 @@ impl Job<'_> {
             #[cfg(target_arch = "x86_64")]
             if ISA == AVX2 && TR {
                 // SAFETY: AVX2 is only instantiated by run_avx2, i.e. with AVX2 and FMA.
-                unsafe { avx2::block_members_transverse(self, &t, &mut acc32, &mut acc32_t) }
+                unsafe { avx2::block_members_transverse(&plans, &t, &mut acc32, &mut acc32_t) }
             } else if ISA == AVX512 {
                 // SAFETY: AVX512 is only instantiated by run_avx512, i.e. with AVX-512F.
                 unsafe { avx512::block_members::<CUR>(self, &t, &mut acc32) }
             } else if ISA == AVX2 {
-                // SAFETY: AVX2 is only instantiated by run_avx2, i.e. with AVX2 and FMA.
-                unsafe { avx2::block_members::<CUR>(self, &t, &mut acc32) }
+                // SAFETY: AVX2 is only instantiated by run_avx2, i.e. with AVX2 and FMA; the
+                // plans are this call's, for these tables and members.
+                unsafe { avx2::block_members::<CUR>(&plans, &t, &mut acc32) }
             } else {
                 block_members::<CUR>(self, &t, &mut acc32)
             }
@@ -554,6 +578,9 @@ impl Job<'_> {
             if ISA == AVX512 {
                 // SAFETY: AVX512 is only instantiated by run_avx512, i.e. with AVX-512F.
                 unsafe { avx512::axis_powers(t, self.np, a, &u, nb) }
+            } else if ISA == AVX2 {
+                // SAFETY: AVX2 is only instantiated by run_avx2, i.e. with AVX2 and FMA.
+                unsafe { avx2::axis_powers(t, self.np, a, &u, nb) }
             } else {
                 axis_powers(t, self.np, a, &u, nb)
             }
@@ -584,15 +611,17 @@ fn axis_powers(t: &mut Tables, np: usize, a: usize, u: &[f64; BLOCK], nb: usize)
         } else if p > 1 {
             (ar, ai) = cmul(&ar, &ai, &c, &s);
         }
-        t.pr[b0 + p] = ar;
+        t.buf[t.pr + b0 + p] = ar;
         if a == 0 {
-            t.pi[p] = ai;
-            let sum = &mut t.sum[p];
+            t.buf[t.pi + p] = ai;
+            let sum = &mut t.buf[t.sum + p];
             for l in 0..BLOCK {
                 sum[l] = ar[l] + ai[l];
             }
         } else {
-            let (sum, diff) = (&mut t.sum[b0 + p], &mut t.diff[b0 - np + p]);
+            // `diff` lies after `sum` in the buffer.
+            let (head, tail) = t.buf.split_at_mut(t.diff);
+            let (sum, diff) = (&mut head[t.sum + b0 + p], &mut tail[b0 - np + p]);
             for l in 0..BLOCK {
                 sum[l] = -(ar[l] + ai[l]);
                 diff[l] = ai[l] - ar[l];
@@ -783,13 +812,13 @@ mod avx512 {
                     let ni = _mm512_fmadd_ps(ar, sv, _mm512_mul_ps(ai, cv));
                     (ar, ai) = (nr, ni);
                 }
-                st(&mut t.pr[b0 + p], c, ar);
+                st(&mut t.buf[t.pr + b0 + p], c, ar);
                 if a == 0 {
-                    st(&mut t.pi[p], c, ai);
-                    st(&mut t.sum[p], c, _mm512_add_ps(ar, ai));
+                    st(&mut t.buf[t.pi + p], c, ai);
+                    st(&mut t.buf[t.sum + p], c, _mm512_add_ps(ar, ai));
                 } else {
-                    st(&mut t.sum[b0 + p], c, neg(_mm512_add_ps(ar, ai)));
-                    st(&mut t.diff[b0 - np + p], c, _mm512_sub_ps(ai, ar));
+                    st(&mut t.buf[t.sum + b0 + p], c, neg(_mm512_add_ps(ar, ai)));
+                    st(&mut t.buf[t.diff + b0 - np + p], c, _mm512_sub_ps(ai, ar));
                 }
             }
         }
@@ -856,9 +885,9 @@ mod avx512 {
                 ji[i] = ld1(&acc[i][3]);
             }
         }
-        let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
+        let (xr, xi, xs) = t.x_factors(g.nx);
         let (yr, ya, yb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
-        let vxp = &t.vxp[g.nx];
+        let vxp = &t.buf[t.vxp + g.nx];
         let ny = _mm512_set1_ps(g.ny as f32);
         for c in 0..CH {
             // T = X^{n_x} Y^{n_y} of this chunk, as super::group_product.
@@ -908,7 +937,7 @@ mod avx512 {
 /// keep their partial sums in registers while the group product streams past.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Acc32, BLOCK, CH, Group, Job, L32, Member, PhaseKernel, Tables, W};
+    use super::{Acc32, BLOCK, CH, Job, L32, Tables, W};
     use std::arch::x86_64::*;
 
     /// Lanes per 256-bit vector of f32.
@@ -939,28 +968,99 @@ mod avx2 {
         unsafe { _mm256_storeu_ps(x.as_mut_ptr().add(h * H), v) }
     }
 
-    /// See [`super::block_members`]: the members of a group in batches of up to [`BATCH`].
+    /// One batch of the member loop: up to [`BATCH`] members of one group, with every table
+    /// they read resolved to an offset (in f32) into [`Tables::buf`] once per call of the
+    /// kernel, not once per block (the lookups, bounds checks and sign branches of the members
+    /// and their group cost as much as the arithmetic when done per block).
+    #[derive(Debug, Clone, Copy)]
+    pub(super) struct Plan {
+        /// Members in the batch (1 … [`BATCH`]).
+        len: usize,
+        /// Index of the batch's first member in the active members (and their partial sums).
+        first: usize,
+        /// Re X^{n_x}, Im X^{n_x}, Re + Im X^{n_x}, then Re Y^{|n_y|} and the two factors of
+        /// [`super::gauss`] for Y^{n_y}, then n_x·v_x.
+        g: [usize; 7],
+        /// n_x and n_y.
+        nx: f32,
+        ny: f32,
+        /// The first member's transverse weight `tb` ([`super::transverse_basis`]).
+        tb: f32,
+        /// Per member: Re Z^{|n_z|} and the two factors of [`super::gauss`] for Z^{n_z}.
+        z: [[usize; 3]; BATCH],
+        /// Per member: n_z.
+        nz: [f32; BATCH],
+    }
+
+    /// The batches of [`block_members`] for `job` on tables laid out as `t`: the runs of
+    /// members that share a group, split into batches of up to [`BATCH`] in order.
+    pub(super) fn plan(job: &Job, t: &Tables) -> Vec<Plan> {
+        plan_batches(job, t, BATCH)
+    }
+
+    /// The batches of [`block_members_transverse`]: one member each.
+    pub(super) fn plan_single(job: &Job, t: &Tables) -> Vec<Plan> {
+        plan_batches(job, t, 1)
+    }
+
+    /// Batches of up to `size` ≤ [`BATCH`] members of one group, in the order of the runs.
+    fn plan_batches(job: &Job, t: &Tables, size: usize) -> Vec<Plan> {
+        let (k, np, on) = (job.k, job.np, job.on);
+        let mut plans = Vec::with_capacity(on.len());
+        for &(gi, m0, m1) in job.runs {
+            let g = k.groups[gi];
+            let y = t.factor_index(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
+            let x = [t.pr + g.nx, t.pi + g.nx, t.sum + g.nx];
+            let gx = [x[0], x[1], x[2], y[0], y[1], y[2], t.vxp + g.nx].map(|i| i * BLOCK);
+            let mut m = m0;
+            while m < m1 {
+                let len = (m1 - m).min(size);
+                let mut p = Plan {
+                    len,
+                    first: m,
+                    g: gx,
+                    nx: g.nx as f32,
+                    ny: g.ny as f32,
+                    tb: k.members[on[m]].tb,
+                    z: [[0; 3]; BATCH],
+                    nz: [0.0; BATCH],
+                };
+                for i in 0..len {
+                    let mem = &k.members[on[m + i]];
+                    let z = t.factor_index(np, 2, mem.nz_abs, mem.nz < 0.0);
+                    p.z[i] = z.map(|i| i * BLOCK);
+                    p.nz[i] = mem.nz;
+                }
+                // Every load of `batch` reads BLOCK f32 from an offset: all inside the buffer.
+                let end = t.buf.len() * BLOCK;
+                let fits = |&o: &usize| o + BLOCK <= end;
+                assert!(p.g.iter().chain(p.z.iter().flatten()).all(fits));
+                plans.push(p);
+                m += len;
+            }
+        }
+        plans
+    }
+
+    /// See [`super::block_members`]: the members of each group in the batches of [`plan`].
     ///
     /// # Safety
-    /// The processor must support AVX2 and FMA.
+    /// The processor must support AVX2 and FMA, and `plans` must come from [`plan`] for tables
+    /// of `t`'s size and for `acc32`'s active members.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn block_members<const CUR: bool>(
-        job: &Job,
+        plans: &[Plan],
         t: &Tables,
         acc32: &mut [Acc32],
     ) {
-        let (k, np, on) = (job.k, job.np, job.on);
-        for &(gi, m0, m1) in job.runs {
-            let g = k.groups[gi];
-            let mut m = m0;
-            while m < m1 {
-                let nb = (m1 - m).min(BATCH);
-                let (on, acc) = (&on[m..m + nb], &mut acc32[m..m + nb]);
-                match nb {
-                    1 => batch::<CUR, 1>(k, t, np, g, on, acc),
-                    _ => batch::<CUR, BATCH>(k, t, np, g, on, acc),
+        for p in plans {
+            let acc = &mut acc32[p.first..p.first + p.len];
+            // SAFETY: the caller's guarantees; `plan` checked every offset.
+            unsafe {
+                match p.len {
+                    1 => batch::<CUR, 1>(p, t, acc),
+                    _ => batch::<CUR, BATCH>(p, t, acc),
                 }
-                m += nb;
             }
         }
     }
@@ -968,103 +1068,204 @@ mod avx2 {
     /// [`block_members`] with velocities and [`super::block_transverse`] in one pass: each
     /// member's phase factor is formed once and feeds ρ, j and both transverse currents (the
     /// portable path forms it twice). One member at a time (its 16 partial sums per half fill
-    /// the registers); the same operations in the same order as the two portable loops.
+    /// the registers), from the batches of one member each of [`plan_single`]; the same
+    /// operations in the same order as the two portable loops.
     ///
     /// # Safety
-    /// The processor must support AVX2 and FMA.
+    /// The processor must support AVX2 and FMA, and `plans` must come from [`plan_single`] for
+    /// tables of `t`'s size and for the active members of `acc32` and `acc32_t`.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn block_members_transverse(
-        job: &Job,
+        plans: &[Plan],
         t: &Tables,
         acc32: &mut [Acc32],
         acc32_t: &mut [Acc32],
     ) {
-        let (k, np, on) = (job.k, job.np, job.on);
         let zero = _mm256_setzero_ps();
         let sign = _mm256_set1_ps(-0.0);
-        for &(gi, m0, m1) in job.runs {
-            let g = k.groups[gi];
-            let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
-            let (yr, ya, yb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
-            let vxp = &t.vxp[g.nx];
-            let ny = _mm256_set1_ps(g.ny as f32);
-            let along_z = g.nx == 0 && g.ny == 0;
-            let (nxf, nyf) = (g.nx as f32, g.ny as f32);
-            let (nxv, nyv) = (_mm256_set1_ps(nxf), _mm256_set1_ps(nyf));
-            let sv = _mm256_set1_ps(nxf * nxf + nyf * nyf);
-            for (mi, (a, at)) in on[m0..m1]
-                .iter()
-                .zip(acc32[m0..m1].iter_mut().zip(acc32_t[m0..m1].iter_mut()))
-            {
-                let m = &k.members[*mi];
-                let (zr, fa, fb) = t.z_factors(np, m);
-                let (nz, tb) = (_mm256_set1_ps(m.nz), _mm256_set1_ps(m.tb));
-                for h in 0..2 {
-                    let [mut r, mut im, mut jr, mut ji] =
-                        std::array::from_fn(|q| ld_half(&a[q], h));
-                    let [mut ar, mut ai, mut br, mut bi] =
-                        std::array::from_fn(|q| ld_half(&at[q], h));
-                    for c in 0..CH {
-                        let o = c * W + h * H;
-                        // As super::group_product.
-                        let k0 = _mm256_mul_ps(ld(yr, o), ld(xs, o));
-                        let tr = _mm256_fmadd_ps(ld(xi, o), ld(ya, o), k0);
-                        let ti = _mm256_fmadd_ps(ld(xr, o), ld(yb, o), k0);
-                        let ts = _mm256_add_ps(tr, ti);
-                        let (vx, vy, vz) = (ld(&t.v[0], o), ld(&t.v[1], o), ld(&t.v[2], o));
-                        let wxy = _mm256_fmadd_ps(ny, vy, ld(vxp, o));
-                        // e₁·v, u and s·v_z as super::block_transverse.
-                        let (w1, u, svz) = if along_z {
-                            (vx, vy, zero)
-                        } else {
-                            let p = _mm256_xor_ps(_mm256_mul_ps(nyv, vx), sign);
-                            (_mm256_fmadd_ps(nxv, vy, p), wxy, _mm256_mul_ps(sv, vz))
-                        };
-                        // As super::gauss, super::add_member and super::block_transverse.
-                        let k1 = _mm256_mul_ps(ld(zr, o), ts);
-                        let er = _mm256_fmadd_ps(ti, ld(fa, o), k1);
-                        let ei = _mm256_fmadd_ps(tr, ld(fb, o), k1);
-                        r = _mm256_add_ps(r, er);
-                        im = _mm256_add_ps(im, ei);
-                        let w = _mm256_fmadd_ps(nz, vz, wxy);
-                        jr = _mm256_fmadd_ps(w, er, jr);
-                        ji = _mm256_fmadd_ps(w, ei, ji);
-                        let w2 = _mm256_fmadd_ps(tb, u, svz);
-                        ar = _mm256_fmadd_ps(w1, er, ar);
-                        ai = _mm256_fmadd_ps(w1, ei, ai);
-                        br = _mm256_fmadd_ps(w2, er, br);
-                        bi = _mm256_fmadd_ps(w2, ei, bi);
+        for p in plans {
+            let (a, at) = (&mut acc32[p.first], &mut acc32_t[p.first]);
+            let [xr, xi, xs, yr, ya, yb, vxp] = p.g;
+            let [zr, fa, fb] = p.z[0];
+            let ny = _mm256_set1_ps(p.ny);
+            let along_z = p.nx == 0.0 && p.ny == 0.0;
+            let (nxv, nyv) = (_mm256_set1_ps(p.nx), ny);
+            let sv = _mm256_set1_ps(p.nx * p.nx + p.ny * p.ny);
+            let (nz, tb) = (_mm256_set1_ps(p.nz[0]), _mm256_set1_ps(p.tb));
+            for h in 0..2 {
+                let [mut r, mut im, mut jr, mut ji] = std::array::from_fn(|q| ld_half(&a[q], h));
+                let [mut ar, mut ai, mut br, mut bi] = std::array::from_fn(|q| ld_half(&at[q], h));
+                for c in 0..CH {
+                    let o = c * W + h * H;
+                    // SAFETY (all `ldt`): o + 8 ≤ BLOCK, and `plan_single` checked offset + BLOCK.
+                    // As super::group_product.
+                    let (tr, ti, vxp) = unsafe {
+                        let k0 = _mm256_mul_ps(ldt(t, yr + o), ldt(t, xs + o));
+                        let tr = _mm256_fmadd_ps(ldt(t, xi + o), ldt(t, ya + o), k0);
+                        let ti = _mm256_fmadd_ps(ldt(t, xr + o), ldt(t, yb + o), k0);
+                        (tr, ti, ldt(t, vxp + o))
+                    };
+                    let ts = _mm256_add_ps(tr, ti);
+                    let (vx, vy, vz) = (ld(&t.v[0], o), ld(&t.v[1], o), ld(&t.v[2], o));
+                    let wxy = _mm256_fmadd_ps(ny, vy, vxp);
+                    // e₁·v, u and s·v_z as super::block_transverse.
+                    let (w1, u, svz) = if along_z {
+                        (vx, vy, zero)
+                    } else {
+                        let p = _mm256_xor_ps(_mm256_mul_ps(nyv, vx), sign);
+                        (_mm256_fmadd_ps(nxv, vy, p), wxy, _mm256_mul_ps(sv, vz))
+                    };
+                    // As super::gauss, super::add_member and super::block_transverse.
+                    // SAFETY: as above.
+                    let (er, ei) = unsafe {
+                        let k1 = _mm256_mul_ps(ldt(t, zr + o), ts);
+                        (
+                            _mm256_fmadd_ps(ti, ldt(t, fa + o), k1),
+                            _mm256_fmadd_ps(tr, ldt(t, fb + o), k1),
+                        )
+                    };
+                    r = _mm256_add_ps(r, er);
+                    im = _mm256_add_ps(im, ei);
+                    let w = _mm256_fmadd_ps(nz, vz, wxy);
+                    jr = _mm256_fmadd_ps(w, er, jr);
+                    ji = _mm256_fmadd_ps(w, ei, ji);
+                    let w2 = _mm256_fmadd_ps(tb, u, svz);
+                    ar = _mm256_fmadd_ps(w1, er, ar);
+                    ai = _mm256_fmadd_ps(w1, ei, ai);
+                    br = _mm256_fmadd_ps(w2, er, br);
+                    bi = _mm256_fmadd_ps(w2, ei, bi);
+                }
+                for (q, v) in [r, im, jr, ji].into_iter().enumerate() {
+                    st_half(&mut a[q], h, v);
+                }
+                for (q, v) in [ar, ai, br, bi].into_iter().enumerate() {
+                    st_half(&mut at[q], h, v);
+                }
+            }
+        }
+    }
+
+    /// [`super::axis_powers`] in 256-bit vectors, lane for lane the same IEEE-754 operations
+    /// (the sine and cosine of [`super::sincos_turns`], then the powers by the recurrence of
+    /// [`super::cmul`]), so the tables are bit-identical; eight lanes at a time, with their
+    /// powers in registers (the portable loops copy every power through memory).
+    ///
+    /// # Safety
+    /// The processor must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn axis_powers(
+        t: &mut Tables,
+        np: usize,
+        a: usize,
+        u: &[f64; BLOCK],
+        nb: usize,
+    ) {
+        let b0 = a * np;
+        let sign = _mm256_set1_ps(-0.0);
+        let neg = |x: __m256| _mm256_xor_ps(x, sign);
+        let eq = |q: __m256, v: f32| _mm256_cmp_ps::<_CMP_EQ_OQ>(q, _mm256_set1_ps(v));
+        // X, and X^0 = 1, per chunk of 8 lanes.
+        let mut cs8 = [_mm256_setzero_ps(); BLOCK / H];
+        let (mut sn8, mut one8) = (cs8, cs8);
+        for k in 0..BLOCK / H {
+            // Turns u = x/L → angle t = 2π r, r = u − j/4 with j = round(4u), quadrant q = j mod 4.
+            let half = |i: usize| {
+                // SAFETY: `u` holds BLOCK f64 and i + 4 ≤ BLOCK.
+                let u = unsafe { _mm256_loadu_pd(u.as_ptr().add(i)) };
+                let j = _mm256_round_pd::<0x08>(_mm256_mul_pd(_mm256_set1_pd(4.0), u));
+                let r = _mm256_fnmadd_pd(_mm256_set1_pd(0.25), j, u);
+                let fl = _mm256_round_pd::<0x09>(_mm256_mul_pd(_mm256_set1_pd(0.25), j));
+                let q = _mm256_fnmadd_pd(_mm256_set1_pd(4.0), fl, j);
+                let t = _mm256_cvtpd_ps(_mm256_mul_pd(r, _mm256_set1_pd(2.0 * super::PI)));
+                (t, _mm256_cvtpd_ps(q))
+            };
+            let ((t0, q0), (t1, q1)) = (half(k * H), half(k * H + 4));
+            let th = _mm256_set_m128(t1, t0);
+            let q = _mm256_set_m128(q1, q0);
+            let z = _mm256_mul_ps(th, th);
+            let mut ps = _mm256_set1_ps(super::SIN[4]);
+            for &c in super::SIN[..4].iter().rev() {
+                ps = _mm256_fmadd_ps(ps, z, _mm256_set1_ps(c));
+            }
+            let sn = _mm256_fmadd_ps(_mm256_mul_ps(th, z), ps, th);
+            let mut pc = _mm256_set1_ps(super::COS[5]);
+            for &c in super::COS[..5].iter().rev() {
+                pc = _mm256_fmadd_ps(pc, z, _mm256_set1_ps(c));
+            }
+            let cs = _mm256_fmadd_ps(z, pc, _mm256_set1_ps(1.0));
+            let swap = _mm256_or_ps(eq(q, 1.0), eq(q, 3.0));
+            let negc = _mm256_or_ps(eq(q, 1.0), eq(q, 2.0));
+            let negs = _mm256_cmp_ps::<_CMP_GE_OQ>(q, _mm256_set1_ps(2.0));
+            let av = _mm256_blendv_ps(cs, sn, swap);
+            let bv = _mm256_blendv_ps(sn, cs, swap);
+            let cv = _mm256_blendv_ps(av, neg(av), negc);
+            let sv = _mm256_blendv_ps(bv, neg(bv), negs);
+            // Lanes at or beyond nb are padding: X = 0 and X^0 = 0.
+            let lane: [f32; H] = std::array::from_fn(|l| (k * H + l) as f32);
+            // SAFETY: `lane` holds H = 8 f32.
+            let lane = unsafe { _mm256_loadu_ps(lane.as_ptr()) };
+            let valid = _mm256_cmp_ps::<_CMP_LT_OQ>(lane, _mm256_set1_ps(nb as f32));
+            cs8[k] = _mm256_and_ps(valid, cv);
+            sn8[k] = _mm256_and_ps(valid, sv);
+            one8[k] = _mm256_and_ps(valid, _mm256_set1_ps(1.0));
+        }
+        // The recurrence is a chain of dependent products per chunk: run G chunks side by side.
+        const G: usize = 2;
+        let st = |buf: &mut [L32], i: usize, o: usize, v: __m256| {
+            // SAFETY: o + 8 ≤ BLOCK lanes of table i.
+            unsafe { _mm256_storeu_ps(buf[i].as_mut_ptr().add(o), v) }
+        };
+        for k0 in (0..BLOCK / H).step_by(G) {
+            let (mut ar, mut ai): ([__m256; G], [__m256; G]) = (
+                std::array::from_fn(|g| one8[k0 + g]),
+                [_mm256_setzero_ps(); G],
+            );
+            for p in 0..np {
+                for g in 0..G {
+                    let (cv, sv) = (cs8[k0 + g], sn8[k0 + g]);
+                    if p == 1 {
+                        (ar[g], ai[g]) = (cv, sv);
+                    } else if p > 1 {
+                        let nr = _mm256_fmsub_ps(ar[g], cv, _mm256_mul_ps(ai[g], sv));
+                        let ni = _mm256_fmadd_ps(ar[g], sv, _mm256_mul_ps(ai[g], cv));
+                        (ar[g], ai[g]) = (nr, ni);
                     }
-                    for (q, v) in [r, im, jr, ji].into_iter().enumerate() {
-                        st_half(&mut a[q], h, v);
-                    }
-                    for (q, v) in [ar, ai, br, bi].into_iter().enumerate() {
-                        st_half(&mut at[q], h, v);
+                    let (o, ar, ai) = ((k0 + g) * H, ar[g], ai[g]);
+                    st(&mut t.buf, t.pr + b0 + p, o, ar);
+                    if a == 0 {
+                        st(&mut t.buf, t.pi + p, o, ai);
+                        st(&mut t.buf, t.sum + p, o, _mm256_add_ps(ar, ai));
+                    } else {
+                        st(&mut t.buf, t.sum + b0 + p, o, neg(_mm256_add_ps(ar, ai)));
+                        st(&mut t.buf, t.diff + b0 - np + p, o, _mm256_sub_ps(ai, ar));
                     }
                 }
             }
         }
     }
 
-    /// M members of group `g` over one block: for each half h of the accumulator lanes, the
-    /// block's chunks 16 c + 8 h, c = 0 … CH − 1, in order (as the portable loop adds them).
+    /// The 8 f32 at offset `o` of the tables.
+    ///
+    /// # Safety
+    /// `o + 8` ≤ the length of `t.buf` in f32 (checked by [`plan`] for the offsets it makes).
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    fn batch<const CUR: bool, const M: usize>(
-        k: &PhaseKernel,
-        t: &Tables,
-        np: usize,
-        g: Group,
-        on: &[usize],
-        acc: &mut [Acc32],
-    ) {
-        let mem: [&Member; M] = std::array::from_fn(|i| &k.members[on[i]]);
-        let fac: [(&L32, &L32, &L32); M] = std::array::from_fn(|i| t.z_factors(np, mem[i]));
-        let nz: [__m256; M] = std::array::from_fn(|i| _mm256_set1_ps(mem[i].nz));
-        let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
-        let (yr, ya, yb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
-        let vxp = &t.vxp[g.nx];
-        let ny = _mm256_set1_ps(g.ny as f32);
+    unsafe fn ldt(t: &Tables, o: usize) -> __m256 {
+        // SAFETY: the caller's guarantee.
+        unsafe { _mm256_loadu_ps((t.buf.as_ptr() as *const f32).add(o)) }
+    }
+
+    /// The M members of batch `p` over one block: for each half h of the accumulator lanes,
+    /// the block's chunks 16 c + 8 h, c = 0 … CH − 1, in order (as the portable loop adds them).
+    ///
+    /// # Safety
+    /// The processor must support AVX2 and FMA; `p` from [`plan`] for tables of `t`'s size.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn batch<const CUR: bool, const M: usize>(p: &Plan, t: &Tables, acc: &mut [Acc32]) {
+        let nz: [__m256; M] = std::array::from_fn(|i| _mm256_set1_ps(p.nz[i]));
+        let ny = _mm256_set1_ps(p.ny);
+        let [xr, xi, xs, yr, ya, yb, vxp] = p.g;
         let zero = _mm256_setzero_ps();
         for h in 0..2 {
             let (mut r, mut im, mut jr, mut ji) = ([zero; M], [zero; M], [zero; M], [zero; M]);
@@ -1078,25 +1279,32 @@ mod avx2 {
             }
             for c in 0..CH {
                 let o = c * W + h * H;
+                // SAFETY (all `ldt`): o + 8 ≤ BLOCK, and `plan` checked offset + BLOCK.
                 // T = X^{n_x} Y^{n_y} of this chunk, as super::group_product.
-                let k0 = _mm256_mul_ps(ld(yr, o), ld(xs, o));
-                let tr = _mm256_fmadd_ps(ld(xi, o), ld(ya, o), k0);
-                let ti = _mm256_fmadd_ps(ld(xr, o), ld(yb, o), k0);
-                let ts = _mm256_add_ps(tr, ti);
+                let (tr, ti, ts) = unsafe {
+                    let k0 = _mm256_mul_ps(ldt(t, yr + o), ldt(t, xs + o));
+                    let tr = _mm256_fmadd_ps(ldt(t, xi + o), ldt(t, ya + o), k0);
+                    let ti = _mm256_fmadd_ps(ldt(t, xr + o), ldt(t, yb + o), k0);
+                    (tr, ti, _mm256_add_ps(tr, ti))
+                };
                 let (wxy, vz) = if CUR {
-                    (
-                        _mm256_fmadd_ps(ny, ld(&t.v[1], o), ld(vxp, o)),
-                        ld(&t.v[2], o),
-                    )
+                    // SAFETY: as above.
+                    let vx = unsafe { ldt(t, vxp + o) };
+                    (_mm256_fmadd_ps(ny, ld(&t.v[1], o), vx), ld(&t.v[2], o))
                 } else {
                     (zero, zero)
                 };
                 for i in 0..M {
                     // As super::gauss and super::add_member.
-                    let (zr, fa, fb) = fac[i];
-                    let k1 = _mm256_mul_ps(ld(zr, o), ts);
-                    let er = _mm256_fmadd_ps(ti, ld(fa, o), k1);
-                    let ei = _mm256_fmadd_ps(tr, ld(fb, o), k1);
+                    let [zr, fa, fb] = p.z[i];
+                    // SAFETY: as above.
+                    let (er, ei) = unsafe {
+                        let k1 = _mm256_mul_ps(ldt(t, zr + o), ts);
+                        (
+                            _mm256_fmadd_ps(ti, ldt(t, fa + o), k1),
+                            _mm256_fmadd_ps(tr, ldt(t, fb + o), k1),
+                        )
+                    };
                     r[i] = _mm256_add_ps(r[i], er);
                     im[i] = _mm256_add_ps(im[i], ei);
                     if CUR {
@@ -1122,7 +1330,7 @@ mod avx2 {
 /// projection n_x v_x + n_y v_y.
 #[inline(always)]
 fn group_product<const CUR: bool>(t: &Tables, np: usize, g: Group) -> (L32, L32, L32, L32) {
-    let (xr, xi, xs) = (&t.pr[g.nx], &t.pi[g.nx], &t.sum[g.nx]);
+    let (xr, xi, xs) = t.x_factors(g.nx);
     let (yr, fa, fb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
     let (tr, ti) = gauss(xr, xi, xs, yr, fa, fb);
     let (mut ts, mut w) = (ZERO32, ZERO32);
@@ -1131,7 +1339,7 @@ fn group_product<const CUR: bool>(t: &Tables, np: usize, g: Group) -> (L32, L32,
     }
     if CUR {
         let ny = g.ny as f32;
-        let vxp = &t.vxp[g.nx];
+        let vxp = &t.buf[t.vxp + g.nx];
         for l in 0..BLOCK {
             w[l] = ny.mul_add(t.v[1][l], vxp[l]);
         }
@@ -1518,9 +1726,24 @@ mod tests {
     fn every_instruction_set_gives_the_same_bits() {
         let l = 11.0;
         let (pos, vel) = state(1000, l);
+        // 40 vectors of distinct (n_x, n_y), and more members for 13 of these groups (4 of them
+        // with three): groups of one, two and three members, an odd number of single batches.
+        let base = |i: i32| [i % 5, (i * 7) % 9 - 4, (i * 3) % 11 - 5];
         let set: Vec<[i32; 3]> = (0..40)
-            .map(|i: i32| [i % 5, (i * 7) % 9 - 4, (i * 3) % 11 - 5])
+            .map(base)
+            .chain((0..13).map(|i| {
+                let [x, y, z] = base(i);
+                [x, y, z + 11]
+            }))
+            .chain((0..4).map(|i| {
+                let [x, y, z] = base(i);
+                [x, y, z - 11]
+            }))
             .collect();
+        let mut groups: Vec<[i32; 2]> = set.iter().map(|n| [n[0], n[1]]).collect();
+        groups.sort();
+        groups.dedup();
+        assert_eq!((set.len(), groups.len()), (57, 40));
         let paths = SimdPath::available();
         let sums = |p: SimdPath| {
             let k = PhaseKernel::new(std::slice::from_ref(&set)).with_path(p);
