@@ -1209,38 +1209,74 @@ mod avx2 {
             sn8[k] = _mm256_and_ps(valid, sv);
             one8[k] = _mm256_and_ps(valid, _mm256_set1_ps(1.0));
         }
-        // The recurrence is a chain of dependent products per chunk: run G chunks side by side.
-        const G: usize = 2;
-        let st = |buf: &mut [L32], i: usize, o: usize, v: __m256| {
-            // SAFETY: o + 8 ≤ BLOCK lanes of table i.
-            unsafe { _mm256_storeu_ps(buf[i].as_mut_ptr().add(o), v) }
+        // The recurrence is a chain of dependent products per chunk: four chunks side by side,
+        // each power stored with its sum and difference tables as it is made.
+        let (tp, ts, td) = if a == 0 {
+            (t.pi, t.sum, 0)
+        } else {
+            (0, t.sum + b0, t.diff + b0 - np)
         };
-        for k0 in (0..BLOCK / H).step_by(G) {
-            let (mut ar, mut ai): ([__m256; G], [__m256; G]) = (
-                std::array::from_fn(|g| one8[k0 + g]),
-                [_mm256_setzero_ps(); G],
+        let at = [t.pr + b0, tp, ts, td];
+        let buf = t.buf.as_mut_slice();
+        const G: usize = 4;
+        for k in (0..BLOCK / H).step_by(G) {
+            let zero = _mm256_setzero_ps();
+            for g in 0..G {
+                store_power(buf, at, a == 0, 0, (k + g) * H, one8[k + g], zero);
+            }
+            if np < 2 {
+                continue;
+            }
+            let (mut r, mut i): ([__m256; G], [__m256; G]) = (
+                std::array::from_fn(|g| cs8[k + g]),
+                std::array::from_fn(|g| sn8[k + g]),
             );
-            for p in 0..np {
+            for g in 0..G {
+                store_power(buf, at, a == 0, 1, (k + g) * H, r[g], i[g]);
+            }
+            for p in 2..np {
                 for g in 0..G {
-                    let (cv, sv) = (cs8[k0 + g], sn8[k0 + g]);
-                    if p == 1 {
-                        (ar[g], ai[g]) = (cv, sv);
-                    } else if p > 1 {
-                        let nr = _mm256_fmsub_ps(ar[g], cv, _mm256_mul_ps(ai[g], sv));
-                        let ni = _mm256_fmadd_ps(ar[g], sv, _mm256_mul_ps(ai[g], cv));
-                        (ar[g], ai[g]) = (nr, ni);
-                    }
-                    let (o, ar, ai) = ((k0 + g) * H, ar[g], ai[g]);
-                    st(&mut t.buf, t.pr + b0 + p, o, ar);
-                    if a == 0 {
-                        st(&mut t.buf, t.pi + p, o, ai);
-                        st(&mut t.buf, t.sum + p, o, _mm256_add_ps(ar, ai));
-                    } else {
-                        st(&mut t.buf, t.sum + b0 + p, o, neg(_mm256_add_ps(ar, ai)));
-                        st(&mut t.buf, t.diff + b0 - np + p, o, _mm256_sub_ps(ai, ar));
-                    }
+                    let (c, s) = (cs8[k + g], sn8[k + g]);
+                    let nr = _mm256_fmsub_ps(r[g], c, _mm256_mul_ps(i[g], s));
+                    let ni = _mm256_fmadd_ps(r[g], s, _mm256_mul_ps(i[g], c));
+                    (r[g], i[g]) = (nr, ni);
+                }
+                for g in 0..G {
+                    store_power(buf, at, a == 0, p, (k + g) * H, r[g], i[g]);
                 }
             }
+        }
+    }
+
+    /// Stores the power p of lanes o … o + 7 (Re `ar`, Im `ai`) of an axis whose tables start
+    /// at `at` = [Re, Im, sum, difference] in `buf`: Re, Im and Re + Im for X (`x`), Re,
+    /// −(Re + Im) and Im − Re for Y and Z ([`Tables`]).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn store_power(
+        buf: &mut [L32],
+        at: [usize; 4],
+        x: bool,
+        p: usize,
+        o: usize,
+        ar: __m256,
+        ai: __m256,
+    ) {
+        let mut st = |i: usize, v: __m256| {
+            let lanes: &mut [f32; BLOCK] = &mut buf[i];
+            let lanes: &mut [f32; H] = (&mut lanes[o..o + H]).try_into().expect("8 lanes");
+            // SAFETY: `lanes` holds 8 f32.
+            unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), v) }
+        };
+        st(at[0] + p, ar);
+        if x {
+            st(at[1] + p, ai);
+            st(at[2] + p, _mm256_add_ps(ar, ai));
+        } else {
+            let sign = _mm256_set1_ps(-0.0);
+            st(at[2] + p, _mm256_xor_ps(_mm256_add_ps(ar, ai), sign));
+            st(at[3] + p, _mm256_sub_ps(ai, ar));
         }
     }
 
