@@ -1762,8 +1762,9 @@ mod tests {
     fn every_instruction_set_gives_the_same_bits() {
         let l = 11.0;
         let (pos, vel) = state(1000, l);
-        // 40 vectors of distinct (n_x, n_y), and more members for 13 of these groups (4 of them
-        // with three): groups of one, two and three members, an odd number of single batches.
+        // 40 vectors of distinct (n_x, n_y), and more members for 13 of these groups: groups of
+        // one, two, three, four, five and seven members (batches of every length on every path,
+        // an odd number of single batches).
         let base = |i: i32| [i % 5, (i * 7) % 9 - 4, (i * 3) % 11 - 5];
         let set: Vec<[i32; 3]> = (0..40)
             .map(base)
@@ -1775,11 +1776,26 @@ mod tests {
                 let [x, y, z] = base(i);
                 [x, y, z - 11]
             }))
+            .chain(
+                [
+                    (0, 22),
+                    (1, 22),
+                    (2, 22),
+                    (0, -22),
+                    (1, -22),
+                    (0, 33),
+                    (0, -33),
+                ]
+                .map(|(i, dz)| {
+                    let [x, y, z] = base(i);
+                    [x, y, z + dz]
+                }),
+            )
             .collect();
         let mut groups: Vec<[i32; 2]> = set.iter().map(|n| [n[0], n[1]]).collect();
         groups.sort();
         groups.dedup();
-        assert_eq!((set.len(), groups.len()), (57, 40));
+        assert_eq!((set.len(), groups.len()), (64, 40));
         let paths = SimdPath::available();
         let sums = |p: SimdPath| {
             let k = PhaseKernel::new(std::slice::from_ref(&set)).with_path(p);

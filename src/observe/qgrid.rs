@@ -16,10 +16,16 @@
 //! Of each pair ±q only one member is kept (the one whose first non-zero component is positive):
 //! ρ_−q = ρ_q* for real positions, so the other member carries no new information; the
 //! multiplicity reported (`n_vectors`) counts these canonical members (half the vectors of the
-//! shell). A shell with more than `cap` vectors keeps a deterministic, evenly spread subset: the
-//! vectors are sorted by (|n|², n_x, n_y, n_z) and the k-th of `cap` kept vectors is entry
-//! ⌊k·M/cap⌋ of the M in the shell, so the subset spans the whole radial width of a bin and does
-//! not depend on anything but (L, q_target, options).
+//! shell). A shell with more than `cap` vectors keeps a deterministic, evenly spread subset of
+//! whole runs of equal (n_x, n_y): the M vectors sorted by (n_x, n_y, n_z) fall into R runs (a
+//! ±n_z mirror pair, or all the n_z of one (n_x, n_y) in a bin), and the subset is the k-th of K
+//! runs, run ⌊k·R/K⌋, for the smallest K that holds `cap` vectors, the last run cut to leave
+//! exactly `cap`. It spreads over the directions of the shell and, through the n_z within each run,
+//! over the radial width of a bin, and it depends on nothing but (L, q_target, options). The
+//! vectors of one run share the phase-sum kernel's factor X^{n_x} Y^{n_y} ([`super::phase`]), so
+//! each costs about half of a vector alone in its run; distinct vectors of a shell are
+//! uncorrelated at equal times whether or not they share (n_x, n_y) (⟨ρ_q ρ_q'*⟩ = 0 for
+//! q ≠ q' in a homogeneous fluid), so the subset's statistics are those of any other.
 //!
 //! Requests that select exactly the same vectors (`--q 1,1`, or two q nearest to the same pure
 //! shell) are merged: the first is kept and the others are listed in [`QGrid::merged`], which the
@@ -196,6 +202,50 @@ fn nearest_pure_shell(q: f64, k: f64) -> u32 {
     }
 }
 
+/// The `cap` < M kept vectors of a shell's M (module docs): the vectors sorted by
+/// (n_x, n_y, n_z) and cut into their R runs of equal (n_x, n_y) (the ±n_z mirrors and the
+/// other n_z of a bin); of these, K runs evenly spaced, runs s + ⌊k·R/K⌋ (mod R), k < K, for
+/// the smallest K ≥ ⌊cap·R/M⌋ at which the offset s = 0 holds at least `cap` vectors; the last
+/// run cut so that exactly `cap` remain; and of the offsets s < R whose runs hold `cap`, the one
+/// whose mean |n| lies nearest to the mean |n| of all M (the first on a tie), so that the subset's
+/// mean |q| stays at the bin's.
+fn grouped_subset(mut v: Vec<[i32; 3]>, cap: usize) -> Vec<[i32; 3]> {
+    let m = v.len();
+    v.sort_unstable_by_key(|n| (n[0], n[1], n[2]));
+    let mut starts: Vec<usize> = (0..m)
+        .filter(|&i| i == 0 || v[i][..2] != v[i - 1][..2])
+        .collect();
+    let r = starts.len();
+    starts.push(m);
+    let norm = |n: &[i32; 3]| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) as f64).sqrt();
+    let runs = |k: usize, s: usize| (0..k).map(move |j| (s + j * r / k) % r);
+    let size = |j: usize| starts[j + 1] - starts[j];
+    let k = ((cap * r / m).max(1)..=r)
+        .find(|&k| runs(k, 0).map(size).sum::<usize>() >= cap)
+        .expect("all R runs hold M > cap vectors");
+    let subset = |s: usize| -> Vec<[i32; 3]> {
+        let mut kept: Vec<[i32; 3]> = runs(k, s)
+            .flat_map(|j| v[starts[j]..starts[j + 1]].iter().copied())
+            .take(cap)
+            .collect();
+        kept.sort_unstable_by_key(|n| (n[0], n[1], n[2]));
+        kept
+    };
+    let target = v.iter().map(norm).sum::<f64>() / m as f64;
+    let mut best = (f64::INFINITY, 0);
+    for s in 0..r {
+        if runs(k, s).map(size).sum::<usize>() < cap {
+            continue;
+        }
+        let kept = subset(s);
+        let dev = (kept.iter().map(norm).sum::<f64>() / cap as f64 - target).abs();
+        if dev < best.0 {
+            best = (dev, s);
+        }
+    }
+    subset(best.1)
+}
+
 impl QGrid {
     /// Build the shells (module docs). Errors: q ≤ 0 or not finite, Δq ≤ 0, pure_q_max < 0,
     /// cap = 0, and a bin without any lattice vector (for a pure shell: no shell within the bin).
@@ -248,11 +298,7 @@ impl QGrid {
                 return Err(empty);
             }
             let m = v.len();
-            let kept: Vec<[i32; 3]> = if m > cap {
-                (0..cap).map(|j| v[j * m / cap]).collect()
-            } else {
-                v
-            };
+            let kept: Vec<[i32; 3]> = if m > cap { grouped_subset(v, cap) } else { v };
             if let Some(first) = shells.iter().find(|s| s.n == kept) {
                 merged.push((q, first.q_target));
                 continue;
@@ -375,6 +421,69 @@ mod tests {
         assert_eq!(a.shells[0].n_vectors(), 10);
         assert!(a.shells[0].n_available > 100);
         assert!((a.shells[0].q_mean - 3.0).abs() < 0.5 * k);
+    }
+
+    /// The capped subset (module docs): exactly `cap` distinct canonical vectors of the bin, in
+    /// few runs of equal (n_x, n_y) (the kernel's shared factor), spread over the directions,
+    /// and with the bin's mean |q|.
+    #[test]
+    fn capped_subset_is_grouped_spread_and_keeps_the_mean_q() {
+        let mut worst = 0.0f64;
+        for (l, q, cap) in [
+            (47.1, 1.2, 48),
+            (47.1, 3.0, 48),
+            (47.1, 2.0, 12),
+            (47.1, 6.8, 12),
+            (74.3, 4.0, 12),
+            (18.7, 2.5, 48),
+            (37.4, 1.5, 7),
+        ] {
+            let k = 2.0 * PI / l;
+            let full = QGrid::new(l, &[q], &ShellOptions::bins(None, usize::MAX)).unwrap();
+            let g = QGrid::new(l, &[q], &ShellOptions::bins(None, cap)).unwrap();
+            let (all, kept) = (&full.shells[0], &g.shells[0]);
+            assert!(
+                all.n_vectors() > cap,
+                "L = {l}, q = {q}: the bin must exceed the cap"
+            );
+            assert_eq!(kept.n_vectors(), cap);
+            assert_eq!(kept.n_available, all.n_vectors());
+            let mut uniq = kept.n.clone();
+            uniq.sort();
+            uniq.dedup();
+            assert_eq!(uniq.len(), cap);
+            assert!(kept.n.iter().all(|n| all.n.contains(n) && canonical(*n)));
+            // Runs of equal (n_x, n_y): at most ⌈cap/2⌉ + 1 (mirror pairs ±n_z, the last run
+            // possibly cut), so that most vectors share their factor with another.
+            let mut xy: Vec<[i32; 2]> = kept.n.iter().map(|n| [n[0], n[1]]).collect();
+            xy.dedup();
+            assert!(
+                xy.len() <= cap.div_ceil(2) + 1,
+                "L = {l}, q = {q}: {} runs",
+                xy.len()
+            );
+            // Directions: the first components take both signs of n_y and span n_x.
+            let nx: Vec<i32> = kept.n.iter().map(|n| n[0]).collect();
+            let span = nx.iter().max().unwrap() - nx.iter().min().unwrap();
+            assert!(
+                cap < 12 || span as f64 >= 0.5 * q / k,
+                "L = {l}, q = {q}: n_x spans only {span}"
+            );
+            // (A cap of a few vectors takes one or two whole runs: then only their n_z vary.)
+            assert!(
+                cap < 12 || kept.n.iter().any(|n| n[1] > 0) && kept.n.iter().any(|n| n[1] < 0),
+                "L = {l}, q = {q}: n_y of one sign: {:?}",
+                kept.n
+            );
+            // The mean |q| of the subset against the bin's, in units of the bin width k.
+            let dev = (kept.q_mean - all.q_mean).abs() / k;
+            worst = worst.max(dev);
+            assert!(
+                dev < 0.02,
+                "L = {l}, q = {q}: mean |q| off by {dev} bin widths"
+            );
+        }
+        eprintln!("largest mean-|q| deviation: {worst:.2e} bin widths");
     }
 
     #[test]
