@@ -7,9 +7,13 @@
 //! multiplication (negative powers are complex conjugates, taken in the product's formula).
 //! The vectors of all shells are merged and grouped by (n_x, n_y): T = X^{n_x} Y^{n_y} and the
 //! partial projection n_x v_x + n_y v_y are formed once per group, and each member then costs
-//! one complex product T·Z^{n_z} by three multiplications ([`gauss`]), two additions for ρ,
-//! and three fused multiply–adds for n·v and j. j_q is accumulated with the unnormalised n·v
-//! and scaled by 1/|n| once per sample.
+//! one complex product T·Z^{n_z} from the two tables Re Z^{|n_z|} and ±Im Z^{|n_z|} ([`zmul`]:
+//! two multiplications and two fused multiply–adds), two additions for ρ, and three fused
+//! multiply–adds for n·v and j. The members n_z = ±m of a group (mirror pairs, adjacent in
+//! the kernel's order) share Re Z^m and the two products with it, so a pair loads two tables
+//! where two members alone load four; the AVX2 path uses that (the loads, not the arithmetic,
+//! limit its member loop), and every path gives the same bits whether or not it does. j_q is
+//! accumulated with the unnormalised n·v and scaled by 1/|n| once per sample.
 //!
 //! **Precision.** The phase factors and the sums within [`FLUSH`] blocks are single precision
 //! (f32); positions are reduced to the unit cell in double precision first, and the partial sums
@@ -125,7 +129,8 @@ struct Member {
 pub struct PhaseKernel {
     /// Distinct (n_x, n_y) over all sets, sorted.
     groups: Vec<Group>,
-    /// All vectors, sorted by (group, n_z).
+    /// All vectors, sorted by (group, |n_z|, set, n_z): the mirror pairs n_z = −m, +m of a set
+    /// are adjacent.
     members: Vec<Member>,
     /// Largest |n| component per set (recurrence depth).
     set_nmax: Vec<usize>,
@@ -153,7 +158,7 @@ impl PhaseKernel {
             out += set.len();
             set_nmax.push(nmax);
         }
-        all.sort_by_key(|&(n, s, o)| (n[0], n[1], n[2], s, o));
+        all.sort_by_key(|&(n, s, o)| (n[0], n[1], n[2].abs(), s, n[2], o));
         let mut groups: Vec<Group> = Vec::new();
         let mut members = Vec::with_capacity(all.len());
         for (n, set, out) in all {
@@ -409,10 +414,11 @@ struct Tables {
     pr: usize,
     /// Offset of Im X^p, at pi + p.
     pi: usize,
-    /// Offset of the sums for the three-multiplication products ([`gauss`]), at
-    /// sum + a * np + p: Re X^p + Im X^p (a = 0) and −(Re + Im) of Y^p, Z^p (a = 1, 2).
+    /// Offset of the sums for the three-multiplication products ([`gauss`]) of the group
+    /// products, at sum + a * np + p: Re X^p + Im X^p (a = 0) and −(Re + Im) Y^p (a = 1); and
+    /// Im Z^p (a = 2), for the members' products ([`zmul`]).
     sum: usize,
-    /// Offset of Im − Re of Y^p, Z^p, at diff + (a − 1) * np + p.
+    /// Offset of Im − Re of Y^p (a = 1) and of −Im Z^p (a = 2), at diff + (a − 1) * np + p.
     diff: usize,
     /// Offset of p·v_x per particle, p < np (with `CUR`), at vxp + p.
     vxp: usize,
@@ -433,14 +439,26 @@ impl Tables {
         }
     }
 
-    /// The indices in `buf` of the factors of a product A·B^n by [`gauss`] for axis `a` (1 or
-    /// 2) and the signed power `n`: Re B^{|n|} and the two tables that make it A·B^{|n|}
-    /// (n ≥ 0) or A·conj(B^{|n|}).
+    /// The indices in `buf` of the factors of a product A·B^n by [`gauss`] for axis `a` = 1 (Y,
+    /// the group products) and the signed power `n`: Re B^{|n|} and the two tables that make it
+    /// A·B^{|n|} (n ≥ 0) or A·conj(B^{|n|}).
     #[inline(always)]
     fn factor_index(&self, np: usize, a: usize, n_abs: usize, negative: bool) -> [usize; 3] {
         let r = self.pr + a * np + n_abs;
         let (s, d) = (self.sum + a * np + n_abs, self.diff + (a - 1) * np + n_abs);
         if negative { [r, d, s] } else { [r, s, d] }
+    }
+
+    /// The indices in `buf` of Re Z^{|n|} and of Im Z^{|n|} (n ≥ 0) or −Im Z^{|n|} (n < 0): the
+    /// factors of T·Z^n by [`zmul`].
+    #[inline(always)]
+    fn z_index(&self, np: usize, n_abs: usize, negative: bool) -> [usize; 2] {
+        let r = self.pr + 2 * np + n_abs;
+        if negative {
+            [r, self.diff + np + n_abs]
+        } else {
+            [r, self.sum + 2 * np + n_abs]
+        }
     }
 
     /// The factors of [`Tables::factor_index`] themselves.
@@ -623,8 +641,13 @@ fn axis_powers(t: &mut Tables, np: usize, a: usize, u: &[f64; BLOCK], nb: usize)
             let (head, tail) = t.buf.split_at_mut(t.diff);
             let (sum, diff) = (&mut head[t.sum + b0 + p], &mut tail[b0 - np + p]);
             for l in 0..BLOCK {
-                sum[l] = -(ar[l] + ai[l]);
-                diff[l] = ai[l] - ar[l];
+                if a == 1 {
+                    sum[l] = -(ar[l] + ai[l]);
+                    diff[l] = ai[l] - ar[l];
+                } else {
+                    sum[l] = ai[l];
+                    diff[l] = -ai[l];
+                }
             }
         }
     }
@@ -638,11 +661,11 @@ fn block_members<const CUR: bool>(job: &Job, t: &Tables, acc32: &mut [Acc32]) {
     let (k, np, on) = (job.k, job.np, job.on);
     for &(gi, m0, m1) in job.runs {
         let g = k.groups[gi];
-        let (tr, ti, ts, wxy) = group_product::<CUR>(t, np, g);
+        let (tr, ti, wxy) = group_product::<CUR>(t, np, g);
         for (a, &mi) in acc32[m0..m1].iter_mut().zip(&on[m0..m1]) {
             let m = &k.members[mi];
-            let (zr, fa, fb) = t.z_factors(np, m);
-            let (er, ei) = gauss(&tr, &ti, &ts, zr, fa, fb);
+            let (zr, zi) = t.z_factors(np, m);
+            let (er, ei) = zmul(&tr, &ti, zr, zi);
             add_member::<CUR>(a, &er, &ei, &wxy, m.nz, &t.v[2]);
         }
     }
@@ -658,7 +681,7 @@ fn block_transverse(job: &Job, t: &Tables, acc32: &mut [Acc32]) {
     let (vx, vy, vz) = (&t.v[0], &t.v[1], &t.v[2]);
     for &(gi, m0, m1) in job.runs {
         let g = k.groups[gi];
-        let (tr, ti, ts, wxy) = group_product::<true>(t, np, g);
+        let (tr, ti, wxy) = group_product::<true>(t, np, g);
         // e₁·v, u and s·v_z of the group ([`transverse_basis`]).
         let (mut w1, mut svz) = (ZERO32, ZERO32);
         let u = if g.nx == 0 && g.ny == 0 {
@@ -675,8 +698,8 @@ fn block_transverse(job: &Job, t: &Tables, acc32: &mut [Acc32]) {
         };
         for (a, &mi) in acc32[m0..m1].iter_mut().zip(&on[m0..m1]) {
             let m = &k.members[mi];
-            let (zr, fa, fb) = t.z_factors(np, m);
-            let (er, ei) = gauss(&tr, &ti, &ts, zr, fa, fb);
+            let (zr, zi) = t.z_factors(np, m);
+            let (er, ei) = zmul(&tr, &ti, zr, zi);
             for l in 0..W {
                 let (mut ar, mut ai, mut br, mut bi) = (a[0][l], a[1][l], a[2][l], a[3][l]);
                 for c in 0..CH {
@@ -694,10 +717,11 @@ fn block_transverse(job: &Job, t: &Tables, acc32: &mut [Acc32]) {
 }
 
 impl Tables {
-    /// The factors of member `m`'s product T·Z^{n_z} by [`gauss`].
+    /// The factors of member `m`'s product T·Z^{n_z} by [`zmul`].
     #[inline(always)]
-    fn z_factors(&self, np: usize, m: &Member) -> (&L32, &L32, &L32) {
-        self.factors(np, 2, m.nz_abs, m.nz < 0.0)
+    fn z_factors(&self, np: usize, m: &Member) -> (&L32, &L32) {
+        let [r, i] = self.z_index(np, m.nz_abs, m.nz < 0.0);
+        (&self.buf[r], &self.buf[i])
     }
 }
 
@@ -816,9 +840,12 @@ mod avx512 {
                 if a == 0 {
                     st(&mut t.buf[t.pi + p], c, ai);
                     st(&mut t.buf[t.sum + p], c, _mm512_add_ps(ar, ai));
-                } else {
+                } else if a == 1 {
                     st(&mut t.buf[t.sum + b0 + p], c, neg(_mm512_add_ps(ar, ai)));
                     st(&mut t.buf[t.diff + b0 - np + p], c, _mm512_sub_ps(ai, ar));
+                } else {
+                    st(&mut t.buf[t.sum + b0 + p], c, ai);
+                    st(&mut t.buf[t.diff + b0 - np + p], c, neg(ai));
                 }
             }
         }
@@ -872,7 +899,7 @@ mod avx512 {
         acc: &mut [Acc32],
     ) {
         let mem: [&Member; M] = std::array::from_fn(|i| &k.members[on[i]]);
-        let fac: [(&L32, &L32, &L32); M] = std::array::from_fn(|i| t.z_factors(np, mem[i]));
+        let fac: [(&L32, &L32); M] = std::array::from_fn(|i| t.z_factors(np, mem[i]));
         let zero = _mm512_setzero_ps();
         let (mut nz, mut r, mut im, mut jr, mut ji) =
             ([zero; M], [zero; M], [zero; M], [zero; M], [zero; M]);
@@ -894,7 +921,6 @@ mod avx512 {
             let k0 = _mm512_mul_ps(ld(yr, c), ld(xs, c));
             let tr = _mm512_fmadd_ps(ld(xi, c), ld(ya, c), k0);
             let ti = _mm512_fmadd_ps(ld(xr, c), ld(yb, c), k0);
-            let ts = _mm512_add_ps(tr, ti);
             let (wxy, vz) = if CUR {
                 (
                     _mm512_fmadd_ps(ny, ld(&t.v[1], c), ld(vxp, c)),
@@ -904,11 +930,11 @@ mod avx512 {
                 (_mm512_setzero_ps(), _mm512_setzero_ps())
             };
             for i in 0..M {
-                // As super::gauss and super::add_member.
-                let (zr, fa, fb) = fac[i];
-                let k1 = _mm512_mul_ps(ld(zr, c), ts);
-                let er = _mm512_fmadd_ps(ti, ld(fa, c), k1);
-                let ei = _mm512_fmadd_ps(tr, ld(fb, c), k1);
+                // As super::zmul and super::add_member.
+                let (zr, zi) = fac[i];
+                let (zr, zi) = (ld(zr, c), ld(zi, c));
+                let er = _mm512_fnmadd_ps(ti, zi, _mm512_mul_ps(tr, zr));
+                let ei = _mm512_fmadd_ps(tr, zi, _mm512_mul_ps(ti, zr));
                 r[i] = _mm512_add_ps(r[i], er);
                 im[i] = _mm512_add_ps(im[i], ei);
                 if CUR {
@@ -986,10 +1012,12 @@ mod avx2 {
         ny: f32,
         /// The first member's transverse weight `tb` ([`super::transverse_basis`]).
         tb: f32,
-        /// Per member: Re Z^{|n_z|} and the two factors of [`super::gauss`] for Z^{n_z}.
-        z: [[usize; 3]; BATCH],
+        /// Per member: Re Z^{|n_z|} and ±Im Z^{|n_z|} ([`super::zmul`]).
+        z: [[usize; 2]; BATCH],
         /// Per member: n_z.
         nz: [f32; BATCH],
+        /// Two members n_z = −m, +m (a mirror pair: one Re Z^m, [`batch`]).
+        mirror: bool,
     }
 
     /// The batches of [`block_members`] for `job` on tables laid out as `t`: the runs of
@@ -1022,15 +1050,17 @@ mod avx2 {
                     nx: g.nx as f32,
                     ny: g.ny as f32,
                     tb: k.members[on[m]].tb,
-                    z: [[0; 3]; BATCH],
+                    z: [[0; 2]; BATCH],
                     nz: [0.0; BATCH],
+                    mirror: false,
                 };
                 for i in 0..len {
                     let mem = &k.members[on[m + i]];
-                    let z = t.factor_index(np, 2, mem.nz_abs, mem.nz < 0.0);
+                    let z = t.z_index(np, mem.nz_abs, mem.nz < 0.0);
                     p.z[i] = z.map(|i| i * BLOCK);
                     p.nz[i] = mem.nz;
                 }
+                p.mirror = len == 2 && p.z[0][0] == p.z[1][0] && p.nz[0] == -p.nz[1];
                 // Every load of `batch` reads BLOCK f32 from an offset: all inside the buffer.
                 let end = t.buf.len() * BLOCK;
                 let fits = |&o: &usize| o + BLOCK <= end;
@@ -1057,9 +1087,10 @@ mod avx2 {
             let acc = &mut acc32[p.first..p.first + p.len];
             // SAFETY: the caller's guarantees; `plan` checked every offset.
             unsafe {
-                match p.len {
-                    1 => batch::<CUR, 1>(p, t, acc),
-                    _ => batch::<CUR, BATCH>(p, t, acc),
+                match (p.len, p.mirror) {
+                    (1, _) => batch::<CUR, 1, false>(p, t, acc),
+                    (_, true) => batch::<CUR, BATCH, true>(p, t, acc),
+                    _ => batch::<CUR, BATCH, false>(p, t, acc),
                 }
             }
         }
@@ -1086,7 +1117,7 @@ mod avx2 {
         for p in plans {
             let (a, at) = (&mut acc32[p.first], &mut acc32_t[p.first]);
             let [xr, xi, xs, yr, ya, yb, vxp] = p.g;
-            let [zr, fa, fb] = p.z[0];
+            let [zr, zi] = p.z[0];
             let ny = _mm256_set1_ps(p.ny);
             let along_z = p.nx == 0.0 && p.ny == 0.0;
             let (nxv, nyv) = (_mm256_set1_ps(p.nx), ny);
@@ -1100,12 +1131,9 @@ mod avx2 {
                     // SAFETY (all `ldt`): o + 8 ≤ BLOCK, and `plan_single` checked offset + BLOCK.
                     // As super::group_product.
                     let (tr, ti, vxp) = unsafe {
-                        let k0 = _mm256_mul_ps(ldt(t, yr + o), ldt(t, xs + o));
-                        let tr = _mm256_fmadd_ps(ldt(t, xi + o), ldt(t, ya + o), k0);
-                        let ti = _mm256_fmadd_ps(ldt(t, xr + o), ldt(t, yb + o), k0);
+                        let (tr, ti) = group(t, [xr, xi, xs, yr, ya, yb], o);
                         (tr, ti, ldt(t, vxp + o))
                     };
-                    let ts = _mm256_add_ps(tr, ti);
                     let (vx, vy, vz) = (ld(&t.v[0], o), ld(&t.v[1], o), ld(&t.v[2], o));
                     let wxy = _mm256_fmadd_ps(ny, vy, vxp);
                     // e₁·v, u and s·v_z as super::block_transverse.
@@ -1115,15 +1143,9 @@ mod avx2 {
                         let p = _mm256_xor_ps(_mm256_mul_ps(nyv, vx), sign);
                         (_mm256_fmadd_ps(nxv, vy, p), wxy, _mm256_mul_ps(sv, vz))
                     };
-                    // As super::gauss, super::add_member and super::block_transverse.
+                    // As super::zmul, super::add_member and super::block_transverse.
                     // SAFETY: as above.
-                    let (er, ei) = unsafe {
-                        let k1 = _mm256_mul_ps(ldt(t, zr + o), ts);
-                        (
-                            _mm256_fmadd_ps(ti, ldt(t, fa + o), k1),
-                            _mm256_fmadd_ps(tr, ldt(t, fb + o), k1),
-                        )
-                    };
+                    let (er, ei) = unsafe { zmul(tr, ti, ldt(t, zr + o), ldt(t, zi + o)) };
                     r = _mm256_add_ps(r, er);
                     im = _mm256_add_ps(im, ei);
                     let w = _mm256_fmadd_ps(nz, vz, wxy);
@@ -1222,7 +1244,7 @@ mod avx2 {
         for k in (0..BLOCK / H).step_by(G) {
             let zero = _mm256_setzero_ps();
             for g in 0..G {
-                store_power(buf, at, a == 0, 0, (k + g) * H, one8[k + g], zero);
+                store_power(buf, at, a, 0, (k + g) * H, one8[k + g], zero);
             }
             if np < 2 {
                 continue;
@@ -1232,7 +1254,7 @@ mod avx2 {
                 std::array::from_fn(|g| sn8[k + g]),
             );
             for g in 0..G {
-                store_power(buf, at, a == 0, 1, (k + g) * H, r[g], i[g]);
+                store_power(buf, at, a, 1, (k + g) * H, r[g], i[g]);
             }
             for p in 2..np {
                 for g in 0..G {
@@ -1242,22 +1264,22 @@ mod avx2 {
                     (r[g], i[g]) = (nr, ni);
                 }
                 for g in 0..G {
-                    store_power(buf, at, a == 0, p, (k + g) * H, r[g], i[g]);
+                    store_power(buf, at, a, p, (k + g) * H, r[g], i[g]);
                 }
             }
         }
     }
 
-    /// Stores the power p of lanes o … o + 7 (Re `ar`, Im `ai`) of an axis whose tables start
-    /// at `at` = [Re, Im, sum, difference] in `buf`: Re, Im and Re + Im for X (`x`), Re,
-    /// −(Re + Im) and Im − Re for Y and Z ([`Tables`]).
+    /// Stores the power p of lanes o … o + 7 (Re `ar`, Im `ai`) of axis `a` whose tables start
+    /// at `at` = [Re, Im, sum, difference] in `buf`: Re, Im and Re + Im for X, Re, −(Re + Im)
+    /// and Im − Re for Y, Re, Im and −Im for Z ([`Tables`]).
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     #[allow(clippy::too_many_arguments)]
     fn store_power(
         buf: &mut [L32],
         at: [usize; 4],
-        x: bool,
+        a: usize,
         p: usize,
         o: usize,
         ar: __m256,
@@ -1270,13 +1292,16 @@ mod avx2 {
             unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), v) }
         };
         st(at[0] + p, ar);
-        if x {
+        let sign = _mm256_set1_ps(-0.0);
+        if a == 0 {
             st(at[1] + p, ai);
             st(at[2] + p, _mm256_add_ps(ar, ai));
-        } else {
-            let sign = _mm256_set1_ps(-0.0);
+        } else if a == 1 {
             st(at[2] + p, _mm256_xor_ps(_mm256_add_ps(ar, ai), sign));
             st(at[3] + p, _mm256_sub_ps(ai, ar));
+        } else {
+            st(at[2] + p, ai);
+            st(at[3] + p, _mm256_xor_ps(ai, sign));
         }
     }
 
@@ -1291,14 +1316,47 @@ mod avx2 {
         unsafe { _mm256_loadu_ps((t.buf.as_ptr() as *const f32).add(o)) }
     }
 
+    /// T = X^{n_x} Y^{n_y} of lanes o … o + 7 from the group's tables `g` (Re, Im, Re + Im of
+    /// X^{n_x}, Re Y^{|n_y|} and the two factors of [`super::gauss`]), as super::group_product.
+    ///
+    /// # Safety
+    /// Every offset of `g` plus o + 8 lies within `t.buf` (as [`ldt`]).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn group(t: &Tables, g: [usize; 6], o: usize) -> (__m256, __m256) {
+        let [xr, xi, xs, yr, ya, yb] = g;
+        // SAFETY: the caller's guarantee.
+        unsafe {
+            let k0 = _mm256_mul_ps(ldt(t, yr + o), ldt(t, xs + o));
+            let tr = _mm256_fmadd_ps(ldt(t, xi + o), ldt(t, ya + o), k0);
+            let ti = _mm256_fmadd_ps(ldt(t, xr + o), ldt(t, yb + o), k0);
+            (tr, ti)
+        }
+    }
+
+    /// T·Z from Re Z and ±Im Z, as [`super::zmul`].
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn zmul(tr: __m256, ti: __m256, zr: __m256, zi: __m256) -> (__m256, __m256) {
+        let er = _mm256_fnmadd_ps(ti, zi, _mm256_mul_ps(tr, zr));
+        let ei = _mm256_fmadd_ps(tr, zi, _mm256_mul_ps(ti, zr));
+        (er, ei)
+    }
+
     /// The M members of batch `p` over one block: for each half h of the accumulator lanes,
     /// the block's chunks 16 c + 8 h, c = 0 … CH − 1, in order (as the portable loop adds them).
+    /// With `MIRROR` (a mirror pair, M = 2) the products of T with Re Z^m are formed once for
+    /// both members (the same values, so the same bits).
     ///
     /// # Safety
     /// The processor must support AVX2 and FMA; `p` from [`plan`] for tables of `t`'s size.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn batch<const CUR: bool, const M: usize>(p: &Plan, t: &Tables, acc: &mut [Acc32]) {
+    unsafe fn batch<const CUR: bool, const M: usize, const MIRROR: bool>(
+        p: &Plan,
+        t: &Tables,
+        acc: &mut [Acc32],
+    ) {
         let nz: [__m256; M] = std::array::from_fn(|i| _mm256_set1_ps(p.nz[i]));
         let ny = _mm256_set1_ps(p.ny);
         let [xr, xi, xs, yr, ya, yb, vxp] = p.g;
@@ -1317,12 +1375,12 @@ mod avx2 {
                 let o = c * W + h * H;
                 // SAFETY (all `ldt`): o + 8 ≤ BLOCK, and `plan` checked offset + BLOCK.
                 // T = X^{n_x} Y^{n_y} of this chunk, as super::group_product.
-                let (tr, ti, ts) = unsafe {
-                    let k0 = _mm256_mul_ps(ldt(t, yr + o), ldt(t, xs + o));
-                    let tr = _mm256_fmadd_ps(ldt(t, xi + o), ldt(t, ya + o), k0);
-                    let ti = _mm256_fmadd_ps(ldt(t, xr + o), ldt(t, yb + o), k0);
-                    (tr, ti, _mm256_add_ps(tr, ti))
-                };
+                let (tr, ti) = unsafe { group(t, [xr, xi, xs, yr, ya, yb], o) };
+                // SAFETY: as above.
+                let shared = MIRROR.then(|| unsafe {
+                    let zr = ldt(t, p.z[0][0] + o);
+                    (_mm256_mul_ps(tr, zr), _mm256_mul_ps(ti, zr))
+                });
                 let (wxy, vz) = if CUR {
                     // SAFETY: as above.
                     let vx = unsafe { ldt(t, vxp + o) };
@@ -1331,15 +1389,15 @@ mod avx2 {
                     (zero, zero)
                 };
                 for i in 0..M {
-                    // As super::gauss and super::add_member.
-                    let [zr, fa, fb] = p.z[i];
+                    // As super::zmul and super::add_member.
+                    let [zr, zi] = p.z[i];
                     // SAFETY: as above.
-                    let (er, ei) = unsafe {
-                        let k1 = _mm256_mul_ps(ldt(t, zr + o), ts);
-                        (
-                            _mm256_fmadd_ps(ti, ldt(t, fa + o), k1),
-                            _mm256_fmadd_ps(tr, ldt(t, fb + o), k1),
-                        )
+                    let (er, ei) = match shared {
+                        Some((pr, qr)) => unsafe {
+                            let zi = ldt(t, zi + o);
+                            (_mm256_fnmadd_ps(ti, zi, pr), _mm256_fmadd_ps(tr, zi, qr))
+                        },
+                        None => unsafe { zmul(tr, ti, ldt(t, zr + o), ldt(t, zi + o)) },
                     };
                     r[i] = _mm256_add_ps(r[i], er);
                     im[i] = _mm256_add_ps(im[i], ei);
@@ -1362,17 +1420,14 @@ mod avx2 {
     }
 }
 
-/// T = X^{n_x} Y^{n_y} of group `g` as (Re, Im, Re + Im), and with `CUR` the partial
-/// projection n_x v_x + n_y v_y.
+/// T = X^{n_x} Y^{n_y} of group `g` as (Re, Im), and with `CUR` the partial projection
+/// n_x v_x + n_y v_y.
 #[inline(always)]
-fn group_product<const CUR: bool>(t: &Tables, np: usize, g: Group) -> (L32, L32, L32, L32) {
+fn group_product<const CUR: bool>(t: &Tables, np: usize, g: Group) -> (L32, L32, L32) {
     let (xr, xi, xs) = t.x_factors(g.nx);
     let (yr, fa, fb) = t.factors(np, 1, g.ny.unsigned_abs() as usize, g.ny < 0);
     let (tr, ti) = gauss(xr, xi, xs, yr, fa, fb);
-    let (mut ts, mut w) = (ZERO32, ZERO32);
-    for l in 0..BLOCK {
-        ts[l] = tr[l] + ti[l];
-    }
+    let mut w = ZERO32;
     if CUR {
         let ny = g.ny as f32;
         let vxp = &t.buf[t.vxp + g.nx];
@@ -1380,7 +1435,7 @@ fn group_product<const CUR: bool>(t: &Tables, np: usize, g: Group) -> (L32, L32,
             w[l] = ny.mul_add(t.v[1][l], vxp[l]);
         }
     }
-    (tr, ti, ts, w)
+    (tr, ti, w)
 }
 
 /// (a_r + i a_i)(b_r + i b_i), lane-wise.
@@ -1394,9 +1449,10 @@ fn cmul(ar: &L32, ai: &L32, br: &L32, bi: &L32) -> (L32, L32) {
     (cr, ci)
 }
 
-/// T·Z by three multiplications: with k₁ = Re Z (Re T + Im T), Re = k₁ − Im T (Re Z + Im Z)
-/// and Im = k₁ + Re T (Im Z − Re Z), i.e. `fa` = −(Re Z + Im Z), `fb` = Im Z − Re Z; T·conj(Z)
-/// swaps them (`fa` = Im Z − Re Z, `fb` = −(Re Z + Im Z)) ([`Tables::z_factors`]).
+/// T·Y by three multiplications (the group products): with k₁ = Re Y (Re T + Im T),
+/// Re = k₁ − Im T (Re Y + Im Y) and Im = k₁ + Re T (Im Y − Re Y), i.e. `fa` = −(Re Y + Im Y),
+/// `fb` = Im Y − Re Y; T·conj(Y) swaps them (`fa` = Im Y − Re Y, `fb` = −(Re Y + Im Y))
+/// ([`Tables::factors`]).
 #[inline(always)]
 fn gauss(tr: &L32, ti: &L32, ts: &L32, zr: &L32, fa: &L32, fb: &L32) -> (L32, L32) {
     let (mut er, mut ei) = (ZERO32, ZERO32);
@@ -1404,6 +1460,19 @@ fn gauss(tr: &L32, ti: &L32, ts: &L32, zr: &L32, fa: &L32, fb: &L32) -> (L32, L3
         let k1 = zr[l] * ts[l];
         er[l] = ti[l].mul_add(fa[l], k1);
         ei[l] = tr[l].mul_add(fb[l], k1);
+    }
+    (er, ei)
+}
+
+/// T·Z of a member, from `zr` = Re Z and `zi` = Im Z (or −Im Z for T·conj(Z), [`Tables::z_index`]):
+/// Re = Re T Re Z − Im T zi, Im = Im T Re Z + Re T zi, each one product and one fused
+/// multiply–add. The products with Re Z are the same for the mirror pair n_z = ±m.
+#[inline(always)]
+fn zmul(tr: &L32, ti: &L32, zr: &L32, zi: &L32) -> (L32, L32) {
+    let (mut er, mut ei) = (ZERO32, ZERO32);
+    for l in 0..BLOCK {
+        er[l] = (-ti[l]).mul_add(zi[l], tr[l] * zr[l]);
+        ei[l] = tr[l].mul_add(zi[l], ti[l] * zr[l]);
     }
     (er, ei)
 }
@@ -1763,8 +1832,9 @@ mod tests {
         let l = 11.0;
         let (pos, vel) = state(1000, l);
         // 40 vectors of distinct (n_x, n_y), and more members for 13 of these groups: groups of
-        // one, two, three, four, five and seven members (batches of every length on every path,
-        // an odd number of single batches).
+        // one, two, three, four, five and more members (batches of every length on every path,
+        // an odd number of single batches), with the mirror n_z → −n_z of 8 of them (mirror
+        // pairs, with and without other members in their group).
         let base = |i: i32| [i % 5, (i * 7) % 9 - 4, (i * 3) % 11 - 5];
         let set: Vec<[i32; 3]> = (0..40)
             .map(base)
@@ -1791,11 +1861,15 @@ mod tests {
                     [x, y, z + dz]
                 }),
             )
+            .chain((0..8).map(|i| {
+                let [x, y, z] = base(i);
+                [x, y, -z]
+            }))
             .collect();
         let mut groups: Vec<[i32; 2]> = set.iter().map(|n| [n[0], n[1]]).collect();
         groups.sort();
         groups.dedup();
-        assert_eq!((set.len(), groups.len()), (64, 40));
+        assert_eq!((set.len(), groups.len()), (72, 40));
         let paths = SimdPath::available();
         let sums = |p: SimdPath| {
             let k = PhaseKernel::new(std::slice::from_ref(&set)).with_path(p);
