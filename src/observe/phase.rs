@@ -1018,7 +1018,18 @@ mod avx2 {
         nz: [f32; BATCH],
         /// Two members n_z = −m, +m (a mirror pair: one Re Z^m, [`batch`]).
         mirror: bool,
+        /// Where the group product comes from ([`batch`]): [`FORM`] (a group of one batch),
+        /// [`FORM_KEEP`] (the first batch of a larger group: formed and kept for the block) or
+        /// [`KEPT`] (its later batches).
+        t_src: u8,
     }
+
+    /// [`Plan::t_src`]: form T = X^{n_x} Y^{n_y} (and n_x v_x + n_y v_y) from the tables.
+    const FORM: u8 = 0;
+    /// Form it and keep it for the group's later batches in the block.
+    const FORM_KEEP: u8 = 1;
+    /// Load the kept one (three loads instead of nine; the same values, so the same bits).
+    const KEPT: u8 = 2;
 
     /// The batches of [`block_members`] for `job` on tables laid out as `t`: the runs of
     /// members that share a group, split into batches of up to [`BATCH`] in order.
@@ -1053,6 +1064,13 @@ mod avx2 {
                     z: [[0; 2]; BATCH],
                     nz: [0.0; BATCH],
                     mirror: false,
+                    t_src: if m1 - m0 <= size {
+                        FORM
+                    } else if m == m0 {
+                        FORM_KEEP
+                    } else {
+                        KEPT
+                    },
                 };
                 for i in 0..len {
                     let mem = &k.members[on[m + i]];
@@ -1083,17 +1101,48 @@ mod avx2 {
         t: &Tables,
         acc32: &mut [Acc32],
     ) {
+        let mut kept = [super::ZERO32; 3];
         for p in plans {
             let acc = &mut acc32[p.first..p.first + p.len];
             // SAFETY: the caller's guarantees; `plan` checked every offset.
             unsafe {
                 match (p.len, p.mirror) {
-                    (1, _) => batch::<CUR, 1, false>(p, t, acc),
-                    (_, true) => batch::<CUR, BATCH, true>(p, t, acc),
-                    _ => batch::<CUR, BATCH, false>(p, t, acc),
+                    (1, _) => with_source::<CUR, 1, false>(p, t, acc, &mut kept),
+                    (_, true) => with_source::<CUR, BATCH, true>(p, t, acc, &mut kept),
+                    _ => with_source::<CUR, BATCH, false>(p, t, acc, &mut kept),
                 }
             }
         }
+    }
+
+    /// [`batch`] for the group-product source of `p`.
+    ///
+    /// # Safety
+    /// As [`batch`].
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn with_source<const CUR: bool, const M: usize, const MIRROR: bool>(
+        p: &Plan,
+        t: &Tables,
+        acc: &mut [Acc32],
+        kept: &mut [L32; 3],
+    ) {
+        // SAFETY: the caller's guarantees.
+        unsafe {
+            match p.t_src {
+                FORM => batch::<CUR, M, MIRROR, FORM>(p, t, acc, kept),
+                FORM_KEEP => batch::<CUR, M, MIRROR, FORM_KEEP>(p, t, acc, kept),
+                _ => batch::<CUR, M, MIRROR, KEPT>(p, t, acc, kept),
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn st8(x: &mut L32, i: usize, v: __m256) {
+        let lanes: &mut [f32; H] = (&mut x[i..i + H]).try_into().expect("8 lanes");
+        // SAFETY: `lanes` holds 8 f32.
+        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), v) }
     }
 
     /// [`block_members`] with velocities and [`super::block_transverse`] in one pass: each
@@ -1346,16 +1395,19 @@ mod avx2 {
     /// The M members of batch `p` over one block: for each half h of the accumulator lanes,
     /// the block's chunks 16 c + 8 h, c = 0 … CH − 1, in order (as the portable loop adds them).
     /// With `MIRROR` (a mirror pair, M = 2) the products of T with Re Z^m are formed once for
-    /// both members (the same values, so the same bits).
+    /// both members (the same values, so the same bits). `SRC` ([`Plan::t_src`]) says whether
+    /// T and n_x v_x + n_y v_y are formed, formed and kept in `kept`, or read from `kept`.
     ///
     /// # Safety
-    /// The processor must support AVX2 and FMA; `p` from [`plan`] for tables of `t`'s size.
+    /// The processor must support AVX2 and FMA; `p` from [`plan`] for tables of `t`'s size,
+    /// and with `SRC` = [`KEPT`] `kept` holds its group's products of this block.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn batch<const CUR: bool, const M: usize, const MIRROR: bool>(
+    unsafe fn batch<const CUR: bool, const M: usize, const MIRROR: bool, const SRC: u8>(
         p: &Plan,
         t: &Tables,
         acc: &mut [Acc32],
+        kept: &mut [L32; 3],
     ) {
         let nz: [__m256; M] = std::array::from_fn(|i| _mm256_set1_ps(p.nz[i]));
         let ny = _mm256_set1_ps(p.ny);
@@ -1374,20 +1426,32 @@ mod avx2 {
             for c in 0..CH {
                 let o = c * W + h * H;
                 // SAFETY (all `ldt`): o + 8 ≤ BLOCK, and `plan` checked offset + BLOCK.
-                // T = X^{n_x} Y^{n_y} of this chunk, as super::group_product.
-                let (tr, ti) = unsafe { group(t, [xr, xi, xs, yr, ya, yb], o) };
+                // T = X^{n_x} Y^{n_y} of this chunk, as super::group_product, and the partial
+                // projection n_x v_x + n_y v_y (with CUR).
+                let (tr, ti, wxy) = if SRC == KEPT {
+                    (ld(&kept[0], o), ld(&kept[1], o), ld(&kept[2], o))
+                } else {
+                    let (tr, ti) = unsafe { group(t, [xr, xi, xs, yr, ya, yb], o) };
+                    let wxy = if CUR {
+                        // SAFETY: as above.
+                        let vx = unsafe { ldt(t, vxp + o) };
+                        _mm256_fmadd_ps(ny, ld(&t.v[1], o), vx)
+                    } else {
+                        zero
+                    };
+                    if SRC == FORM_KEEP {
+                        st8(&mut kept[0], o, tr);
+                        st8(&mut kept[1], o, ti);
+                        st8(&mut kept[2], o, wxy);
+                    }
+                    (tr, ti, wxy)
+                };
+                let vz = if CUR { ld(&t.v[2], o) } else { zero };
                 // SAFETY: as above.
                 let shared = MIRROR.then(|| unsafe {
                     let zr = ldt(t, p.z[0][0] + o);
                     (_mm256_mul_ps(tr, zr), _mm256_mul_ps(ti, zr))
                 });
-                let (wxy, vz) = if CUR {
-                    // SAFETY: as above.
-                    let vx = unsafe { ldt(t, vxp + o) };
-                    (_mm256_fmadd_ps(ny, ld(&t.v[1], o), vx), ld(&t.v[2], o))
-                } else {
-                    (zero, zero)
-                };
                 for i in 0..M {
                     // As super::zmul and super::add_member.
                     let [zr, zi] = p.z[i];
