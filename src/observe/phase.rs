@@ -1016,7 +1016,8 @@ mod avx2 {
         z: [[usize; 2]; BATCH],
         /// Per member: n_z.
         nz: [f32; BATCH],
-        /// Two members n_z = −m, +m (a mirror pair: one Re Z^m, [`batch`]).
+        /// Two members with the same Re Z^{|n_z|} (a mirror pair n_z = −m, +m: one load of
+        /// Re Z^m and one product with it, [`batch`]).
         mirror: bool,
         /// Where the group product comes from ([`batch`]): [`FORM`] (a group of one batch),
         /// [`FORM_KEEP`] (the first batch of a larger group: formed and kept for the block) or
@@ -1064,7 +1065,8 @@ mod avx2 {
                     z: [[0; 2]; BATCH],
                     nz: [0.0; BATCH],
                     mirror: false,
-                    t_src: if m1 - m0 <= size {
+                    // (Single-member plans feed the transverse loop, which always forms T.)
+                    t_src: if size == 1 || m1 - m0 <= size {
                         FORM
                     } else if m == m0 {
                         FORM_KEEP
@@ -1078,7 +1080,7 @@ mod avx2 {
                     p.z[i] = z.map(|i| i * BLOCK);
                     p.nz[i] = mem.nz;
                 }
-                p.mirror = len == 2 && p.z[0][0] == p.z[1][0] && p.nz[0] == -p.nz[1];
+                p.mirror = len == 2 && p.z[0][0] == p.z[1][0];
                 // Every load of `batch` reads BLOCK f32 from an offset: all inside the buffer.
                 let end = t.buf.len() * BLOCK;
                 let fits = |&o: &usize| o + BLOCK <= end;

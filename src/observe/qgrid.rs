@@ -18,9 +18,10 @@
 //! multiplicity reported (`n_vectors`) counts these canonical members (half the vectors of the
 //! shell). A shell with more than `cap` vectors keeps a deterministic, evenly spread subset of
 //! whole runs of equal (n_x, n_y): the M vectors sorted by (n_x, n_y, n_z) fall into R runs (a
-//! ±n_z mirror pair, or all the n_z of one (n_x, n_y) in a bin), and the subset is the k-th of K
-//! runs, run ⌊k·R/K⌋, for the smallest K that holds `cap` vectors, the last run cut to leave
-//! exactly `cap`. It spreads over the directions of the shell and, through the n_z within each run,
+//! ±n_z mirror pair, or all the n_z of one (n_x, n_y) in a bin), and the subset is K runs evenly
+//! spaced, runs s + ⌊k·R/K⌋ (mod R), for the smallest K that holds `cap` vectors, the last run cut
+//! to leave exactly `cap`, at the offset s whose mean |n| is nearest the whole bin's (so the
+//! subset's mean |q| is the bin's, within 0.4 % of a bin width where tested). It spreads over the directions of the shell and, through the n_z within each run,
 //! over the radial width of a bin, and it depends on nothing but (L, q_target, options). The
 //! vectors of one run share the phase-sum kernel's factor X^{n_x} Y^{n_y} ([`super::phase`]), so
 //! each costs about half of a vector alone in its run; distinct vectors of a shell are
@@ -107,10 +108,7 @@ impl Shell {
     /// |q| of every kept vector.
     pub fn q_norms(&self, box_l: f64) -> Vec<f64> {
         let k = 2.0 * PI / box_l;
-        self.n
-            .iter()
-            .map(|n| k * ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) as f64).sqrt())
-            .collect()
+        self.n.iter().map(|n| k * lattice_norm(n)).collect()
     }
 }
 
@@ -202,6 +200,11 @@ fn nearest_pure_shell(q: f64, k: f64) -> u32 {
     }
 }
 
+/// |n| of a lattice index.
+fn lattice_norm(n: &[i32; 3]) -> f64 {
+    ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) as f64).sqrt()
+}
+
 /// The `cap` < M kept vectors of a shell's M (module docs): the vectors sorted by
 /// (n_x, n_y, n_z) and cut into their R runs of equal (n_x, n_y) (the ±n_z mirrors and the
 /// other n_z of a bin); of these, K runs evenly spaced, runs s + ⌊k·R/K⌋ (mod R), k < K, for
@@ -217,7 +220,6 @@ fn grouped_subset(mut v: Vec<[i32; 3]>, cap: usize) -> Vec<[i32; 3]> {
         .collect();
     let r = starts.len();
     starts.push(m);
-    let norm = |n: &[i32; 3]| ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) as f64).sqrt();
     let runs = |k: usize, s: usize| (0..k).map(move |j| (s + j * r / k) % r);
     let size = |j: usize| starts[j + 1] - starts[j];
     let k = ((cap * r / m).max(1)..=r)
@@ -231,14 +233,14 @@ fn grouped_subset(mut v: Vec<[i32; 3]>, cap: usize) -> Vec<[i32; 3]> {
         kept.sort_unstable_by_key(|n| (n[0], n[1], n[2]));
         kept
     };
-    let target = v.iter().map(norm).sum::<f64>() / m as f64;
+    let target = v.iter().map(lattice_norm).sum::<f64>() / m as f64;
     let mut best = (f64::INFINITY, 0);
     for s in 0..r {
         if runs(k, s).map(size).sum::<usize>() < cap {
             continue;
         }
         let kept = subset(s);
-        let dev = (kept.iter().map(norm).sum::<f64>() / cap as f64 - target).abs();
+        let dev = (kept.iter().map(lattice_norm).sum::<f64>() / cap as f64 - target).abs();
         if dev < best.0 {
             best = (dev, s);
         }
@@ -303,11 +305,7 @@ impl QGrid {
                 merged.push((q, first.q_target));
                 continue;
             }
-            let q_mean = kept
-                .iter()
-                .map(|n| k * ((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) as f64).sqrt())
-                .sum::<f64>()
-                / kept.len() as f64;
+            let q_mean = kept.iter().map(|n| k * lattice_norm(n)).sum::<f64>() / kept.len() as f64;
             shells.push(Shell {
                 q_target: q,
                 q_mean,
