@@ -15,6 +15,24 @@ pub fn round_even(y: f64) -> f64 {
     (y + ROUND_SHIFT) - ROUND_SHIFT
 }
 
+/// ⌊s⌋, the same value as [`f64::floor`] (sign of zero included), without the C library's
+/// `floor` for −1 ≤ s < 2 (a coordinate streamed at most a cell beyond the box): a build
+/// without SSE4.1 (the portable `make build`) would otherwise call it three times per particle
+/// at every sample ([`PeriodicBox::fold`]). Other values take `f64::floor`. Tested against it.
+#[inline(always)]
+pub fn floor_near(s: f64) -> f64 {
+    if (0.0..1.0).contains(&s) {
+        // +0 for s ≥ 0, −0 for s = −0 (as floor).
+        s * 0.0
+    } else if (-1.0..0.0).contains(&s) {
+        -1.0
+    } else if (1.0..2.0).contains(&s) {
+        1.0
+    } else {
+        s.floor()
+    }
+}
+
 /// A cubic box of side L with periodic boundaries, lengths in units of the diameter a.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeriodicBox {
@@ -53,7 +71,7 @@ impl PeriodicBox {
     /// A coordinate folded into [0, L).
     #[inline(always)]
     pub fn fold(&self, x: f64) -> f64 {
-        let y = x - self.side * (x * self.inv_side).floor();
+        let y = x - self.side * floor_near(x * self.inv_side);
         if y >= self.side { y - self.side } else { y }
     }
 
@@ -68,6 +86,39 @@ impl PeriodicBox {
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn floor_near_is_floor() {
+        let same = |s: f64| floor_near(s).to_bits() == s.floor().to_bits();
+        let edges = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            2.0,
+            -2.0,
+            0.5,
+            -0.5,
+            1.5,
+            1.0 - f64::EPSILON / 2.0,
+            -f64::MIN_POSITIVE,
+            2.0 - f64::EPSILON,
+            -1.0 - f64::EPSILON,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for s in edges {
+            assert!(same(s), "floor_near({s:e})");
+        }
+        assert!(floor_near(f64::NAN).is_nan());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..100_000 {
+            let s: f64 = rng.random_range(-3.0..3.0);
+            assert!(same(s), "floor_near({s:e})");
+        }
+    }
 
     #[test]
     fn round_even_is_round_ties_even() {
