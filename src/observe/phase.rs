@@ -10,7 +10,8 @@
 //! one complex product T·Z^{n_z} from the two tables Re Z^{|n_z|} and ±Im Z^{|n_z|} ([`zmul`]:
 //! two multiplications and two fused multiply–adds), two additions for ρ, and three fused
 //! multiply–adds for n·v and j. The members n_z = ±m of a group (mirror pairs, adjacent in
-//! the kernel's order) share Re Z^m and the two products with it, so a pair loads two tables
+//! the kernel's order) share Re Z^m, Im Z^m (the −m member's −Im enters as a fused multiply–
+//! subtract instead of an add) and the two products with Re Z^m, so a pair loads two tables
 //! where two members alone load four; the AVX2 path uses that (the loads, not the arithmetic,
 //! limit its member loop), and every path gives the same bits whether or not it does. j_q is
 //! accumulated with the unnormalised n·v and scaled by 1/|n| once per sample.
@@ -1016,8 +1017,8 @@ mod avx2 {
         z: [[usize; 2]; BATCH],
         /// Per member: n_z.
         nz: [f32; BATCH],
-        /// Two members with the same Re Z^{|n_z|} (a mirror pair n_z = −m, +m: one load of
-        /// Re Z^m and one product with it, [`batch`]).
+        /// A mirror pair n_z = −m, +m (m > 0), in this order: one load each of Re Z^m and
+        /// Im Z^m and one product with Re Z^m for both ([`batch`]).
         mirror: bool,
         /// Where the group product comes from ([`batch`]): [`FORM`] (a group of one batch),
         /// [`FORM_KEEP`] (the first batch of a larger group: formed and kept for the block) or
@@ -1080,7 +1081,8 @@ mod avx2 {
                     p.z[i] = z.map(|i| i * BLOCK);
                     p.nz[i] = mem.nz;
                 }
-                p.mirror = len == 2 && p.z[0][0] == p.z[1][0];
+                p.mirror =
+                    len == 2 && p.z[0][0] == p.z[1][0] && p.nz[0] < 0.0 && p.nz[1] == -p.nz[0];
                 // Every load of `batch` reads BLOCK f32 from an offset: all inside the buffer.
                 let end = t.buf.len() * BLOCK;
                 let fits = |&o: &usize| o + BLOCK <= end;
@@ -1396,9 +1398,10 @@ mod avx2 {
 
     /// The M members of batch `p` over one block: for each half h of the accumulator lanes,
     /// the block's chunks 16 c + 8 h, c = 0 … CH − 1, in order (as the portable loop adds them).
-    /// With `MIRROR` (a mirror pair, M = 2) the products of T with Re Z^m are formed once for
-    /// both members (the same values, so the same bits). `SRC` ([`Plan::t_src`]) says whether
-    /// T and n_x v_x + n_y v_y are formed, formed and kept in `kept`, or read from `kept`.
+    /// With `MIRROR` (a mirror pair, M = 2) Re Z^m and Im Z^m are loaded and the products of T
+    /// with Re Z^m formed once for both members (the same values, so the same bits). `SRC`
+    /// ([`Plan::t_src`]) says whether T and n_x v_x + n_y v_y are formed, formed and kept in
+    /// `kept`, or read from `kept`.
     ///
     /// # Safety
     /// The processor must support AVX2 and FMA; `p` from [`plan`] for tables of `t`'s size,
@@ -1449,20 +1452,26 @@ mod avx2 {
                     (tr, ti, wxy)
                 };
                 let vz = if CUR { ld(&t.v[2], o) } else { zero };
+                // A mirror pair (n_z = −m, +m) shares Re Z^m, Im Z^m and the products with Re Z^m:
+                // T·Z^{∓m} = (tr zr ± ti zi, ti zr ∓ tr zi) with one rounding each, as zmul with
+                // the ∓Im table.
                 // SAFETY: as above.
                 let shared = MIRROR.then(|| unsafe {
                     let zr = ldt(t, p.z[0][0] + o);
-                    (_mm256_mul_ps(tr, zr), _mm256_mul_ps(ti, zr))
+                    let zi = ldt(t, p.z[1][1] + o);
+                    (_mm256_mul_ps(tr, zr), _mm256_mul_ps(ti, zr), zi)
                 });
                 for i in 0..M {
                     // As super::zmul and super::add_member.
                     let [zr, zi] = p.z[i];
                     // SAFETY: as above.
                     let (er, ei) = match shared {
-                        Some((pr, qr)) => unsafe {
-                            let zi = ldt(t, zi + o);
+                        Some((pr, qr, zi)) if i == 0 => {
+                            (_mm256_fmadd_ps(ti, zi, pr), _mm256_fnmadd_ps(tr, zi, qr))
+                        }
+                        Some((pr, qr, zi)) => {
                             (_mm256_fnmadd_ps(ti, zi, pr), _mm256_fmadd_ps(tr, zi, qr))
-                        },
+                        }
                         None => unsafe { zmul(tr, ti, ldt(t, zr + o), ldt(t, zi + o)) },
                     };
                     r[i] = _mm256_add_ps(r[i], er);
@@ -1900,7 +1909,8 @@ mod tests {
         // 40 vectors of distinct (n_x, n_y), and more members for 13 of these groups: groups of
         // one, two, three, four, five and more members (batches of every length on every path,
         // an odd number of single batches), with the mirror n_z → −n_z of 8 of them (mirror
-        // pairs, with and without other members in their group).
+        // pairs, with and without other members in their group, and one split by a member
+        // before it).
         let base = |i: i32| [i % 5, (i * 7) % 9 - 4, (i * 3) % 11 - 5];
         let set: Vec<[i32; 3]> = (0..40)
             .map(base)
@@ -1931,11 +1941,13 @@ mod tests {
                 let [x, y, z] = base(i);
                 [x, y, -z]
             }))
+            // n_z = 1 before the mirror pair ∓5 of its group: the pair splits across batches.
+            .chain(std::iter::once([0, -4, 1]))
             .collect();
         let mut groups: Vec<[i32; 2]> = set.iter().map(|n| [n[0], n[1]]).collect();
         groups.sort();
         groups.dedup();
-        assert_eq!((set.len(), groups.len()), (72, 40));
+        assert_eq!((set.len(), groups.len()), (73, 40));
         let paths = SimdPath::available();
         let sums = |p: SimdPath| {
             let k = PhaseKernel::new(std::slice::from_ref(&set)).with_path(p);
