@@ -52,8 +52,9 @@ pub struct ObserveArgs {
     /// Upper bound of any shell's maximum lag when it grows like 1/q² (default t_run/4).
     #[arg(long = "max-lag-cap", allow_negative_numbers = true)]
     pub max_lag_cap: Option<f64>,
-    /// Sample interval per shell: `inv-q` (⌊q-ref/q⌋·sample-dt below q-ref, a fixed number of
-    /// samples per sound period) or `fixed` (every shell every sample-dt).
+    /// Sample interval per shell: `inv-q` (⌊q-ref/q⌋·sample-dt below q-ref, q a bin's requested
+    /// centre or a pure shell's |q|, a fixed number of samples per sound period) or `fixed` (every
+    /// shell every sample-dt).
     #[arg(long = "interval-scaling", value_enum, default_value_t = IntervalScaling::InvQ)]
     pub interval_scaling: IntervalScaling,
     /// Maximum lag per shell: `inv-q2` (max-lag·(q-ref/q)² below q-ref, capped by max-lag-cap)

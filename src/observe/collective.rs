@@ -23,13 +23,19 @@
 //!   from Re F and Re C_l, with the window in column `window`; the unwindowed spectrum is always
 //!   written, the chosen window (if not `none`) in addition.
 //!
-//! # Sampling plan (per shell s with mean |q| = q_s; r_s = max(1, q_ref/q_s), q_ref = 3 default)
+//! # Sampling plan (per shell s at |q| = q_s; r_s = max(1, q_ref/q_s), q_ref = 3 default)
 //! Samples are taken at t = k·`sample_dt`, k = 0, 1, …; shell s is sampled every
 //! stride_s = ⌊r_s⌋ samples with `interval_scaling = inv-q` (a fixed number of samples per
 //! sound period 2π/(c q) below q_ref), every sample with `fixed`. Its maximum lag is
 //! T_s = min(`max_lag`·r_s², `max_lag_cap`) with `lag_scaling = inv-q2` (diffusive decay
 //! ∝ 1/(D q²)), `max_lag` with `fixed`; in samples M_s = max(1, round(T_s/(stride_s·sample_dt))).
-//! The plan of a shell depends only on its own q (not on the other requested q). For shells
+//! The plan of a shell depends only on its own q (not on the other requested q): q_s is the
+//! exact |q| of a pure shell and the requested centre of a bin. A bin's mean |q| sits anywhere
+//! within half a bin width of its centre, so a plan from the mean changed with N and η (the
+//! paper's q = 1.5 = q_ref/2 had means 1.503 and 1.509 at N = 10⁴, η = 0.05 and 0.2, so stride
+//! ⌊1.996⌋ = 1 instead of 2: twice the samples the rule asks for, with the same errors, see
+//! "Efficiency"); a pure shell's q can lie further from the request (0.677 for 0.6 at N = 864,
+//! η = 0.2) and its own q sets the plan. For shells
 //! above q_ref choose sample-dt ≲ 0.3/q (F(q,t) decays in ≈ 1/(q v_th)).
 //! A sample costs O(N·Σ_{due shells} n_vectors) ([`super::phase`]) plus O(log P) per vector for the
 //! correlation.
@@ -56,6 +62,15 @@
 //! redundant) and falls more slowly than 1/√cap (the small-q shells hold fewer vectors than the
 //! cap). The best error per CPU second is cap 48 with dt 0.2; the default dt is 0.1 (FOM 0.8),
 //! which keeps ≈ 15 samples per sound period at q = 3 for the spectra.
+//!
+//! The stride from the requested q instead of the bin's mean (issue 12): at the paper-collective
+//! settings (N = 10⁴, η = 0.05, ε = 0.9, 13 shells 0.2 … 3, `fqt,cl,sqw,clw`, sample-dt 0.1,
+//! max-lag 10, 40 time units) the q = 1.5 shell went from every sample to every other (its mean
+//! is 1.503). Over 16 seeds, the same trajectories observed both ways: the run-to-run standard
+//! deviation of F(1.5, t) and C_l(1.5, t) on the common lags was 0.0135 / 0.0142 with every
+//! sample and 0.0134 / 0.0141 with every other (ratio 0.998 / 0.989, each ± 18 % for 15 degrees
+//! of freedom), the two estimates of one run differed by 0.0001 / 0.0008 (a hundredth of that
+//! spread), ω_max(1.5) of C_l(q,ω) was the same in every run, and observing took 8 % less time.
 //!
 //! # Memory
 //! Per vector and per requested function (ρ for fqt/sq/sqw, j for cl/clw, twice for ct/ctw):
@@ -232,8 +247,14 @@ impl CollectiveCorrelator {
         let mut plans = Vec::new();
         let mut v0 = 0;
         for sh in &grid.shells {
-            // r_s = max(1, q_ref/q_s) (module docs): shells above q_ref keep the base plan.
-            let ratio = (cfg.q_ref / sh.q_mean).max(1.0);
+            // r_s = max(1, q_ref/q_s), q_s the centre of a bin or the exact |q| of a pure shell
+            // (module docs): shells above q_ref keep the base plan.
+            let q_s = if sh.pure_n2.is_some() {
+                sh.q_mean
+            } else {
+                sh.q_target
+            };
+            let ratio = (cfg.q_ref / q_s).max(1.0);
             let stride = match cfg.interval_scaling {
                 IntervalScaling::Fixed => 1,
                 IntervalScaling::InvQ => ((ratio + 1e-9).floor() as u64).max(1),
@@ -603,5 +624,40 @@ mod plan_tests {
         let low = CollectiveConfig { q_ref: 1.5, ..cfg };
         let c = CollectiveCorrelator::new(low, 100, grid, true, false).unwrap();
         assert_eq!(c.plan(), vec![(1, 23), (1, 10)]);
+    }
+
+    #[test]
+    fn sampling_plan_follows_a_bins_centre_and_a_pure_shells_q() {
+        // N = 10⁴ at η = 0.05 (L = 47.13): the bin requested at q = 1.5 = q_ref/2 has its mean
+        // a hair above 1.5, so a plan from the mean would give stride ⌊1.996⌋ = 1.
+        let l = crate::sim::geometry::PeriodicBox::side_for(10_000, 0.05);
+        let grid = QGrid::new(
+            l,
+            &[1.5],
+            &super::super::qgrid::ShellOptions::bins(None, 48),
+        )
+        .unwrap();
+        assert!(grid.shells[0].q_mean > 1.5);
+        let cfg = CollectiveConfig {
+            sample_dt: 0.1,
+            max_lag: 10.0,
+            max_lag_cap: 10.0,
+            ..CollectiveConfig::for_run(400.0)
+        };
+        let c = CollectiveCorrelator::new(cfg.clone(), 10_000, grid, true, false).unwrap();
+        // Stride 2 samples; lag min(10·2², 10) = 10 time units = 50 strides.
+        assert_eq!(c.plan(), vec![(2, 50)]);
+        // A pure shell's own |q| sets its plan: requested at 0.6, it is |n|² = 2 at 0.677 for
+        // N = 864, η = 0.2, stride ⌊3/0.677⌋ = 4 (from the request it would be 5).
+        let l = crate::sim::geometry::PeriodicBox::side_for(864, 0.2);
+        let pure = super::super::qgrid::ShellOptions {
+            dq: None,
+            pure_q_max: 1.0,
+            cap: 48,
+        };
+        let grid = QGrid::new(l, &[0.6], &pure).unwrap();
+        assert_eq!(grid.shells[0].pure_n2, Some(2));
+        let c = CollectiveCorrelator::new(cfg, 864, grid, true, false).unwrap();
+        assert_eq!(c.plan()[0].0, 4);
     }
 }
