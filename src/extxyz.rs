@@ -365,6 +365,7 @@ mod tests {
             pos: &pos,
             unwrapped: &unwrapped,
             vel: &vel,
+            build_s: 0.0,
         };
         let mut buf = Vec::new();
         write_frame(&mut buf, &snap, &[("eta".into(), "0.2".into())]).unwrap();

@@ -139,7 +139,8 @@ pub struct RunTimings {
     pub production_wall_s: f64,
     /// Production without the observers.
     pub simulation_s: f64,
-    /// The observers: sampling and the final transforms.
+    /// The observers: sampling (the engine streaming every particle to the sample time, and the
+    /// correlators) and the final transforms.
     pub observe_s: f64,
     /// Number of samples taken.
     pub observe_calls: u64,

@@ -470,13 +470,14 @@ impl Observer for Correlators {
     }
 }
 
-/// Wraps an observer and measures the wall time spent in its `observe` calls (for the overhead
-/// figures of `granfluid simulate`; timings never enter the Parquet files).
+/// Wraps an observer and measures the wall time spent in its `observe` calls and in building
+/// the snapshots it is handed ([`Snapshot::build_s`]; for the overhead figures of `granfluid
+/// simulate`; timings never enter the Parquet files).
 #[derive(Debug)]
 pub struct Timed<O> {
     /// The wrapped observer.
     pub inner: O,
-    /// Seconds spent in `observe`.
+    /// Seconds spent in `observe` and in building its snapshots.
     pub seconds: f64,
     /// Number of `observe` calls.
     pub calls: u64,
@@ -506,7 +507,7 @@ impl<O: Observer> Observer for Timed<O> {
     fn observe(&mut self, snap: &Snapshot<'_>) {
         let t0 = std::time::Instant::now();
         self.inner.observe(snap);
-        self.seconds += t0.elapsed().as_secs_f64();
+        self.seconds += t0.elapsed().as_secs_f64() + snap.build_s;
         self.calls += 1;
     }
 }

@@ -19,6 +19,9 @@ pub struct Snapshot<'a> {
     pub unwrapped: &'a [[f64; 3]],
     /// Velocities.
     pub vel: &'a [[f64; 3]],
+    /// Wall seconds the engine spent building this snapshot (streaming every particle to t):
+    /// observation cost, which [`crate::observe::Timed`] counts with the observers' own.
+    pub build_s: f64,
 }
 
 /// A measurement fed at exact sample times.

@@ -147,6 +147,7 @@ impl Engine {
         let t = self.next_sample;
         self.t_now = t;
         self.stats.samples += 1;
+        let t0 = std::time::Instant::now();
         let snap = &mut self.snapshot;
         if snap.pos.len() != self.n {
             snap.pos = vec![[0.0; 3]; self.n];
@@ -172,6 +173,7 @@ impl Engine {
             pos: &self.snapshot.pos,
             unwrapped: &self.snapshot.unwrapped,
             vel: &self.snapshot.vel,
+            build_s: t0.elapsed().as_secs_f64(),
         };
         for o in observers.iter_mut() {
             if o.next_sample_time() == Some(s) {
