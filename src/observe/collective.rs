@@ -84,7 +84,7 @@ use super::qgrid::QGrid;
 use super::spectrum::{Window, spectrum};
 use crate::schema::{CorrelationRows, SpectrumRows, StaticRow};
 use crate::sim::observer::{decode_state, encode_state};
-use crate::sim::{Observer, Snapshot};
+use crate::sim::{Needs, Observer, Snapshot};
 
 /// Default base sample interval (at q ≥ q_ref); see the efficiency table in the module docs.
 pub const DEFAULT_SAMPLE_DT: f64 = 0.1;
@@ -498,6 +498,14 @@ struct CollectiveState {
 }
 
 impl Observer for CollectiveCorrelator {
+    fn needs(&self) -> Needs {
+        Needs {
+            pos: true,
+            unwrapped: false,
+            vel: self.want_cur || self.want_trn,
+        }
+    }
+
     fn save_state(&self) -> Option<Vec<u8>> {
         let shells = self
             .plans

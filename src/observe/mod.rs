@@ -52,7 +52,7 @@ pub use settings::ObserveSettings;
 pub use spectrum::Window;
 
 use crate::schema::ObservableRows;
-use crate::sim::{Observer, Snapshot};
+use crate::sim::{Needs, Observer, Snapshot};
 use serde::{Deserialize, Serialize};
 
 /// Default cap on vectors per shell of the collective part.
@@ -456,6 +456,23 @@ impl Observer for Correlators {
         }
     }
 
+    fn needs(&self) -> Needs {
+        // The parts due at the next sample (those `observe` then calls).
+        let t = self.next_sample_time();
+        let a = self
+            .self_part
+            .as_ref()
+            .filter(|s| s.next_sample_time() == t);
+        let b = self
+            .collective
+            .as_ref()
+            .filter(|c| c.next_sample_time() == t);
+        a.map(|s| s.needs())
+            .into_iter()
+            .chain(b.map(|c| c.needs()))
+            .fold(Needs::NONE, Needs::union)
+    }
+
     fn observe(&mut self, snap: &Snapshot<'_>) {
         if let Some(s) = &mut self.self_part
             && s.next_sample_time() == Some(snap.t)
@@ -503,6 +520,9 @@ impl<O: Observer> Observer for Timed<O> {
     }
     fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
         self.inner.restore_state(bytes)
+    }
+    fn needs(&self) -> Needs {
+        self.inner.needs()
     }
     fn observe(&mut self, snap: &Snapshot<'_>) {
         let t0 = std::time::Instant::now();

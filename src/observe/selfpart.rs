@@ -42,7 +42,7 @@ use super::phase::{C64, PhaseKernel};
 use super::qgrid::QGrid;
 use crate::schema::{CorrelationRows, MsdRow, VacfRow};
 use crate::sim::observer::{decode_state, encode_state};
-use crate::sim::{Observer, Snapshot};
+use crate::sim::{Needs, Observer, Snapshot};
 
 /// Default smallest lag and tick quantum.
 pub const DEFAULT_LAG_MIN: f64 = 1e-3;
@@ -467,9 +467,27 @@ impl Observer for SelfCorrelator {
         self.next_tick().map(|k| k as f64 * self.cfg.lag_min)
     }
 
+    fn needs(&self) -> Needs {
+        Needs {
+            pos: false,
+            unwrapped: true,
+            vel: self.vacf.is_some(),
+        }
+    }
+
     fn observe(&mut self, snap: &Snapshot<'_>) {
         let Some(k) = self.next_tick() else { return };
         debug_assert_eq!(snap.t, k as f64 * self.cfg.lag_min);
+        // The arrays of `needs` (an empty one would give zero displacements or VACF silently).
+        assert_eq!(
+            snap.unwrapped.len(),
+            self.n,
+            "self part: no unwrapped positions"
+        );
+        assert!(
+            self.vacf.is_none() || snap.vel.len() == self.n,
+            "self part: no velocities for the VACF"
+        );
         if k == self.next_origin && k <= self.last_origin {
             let mut buf = self.pool.pop().unwrap_or_default();
             buf.clear();

@@ -40,7 +40,7 @@ pub mod systems;
 pub use checkpoint::EngineState;
 pub use engine::{Engine, PauseCheck, RunEnd, StartState, SyncSample};
 pub use error::SimError;
-pub use observer::{Observer, Snapshot};
+pub use observer::{Needs, Observer, Snapshot};
 pub use params::{Dissipation, KernelKind, Phases, QueueKind, SimParams};
 pub use run::{
     Control, Phase, RunCheckpoint, RunCursor, RunOutcome, RunSummary, run_phases,

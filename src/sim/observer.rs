@@ -24,6 +24,43 @@ pub struct Snapshot<'a> {
     pub build_s: f64,
 }
 
+/// Which arrays of a [`Snapshot`] an observer reads; the engine fills only those asked for by
+/// the observers due at a sample and hands empty slices for the others (building a snapshot
+/// streams every particle: at N = 2·10⁵ it costs as much as a tenth of the self part).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Needs {
+    /// Folded positions [`Snapshot::pos`].
+    pub pos: bool,
+    /// Unwrapped positions [`Snapshot::unwrapped`].
+    pub unwrapped: bool,
+    /// Velocities [`Snapshot::vel`].
+    pub vel: bool,
+}
+
+impl Needs {
+    /// Every array.
+    pub const ALL: Needs = Needs {
+        pos: true,
+        unwrapped: true,
+        vel: true,
+    };
+    /// No array.
+    pub const NONE: Needs = Needs {
+        pos: false,
+        unwrapped: false,
+        vel: false,
+    };
+
+    /// What either needs.
+    pub fn union(self, o: Needs) -> Needs {
+        Needs {
+            pos: self.pos || o.pos,
+            unwrapped: self.unwrapped || o.unwrapped,
+            vel: self.vel || o.vel,
+        }
+    }
+}
+
 /// A measurement fed at exact sample times.
 pub trait Observer {
     /// Phase time of the next sample this observer wants, `None` when it wants no more.
@@ -31,6 +68,11 @@ pub trait Observer {
     fn next_sample_time(&self) -> Option<f64>;
     /// Take the sample at `snap.t` (equal to the time last returned by `next_sample_time`).
     fn observe(&mut self, snap: &Snapshot<'_>);
+    /// The arrays its next sample reads (the default: all); the others are empty in the
+    /// snapshot it is handed.
+    fn needs(&self) -> Needs {
+        Needs::ALL
+    }
     /// Everything the observer has accumulated, as bytes for a checkpoint
     /// ([`crate::sim::run::RunCheckpoint`]); `None` (the default): it cannot be checkpointed.
     fn save_state(&self) -> Option<Vec<u8>> {
@@ -82,6 +124,12 @@ impl Recorder {
 impl Observer for Recorder {
     fn next_sample_time(&self) -> Option<f64> {
         (self.samples.len() < self.count).then_some(self.samples.len() as f64 * self.dt)
+    }
+    fn needs(&self) -> Needs {
+        Needs {
+            pos: false,
+            ..Needs::ALL
+        }
     }
     fn observe(&mut self, snap: &Snapshot<'_>) {
         self.samples.push((snap.t, snap.unwrapped[0], snap.vel[0]));

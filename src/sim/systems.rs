@@ -9,7 +9,7 @@
 
 use super::cells::unpack;
 use super::engine::Engine;
-use super::observer::{Observer, Snapshot};
+use super::observer::{Needs, Observer, Snapshot};
 use super::particle::dot;
 use super::stats::PhaseStats;
 
@@ -148,6 +148,12 @@ impl Engine {
         self.t_now = t;
         self.stats.samples += 1;
         let t0 = std::time::Instant::now();
+        let s = self.next_sample_phase;
+        // Only the arrays the observers due now read.
+        let need = observers
+            .iter()
+            .filter(|o| o.next_sample_time() == Some(s))
+            .fold(Needs::NONE, |a, o| a.union(o.needs()));
         let snap = &mut self.snapshot;
         if snap.pos.len() != self.n {
             snap.pos = vec![[0.0; 3]; self.n];
@@ -159,20 +165,28 @@ impl Engine {
             let r = self.particles[i].position_at(t);
             let v = self.particles[i].v;
             for k in 0..3 {
-                snap.unwrapped[i][k] = self.geom.unwrap(r[k], self.images[i][k]);
-                snap.pos[i][k] = self.geom.fold(r[k]);
+                if need.unwrapped {
+                    snap.unwrapped[i][k] = self.geom.unwrap(r[k], self.images[i][k]);
+                }
+                if need.pos {
+                    snap.pos[i][k] = self.geom.fold(r[k]);
+                }
                 mom[k] += v[k];
             }
-            snap.vel[i] = v;
+            if need.vel {
+                snap.vel[i] = v;
+            }
         }
         self.note_momentum(mom);
-        let s = self.next_sample_phase;
+        fn part(on: bool, a: &[[f64; 3]]) -> &[[f64; 3]] {
+            if on { a } else { &[] }
+        }
         let view = Snapshot {
             t: s,
             box_l: self.geom.side,
-            pos: &self.snapshot.pos,
-            unwrapped: &self.snapshot.unwrapped,
-            vel: &self.snapshot.vel,
+            pos: part(need.pos, &self.snapshot.pos),
+            unwrapped: part(need.unwrapped, &self.snapshot.unwrapped),
+            vel: part(need.vel, &self.snapshot.vel),
             build_s: t0.elapsed().as_secs_f64(),
         };
         for o in observers.iter_mut() {
