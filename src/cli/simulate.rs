@@ -856,9 +856,45 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// The goals of the engine-speed issue beside the measured ratios: driven against elastic rate
-/// at each η (≥ 0.65 at η ≤ 0.2, ≥ 0.5 above) and the rate at large N against the rate at
-/// the base N (η = 0.2, ≥ 0.7 at N = 2·10⁵).
+/// Issue 12's reference for goal 3, "driven runs ≥ 0.65 of today's elastic rate at η ≤ 0.2 and
+/// ≥ 0.5 at η ≥ 0.3": the elastic rate of the code the issue was filed against (commit 3d4a7f3,
+/// `granfluid bench --repeats 3`, N = 10976), per machine: (machine, [(η, collisions/s)]). The
+/// Xeon figures are the issue's own; the AMD EPYC ones are medians of five paired rounds
+/// of 3d4a7f3 against commit 64dd064 (2026-12-22, both binaries at once, one per vCPU). The
+/// same-binary ratio cannot reach these goals: a driven collision brings a kick that re-predicts
+/// two particles, ≈ 4 predictions against 2 (the issue's own bound).
+const REFERENCE_ELASTIC: [(&str, [(f64, f64); 5]); 2] = [
+    (
+        "2-vCPU Intel Xeon, AVX-512, 2.6 GHz",
+        [
+            (0.05, 4.0e5),
+            (0.1, 6.4e5),
+            (0.2, 1.03e6),
+            (0.3, 1.30e6),
+            (0.4, 1.42e6),
+        ],
+    ),
+    (
+        "2-vCPU AMD EPYC, Zen 2 class, AVX2",
+        [
+            (0.05, 4.06e5),
+            (0.1, 7.32e5),
+            (0.2, 8.61e5),
+            (0.3, 7.79e5),
+            (0.4, 7.18e5),
+        ],
+    ),
+];
+
+/// Goal 3's fraction of the reference elastic rate at η.
+fn goal3_fraction(eta: f64) -> f64 {
+    if eta <= 0.2 { 0.65 } else { 0.5 }
+}
+
+/// The goals of the engine-speed issue beside the measured figures: the driven rate against
+/// the reference elastic rate of each machine ([`REFERENCE_ELASTIC`], a verdict per machine: the
+/// one that applies is that of the machine the benchmark runs on), the same binary's driven / elastic ratio for information,
+/// and the rate at large N against the rate at the base N (η = 0.2, ≥ 0.7 at N = 2·10⁵).
 fn print_bench_goals(n_base: usize, medians: &[((usize, f64, f64), f64)]) {
     let rate = |n: usize, eta: f64, elastic: bool| {
         medians
@@ -874,13 +910,28 @@ fn print_bench_goals(n_base: usize, medians: &[((usize, f64, f64), f64)]) {
         .map(|((_, e, _), _)| *e)
         .collect();
     etas.dedup();
-    for eta in etas {
-        if let (Some(el), Some(dr)) = (rate(n_base, eta, true), rate(n_base, eta, false)) {
-            let goal = if eta <= 0.2 { 0.65 } else { 0.5 };
-            let x = dr / el;
+    for &eta in &etas {
+        let Some(dr) = rate(n_base, eta, false) else {
+            continue;
+        };
+        let f = goal3_fraction(eta);
+        let needed: Vec<String> = REFERENCE_ELASTIC
+            .iter()
+            .filter_map(|(m, refs)| {
+                let r = refs.iter().find(|(e, _)| *e == eta)?.1;
+                Some(format!("{:.3e} on the {m} ({})", f * r, verdict(dr, f * r)))
+            })
+            .collect();
+        if !needed.is_empty() && n_base == 10976 {
             rows.push(format!(
-                "| driven / elastic, N = {n_base}, eta = {eta} | {x:.2} | ≥ {goal} | {} |",
-                verdict(x, goal)
+                "| driven rate, N = {n_base}, eta = {eta} (≥ {f} × the elastic rate of 3d4a7f3) | {dr:.3e} | ≥ {} |",
+                needed.join("; ")
+            ));
+        }
+        if let Some(el) = rate(n_base, eta, true) {
+            rows.push(format!(
+                "| driven / elastic of this binary, N = {n_base}, eta = {eta} | {:.2} | — (for information) |",
+                dr / el
             ));
         }
     }
@@ -895,9 +946,9 @@ fn print_bench_goals(n_base: usize, medians: &[((usize, f64, f64), f64)]) {
             let kind = if elastic { "elastic" } else { "driven" };
             let x = r / base;
             let goal = if *n == 200_000 {
-                format!("≥ 0.7 | {}", verdict(x, 0.7))
+                format!("≥ 0.7: {}", verdict(x, 0.7))
             } else {
-                "— | —".into()
+                "—".into()
             };
             rows.push(format!(
                 "| rate(N = {n}) / rate(N = {n_base}), eta = 0.2, {kind} | {x:.2} | {goal} |"
@@ -906,8 +957,8 @@ fn print_bench_goals(n_base: usize, medians: &[((usize, f64, f64), f64)]) {
     }
     if !rows.is_empty() {
         println!();
-        println!("| goal (issue 12) | measured | goal | |");
-        println!("|---|---|---|---|");
+        println!("| goal (issue 12) | measured | goal |");
+        println!("|---|---|---|");
         for r in rows {
             println!("{r}");
         }
