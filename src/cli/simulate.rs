@@ -886,15 +886,19 @@ const REFERENCE_ELASTIC: [(&str, [(f64, f64); 5]); 2] = [
     ),
 ];
 
+/// The N of [`REFERENCE_ELASTIC`] (the default of `granfluid bench`).
+const REFERENCE_N: usize = 10976;
+
 /// Goal 3's fraction of the reference elastic rate at η.
 fn goal3_fraction(eta: f64) -> f64 {
     if eta <= 0.2 { 0.65 } else { 0.5 }
 }
 
 /// The goals of the engine-speed issue beside the measured figures: the driven rate against
-/// the reference elastic rate of each machine ([`REFERENCE_ELASTIC`], a verdict per machine: the
-/// one that applies is that of the machine the benchmark runs on), the same binary's driven / elastic ratio for information,
-/// and the rate at large N against the rate at the base N (η = 0.2, ≥ 0.7 at N = 2·10⁵).
+/// the reference elastic rate of each machine ([`REFERENCE_ELASTIC`]; a verdict per machine, of
+/// which the one of the machine the benchmark runs on applies), the same binary's driven /
+/// elastic ratio for information, and the rate at large N against the rate at the base N
+/// (η = 0.2, ≥ 0.7 at N = 2·10⁵).
 fn print_bench_goals(n_base: usize, medians: &[((usize, f64, f64), f64)]) {
     let rate = |n: usize, eta: f64, elastic: bool| {
         medians
@@ -922,7 +926,7 @@ fn print_bench_goals(n_base: usize, medians: &[((usize, f64, f64), f64)]) {
                 Some(format!("{:.3e} on the {m} ({})", f * r, verdict(dr, f * r)))
             })
             .collect();
-        if !needed.is_empty() && n_base == 10976 {
+        if !needed.is_empty() && n_base == REFERENCE_N {
             rows.push(format!(
                 "| driven rate, N = {n_base}, eta = {eta} (≥ {f} × the elastic rate of 3d4a7f3) | {dr:.3e} | ≥ {} |",
                 needed.join("; ")
