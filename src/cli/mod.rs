@@ -15,6 +15,12 @@ use std::sync::atomic::{AtomicI8, Ordering};
 
 pub use signals::EXIT_INTERRUPTED;
 
+/// The machines issue 12's reference figures were measured on, as `bench` and `bench-observe`
+/// name them beside their goals.
+const MACHINE_XEON: &str = "2-vCPU Intel Xeon, AVX-512, 2.6 GHz";
+/// See [`MACHINE_XEON`].
+const MACHINE_EPYC_ZEN2: &str = "2-vCPU AMD EPYC, Zen 2 class, AVX2";
+
 /// How much a command prints besides its results and errors: −1 with `-q`, 0 by default, the
 /// count of `-v` above that. Set once from the command line.
 static VERBOSITY: AtomicI8 = AtomicI8::new(0);

@@ -220,8 +220,8 @@ fn overhead_run(n: usize, eta: f64, seed: u64) -> Result<(f64, f64, f64)> {
 /// (commit 3d4a7f3, `target-cpu=native`), on the same machine. That kernel's time in ns per
 /// particle·vector·sample (median of 7) on the two machines it was measured on: (name, ns).
 const REFERENCE_RHO_J_NS: [(&str, f64); 2] = [
-    ("2-vCPU Intel Xeon, AVX-512, 2.6 GHz", 1.23),
-    ("2-vCPU AMD EPYC, Zen 2 class, AVX2", 1.44),
+    (super::MACHINE_XEON, 1.23),
+    (super::MACHINE_EPYC_ZEN2, 1.44),
 ];
 
 /// Time the phase kernel: ns per particle per vector per sample, ρ only and ρ + j, against one

@@ -865,7 +865,7 @@ pub fn bench(a: &BenchArgs) -> Result<()> {
 /// two particles, ≈ 4 predictions against 2 (the issue's own bound).
 const REFERENCE_ELASTIC: [(&str, [(f64, f64); 5]); 2] = [
     (
-        "2-vCPU Intel Xeon, AVX-512, 2.6 GHz",
+        super::MACHINE_XEON,
         [
             (0.05, 4.0e5),
             (0.1, 6.4e5),
@@ -875,7 +875,7 @@ const REFERENCE_ELASTIC: [(&str, [(f64, f64); 5]); 2] = [
         ],
     ),
     (
-        "2-vCPU AMD EPYC, Zen 2 class, AVX2",
+        super::MACHINE_EPYC_ZEN2,
         [
             (0.05, 4.06e5),
             (0.1, 7.32e5),
